@@ -1,0 +1,61 @@
+"""Synthesis speed: NLP build time apart from solve time; medians of repeated runs, as a table.
+
+Run: .venv/bin/python benchmarks/bench_synthesis.py [--repeats 5]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from walkover.params import Params
+from walkover.synthesis import synthesize, transcription
+
+APERTURES = (30, 35, 40, 45, 50, 55)
+
+
+def timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=5)
+    a = ap.parse_args()
+    p = Params()
+    rows = []
+    for structure, free in (("tangent free (auto)", True), ("tangent fixed", False)):
+        transcription.cache_clear()
+        _, build = timed(lambda free=free: transcription("physical", free, 40))
+        rows.append((f"build NLP, {structure}", build, build, 1))
+    transcription.cache_clear()
+    for cost in ("J1", "J2"):
+        synthesize(p, 45, cost)  # warm: build once
+        solves, walls = [], []
+        for _ in range(a.repeats):
+            g, wall = timed(lambda cost=cost: synthesize(p, 45, cost))
+            solves.append(g.solver["solve_seconds"])
+            walls.append(wall)
+        rows.append((f"beta=45 {cost}", statistics.median(solves), statistics.median(walls), a.repeats))
+    solves, walls = [], []
+    for _ in range(a.repeats):
+        s_tot, w_tot = 0.0, 0.0
+        for b in APERTURES:
+            g, wall = timed(lambda b=b: synthesize(p, b, "J1"))
+            s_tot += g.solver["solve_seconds"]
+            w_tot += wall
+        solves.append(s_tot)
+        walls.append(w_tot)
+    rows.append((f"six apertures {APERTURES} J1, together", statistics.median(solves), statistics.median(walls), a.repeats))
+    print("| case | median IPOPT solve (s) | median synthesize() wall (s) | runs |")
+    print("|---|---|---|---|")
+    for name, s, w, n in rows:
+        print(f"| {name} | {s:.3f} | {w:.3f} | {n} |")
+    print("\nbuild rows: one-off CasADi/IPOPT construction, cached per process and reused by every later solve;")
+    print("wall = feasibility (Props. 1-2) + solve + smoothing + re-checks of G.A-G.C.")
+
+
+if __name__ == "__main__":
+    main()

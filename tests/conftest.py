@@ -1,0 +1,30 @@
+"""Shared fixtures: gaits synthesized once per test session."""
+import pytest
+
+from walkover.params import Params
+from walkover.synthesis import synthesize
+
+
+@pytest.fixture(scope="session")
+def gait_j1():
+    return synthesize(Params(), 45.0, "J1")
+
+
+@pytest.fixture(scope="session")
+def gait_j2():
+    return synthesize(Params(), 45.0, "J2")
+
+
+@pytest.fixture(scope="session")
+def gait_uphill():
+    return synthesize(Params(slope_deg=2.0), 45.0, "J1")
+
+
+@pytest.fixture(scope="session")
+def gait_lc():
+    return synthesize(Params(lc=0.4), 45.0, "J1")
+
+
+@pytest.fixture(scope="session")
+def gait_paper():
+    return synthesize(Params(), 45.0, "J2", relabel="paper")
