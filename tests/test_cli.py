@@ -60,3 +60,64 @@ def test_check_bad_and_dishonest_files(tmp_path, gait_j1):
 def test_help_documents_commands():
     r = run("synth", "--help")
     assert r.returncode == 0 and "--tangent" in r.stdout and "exit" in r.stdout.lower()
+
+
+@pytest.fixture(scope="module")
+def gait_file(tmp_path_factory, gait_j2):
+    path = tmp_path_factory.mktemp("g") / "j2.json"
+    gait_j2.save(path)
+    return path
+
+
+def test_validate_json_contract(gait_file):
+    r = run("validate", str(gait_file), "--steps", "8", "--json")
+    assert r.returncode == 0, r.stdout[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    for key in ("steps_completed", "fell", "impact_map_error", "mass_matrix_error", "real_time_factor"):
+        assert key in out
+    for key in ("theta_dot_b", "eigenvalue", "period"):
+        assert key in out["predicted"] and key in out["measured"]
+    for key in ("min_normal", "max_friction_ratio", "predicted_min_normal"):
+        assert key in out["grf"]
+    assert out["steps_completed"] == 8 and "step   8/8" in r.stderr
+
+
+def test_disturb_json_contract(gait_file):
+    r = run("disturb", str(gait_file), "--json", "--steps", "12")
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert r.returncode == 0 and out["recovered"] and out["recovery_steps"] >= 1 and not out["fell"]
+
+
+def test_disturb_reports_fall_with_exit_1(gait_file):
+    r = run("disturb", str(gait_file), "--force=-60,0", "--start", "1.0", "--duration", "0.5", "--json")
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert r.returncode == 1 and out["fell"] and out["fall_reason"] and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--steps", "0"], "--steps"),
+    (["--kp", "-1"], "--kp"),
+    (["--robot-params", "m=-2"], "m=-2"),
+    (["--thresholds", "speed=1"], "unknown threshold"),
+    (["--timestep", "0.1"], "--timestep"),
+])
+def test_validate_bad_input(gait_file, args, match):
+    r = run("validate", str(gait_file), *args)
+    assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("content,match", [("{bad", "not JSON"), ('{"schema": "x"}', "unknown schema")])
+def test_validate_bad_gait_file(tmp_path, content, match):
+    (tmp_path / "g.json").write_text(content)
+    for cmd in ("validate", "disturb"):
+        r = run(cmd, str(tmp_path / "g.json"))
+        assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr
+    r = run("validate", str(tmp_path / "missing.json"))
+    assert r.returncode == 2 and "no such file" in r.stderr
+
+
+def test_disturb_bad_force(gait_file):
+    r = run("disturb", str(gait_file), "--force", "abc")
+    assert r.returncode == 2 and "FX,FZ" in r.stderr
+    r = run("disturb", str(gait_file), "--force", "1,0")
+    assert r.returncode == 2 and "--start" in r.stderr

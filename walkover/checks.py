@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import make_interp_spline
 
 from .model import velocity_relabel
 from .reduced import limit_cycle, virtual_mass, virtual_potential
@@ -64,8 +64,8 @@ class Report:
 
 
 def sample_tangents(gait) -> tuple[np.ndarray, np.ndarray]:
-    """sigma' at the samples from a not-a-knot spline through q (independent of S)."""
-    sp = CubicSpline(gait.theta, gait.q, axis=0)
+    """sigma' at the samples from a quintic interpolating spline through q (independent of S)."""
+    sp = make_interp_spline(gait.theta, gait.q, k=5, axis=0)
     return sp(gait.theta, 1), sp(gait.theta, 2)
 
 

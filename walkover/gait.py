@@ -14,12 +14,13 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .model import RELABELS, Acrobot
 from .params import Params, ParamsError
-from .vcg import Coordinates, endpoints
+from .vcg import Coordinates, coordinate_functions, endpoints
 
 SCHEMA = "walkover.gait/1"
 MIN_SAMPLES = 200
@@ -71,17 +72,27 @@ class Curve:
     def h(self, q) -> tuple[float, np.ndarray, np.ndarray]:
         """h(q) = s(q) - S(t(q) - t+), its gradient and Hessian (for the controller tau*)."""
         q = np.asarray(q, float)
-        fs = self.coords.f_sign
-        _, F1, F2 = (x[0] for x in self.coords.F(q[1]))
-        G0, G1, G2 = (x[0] for x in self.coords.G(q[1]))
-        th = fs * (self.coords.F(q[1])[0][0] - q[0]) - self.t_plus
-        S0, S1, S2 = (float(self.S(th, k)) for k in range(3))
-        dt = fs * np.array([-1.0, F1])
-        d2t = fs * np.array([[0.0, 0.0], [0.0, F2]])
-        hv = G0 - S0
-        dh = np.array([0.0, G1]) - S1 * dt
-        d2h = np.array([[0.0, 0.0], [0.0, G2]]) - S2 * np.outer(dt, dt) - S1 * d2t
-        return hv, dh, d2h
+        p = self.coords.params.vector()
+        theta = float(implicit_function()(q, [0.0, 0.0, 0.0], p, self.coords.f_sign, self.t_plus)[0])
+        S3 = [float(self.S(theta, k)) for k in range(3)]
+        _, hv, dh, d2h = implicit_function()(q, S3, p, self.coords.f_sign, self.t_plus)
+        return float(hv), np.array(dh).reshape(-1), np.array(d2h)
+
+
+@functools.cache
+def implicit_function() -> ca.Function:
+    """(q, [S, S', S''] at theta(q), p, f_sign, t+) -> theta(q), h, dh, d2h: the one derivation of h."""
+    q, S3, p = ca.SX.sym("q", 2), ca.SX.sym("S", 3), ca.SX.sym("p", 6)
+    fs, tp = ca.SX.sym("f_sign"), ca.SX.sym("t_plus")
+    F, F1, F2 = coordinate_functions()["F"](q[1], p)
+    G, G1, G2 = coordinate_functions()["G"](q[1], p)
+    theta = fs * (F - q[0]) - tp
+    dt = fs * ca.vertcat(-1.0, F1)
+    h = G - S3[0]
+    dh = ca.vertcat(0.0, G1) - S3[1] * dt
+    d2h = ca.diag(ca.vertcat(0.0, G2)) - S3[2] * ca.mtimes(dt, dt.T) - S3[1] * fs * ca.diag(ca.vertcat(0.0, F2))
+    return ca.Function("implicit", [q, S3, p, fs, tp], [theta, h, dh, d2h],
+                       ["q", "S", "p", "f_sign", "t_plus"], ["theta", "h", "dh", "d2h"])
 
 
 def build_curve(params: Params, f_sign: float, theta, q, u) -> Curve:

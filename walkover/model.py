@@ -113,6 +113,14 @@ def symbolic() -> dict[str, ca.Function]:
 
     Lr = m * (cross(com1 - r, vel(com1)) + cross(com2 - r, vel(com2))) + Iz * (2 * qd[0] + qd[1])
     foot2p, hipp = pin(foot2), pin(hip)
+    # Newton on the centre of mass: the ground force sum m a_com - (total weight), unpinned accelerations
+    qedd = ca.SX.sym("qedd", 4)
+
+    def acc(x):
+        return ca.mtimes(ca.jacobian(x, qe), qedd) + ca.jtimes(ca.jtimes(x, qe, qed), qe, qed)
+
+    g_vec = g * ca.vertcat(-ca.sin(slope), -ca.cos(slope))  # gravity in the slope frame
+    newton = m * (acc(com1) + acc(com2)) - 2 * m * g_vec
     fns = {
         "D": ca.Function("D", [q, p], [D]),
         "C": ca.Function("C", [q, qd, p], [C]),
@@ -131,6 +139,8 @@ def symbolic() -> dict[str, ca.Function]:
         "swing_foot_jac": ca.Function("swing_foot_jac", [q, p], [ca.jacobian(foot2p, q)]),
         "coms": ca.Function("coms", [q, p], [pin(com1), pin(com2)]),
         "momentum_ext": ca.Function("momentum_ext", [q, qd, pf, pfd, r, p], [Lr]),
+        "newton": ca.Function("newton", [q, qed, qedd, p], [ca.substitute([newton], [pf], [ca.DM.zeros(2)])[0]]),
+        "bias_e": ca.Function("bias_e", [q, qd, p], [pin(bias_e)]),
     }
     return fns
 

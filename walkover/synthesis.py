@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -46,6 +46,9 @@ class Margins:
     epsilon2: float = 0.05  # (35) 1 - upper bound on the eigenvalue
     clearance: float = 0.05  # swing-foot height >= clearance * sin^2(pi theta / theta_b) (m)
     gamma: float = 1e-4  # weight of the smoothing term, integral of u''^2
+    # <t, n> >= this in (24) at both ends, so the swing foot lands and the trailing foot lifts with a margin;
+    # capped at half the largest margin Proposition 2's tangent set allows at the aperture
+    transversality: float = 0.3
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,9 +60,9 @@ def gait_problem(relabel: str, tangent_free: bool) -> Ocp:
     x = ca.SX.sym("x", 4)  # q1, q2, u, V
     v = ca.SX.sym("v")  # u' (38)
     z = ca.SX.sym("z", 3 if tangent_free else 2)  # theta_b, V(theta_b), [phi]
-    par = ca.SX.sym("par", 16)
+    par = ca.SX.sym("par", 17)
     beta, p, f_sign = par[0], par[1:7], par[7]
-    eps, eps1, eps2, clearance, gamma, w_j1, w_j2, phi_fixed = (par[i] for i in range(8, 16))
+    eps, eps1, eps2, clearance, gamma, w_j1, w_j2, phi_fixed, kappa = (par[i] for i in range(8, 17))
     theta_b, V_b = z[0], z[1]
     phi = z[2] if tangent_free else phi_fixed
     q, u, V = x[:2], x[2], x[3]
@@ -81,7 +84,8 @@ def gait_problem(relabel: str, tangent_free: bool) -> Ocp:
     if tangent_free:
         scalar += [
             Constraint("eigenvalue bounds (35)", delta**2 / M_b - ca.vertcat(eps1, 1 - eps2), [0, -np.inf], [np.inf, 0]),
-            Constraint("Proposition 2 (23)-(24)", ep["cond"], [1e-6, 1e-6, 0, 0], np.inf),
+            Constraint("Proposition 2 (23)-(24) with transversality margin",
+                       ep["cond"] - ca.vertcat(0, 0, kappa, kappa), [1e-6, 1e-6, 0, 0], np.inf),
         ]
     return Ocp(
         x=x, v=v, z=z, par=par, tau=tau,
@@ -157,6 +161,10 @@ def synthesize(
         raise SynthesisError(3, f"no gait exists for beta={beta_deg:g} ({relabel} relabelling): the admissible "
                                 "tangent set of Proposition 2, conditions (23)-(24), is empty")
     tangent_free = tangent == "auto"
+    # the transversality margin cannot exceed what Proposition 2's set offers at this aperture
+    both = np.minimum(adm.conditions[2], adm.conditions[3])[adm.admissible]
+    kappa = min(margins.transversality, 0.5 * float(both.max()))
+    margins = replace(margins, transversality=kappa)
     if tangent_free:
         lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
         pad = min(math.radians(2.0), 0.25 * (hi - lo))
@@ -170,6 +178,11 @@ def synthesize(
             raise SynthesisError(3, f"tangent {float(tangent):g} deg violates Proposition 2 condition(s) "
                                     f"{', '.join('(' + b + ')' for b in bad)}; admissible tangents (deg): "
                                     + ", ".join(f"[{a:.1f}, {b:.1f}]" for a, b in adm.degrees()))
+        thin = [k for k in ("24a", "24b") if ep.conditions[k] < margins.transversality]
+        if thin:
+            raise SynthesisError(3, f"tangent {float(tangent):g} deg meets (24) with less than the transversality margin "
+                                    f"{margins.transversality} at {', '.join('(' + k + ')' for k in thin)}: the swing foot "
+                                    "would graze the ground at impact or the trailing foot barely lift; pick another tangent")
         eig = ep.delta**2
         if not margins.epsilon1 < eig < 1 - margins.epsilon2:
             raise SynthesisError(3, f"tangent {float(tangent):g} deg gives eigenvalue delta^2 = {eig:.3g}, outside "
@@ -183,7 +196,7 @@ def synthesize(
         x_g, v_g, _ = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
         Vb0 = float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])
         par = [beta, *params.vector(), pr.f_sign, margins.epsilon, margins.epsilon1, margins.epsilon2,
-               margins.clearance, margins.gamma, w_j1, w_j2, phi0]
+               margins.clearance, margins.gamma, w_j1, w_j2, phi0, margins.transversality]
         z0 = [pr.theta_b, Vb0] + ([phi0] if tangent_free else [])
         zb = ([0.5 * pr.theta_b, -np.inf] + ([bounds_phi[0]] if tangent_free else []),
               [2.0 * pr.theta_b, np.inf] + ([bounds_phi[1]] if tangent_free else []))
@@ -234,7 +247,8 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     qf = gait.curve.sigma(fine)
     lc = limit_cycle(fine, virtual_mass(params, qf[:, 1], pr.q_plus[1]), virtual_potential(params, fine, qf, pr.f_sign), ep.delta)
     gait.eigenvalue, gait.theta_dot_b, gait.period = lc.eigenvalue, lc.theta_dot_b, lc.period
-    gait.name = f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
+    gait.name = (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
+                 + ("-paper-relabel" if relabel == "paper" else ""))
     return gait
 
 

@@ -217,6 +217,7 @@ class AdmissibleSet:
     phi: np.ndarray
     admissible: np.ndarray
     delta: np.ndarray
+    conditions: np.ndarray  # rows (23a), (23b), (24a), (24b) at each phi
     intervals: list = field(default_factory=list)  # [(phi_lo, phi_hi)] in radians, in [0, 2 pi)
 
     @property
@@ -248,4 +249,4 @@ def admissible_tangents(params: Params, beta: float, relabel: str = "physical", 
                 run = None
     elif ok.all():
         intervals = [(0.0, 2 * math.pi)]
-    return AdmissibleSet(beta, relabel, phi, ok, delta, intervals)
+    return AdmissibleSet(beta, relabel, phi, ok, delta, cond, intervals)

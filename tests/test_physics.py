@@ -1,0 +1,190 @@
+"""MuJoCo against the analytic model and the reduced-order predictions (issue: physics validation)."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from walkover.model import Acrobot, symbolic
+from walkover.params import Params
+from walkover.runner import Push, run
+from walkover.scene import Walker
+from walkover.validation import evaluate, paper_push, recovery
+
+ROBOTS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04, l=0.9), Params(slope_deg=2.0)]
+rng = np.random.default_rng(7)
+
+
+def _T(walker, q):
+    """Analytic extended velocities (qd1, qd2, stance foot vx, vz) -> MuJoCo (x, z, q1, q2)."""
+    j = walker.jnt
+    T = np.zeros((4, 4))
+    if walker.stance == 1:
+        T[[j["q1"], j["q2"]], 0:2] = np.eye(2)
+    else:
+        T[j["q1"], 0:2] = [1.0, 1.0]
+        T[j["q2"], 0:2] = [0.0, -1.0]
+        T[[j["x"], j["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, walker.params.vector()))
+    T[[j["x"], j["z"]], 2:4] = np.eye(2)
+    return T
+
+
+@pytest.mark.parametrize("p", ROBOTS)
+@pytest.mark.parametrize("stance", [1, 2])
+def test_mujoco_mass_matrix_and_bias_equal_analytic_model(p, stance):
+    w = Walker.create(p)
+    sym = symbolic()
+    for _ in range(4):
+        q = rng.uniform([0.3, -2.5], [2.8, 2.5])
+        qd = rng.normal(size=2) * 2
+        w.place(q, qd, stance)
+        T = _T(w, q)
+        assert np.allclose(T.T @ w.mass_matrix() @ T, np.array(sym["De"](q, p.vector())), atol=1e-9)
+        # bias: T^T (qfrc_bias + M Tdot qd); Tdot qd is the swing foot's velocity-product acceleration
+        Tdot_qd = np.zeros(4)
+        if stance == 2:
+            eps = 1e-6
+            Jf = lambda x, qd=qd: np.array(sym["swing_foot_jac"](x, p.vector())) @ qd  # noqa: E731
+            Tdot_qd[[w.jnt["x"], w.jnt["z"]]] = (Jf(q + eps * qd) - Jf(q - eps * qd)) / (2 * eps)
+        lhs = T.T @ (w.data.qfrc_bias + w.mass_matrix() @ Tdot_qd)
+        assert np.allclose(lhs, np.array(sym["bias_e"](q, qd, p.vector())).ravel(), atol=1e-7 if stance == 2 else 1e-9)
+
+
+@pytest.mark.parametrize("p", ROBOTS)
+@pytest.mark.parametrize("stance", [1, 2])
+def test_joint_coordinates_equal_geometric_reading(p, stance):
+    w = Walker.create(p)
+    for _ in range(4):
+        q, qd = rng.uniform([0.3, -2.5], [2.8, 2.5]), rng.normal(size=2)
+        w.place(q, qd, stance, foot_x=rng.uniform(-3, 3))
+        gq, gqd = w.coordinates()
+        assert np.allclose(gq, q, atol=1e-12) and np.allclose(gqd, qd, atol=1e-12)
+        assert np.allclose(w.joint_coordinates(), [*q, *qd], atol=1e-12)
+
+
+@pytest.mark.parametrize("p", ROBOTS)
+@pytest.mark.parametrize("stance", [1, 2])
+def test_mujoco_impact_equals_analytic_delta(p, stance):
+    a, w = Acrobot(p), Walker.create(p)
+    for beta in (math.radians(30), math.pi / 4):
+        qm = np.array([(math.pi - beta) / 2, beta - math.pi])
+        qdm = np.array([-1.5, 4.0])
+        w.place(qm, qdm, stance)
+        qvel, impulse = w.plastic_impact(w.swing)
+        new = w.swing
+        w.data.qvel[:] = qvel
+        w.data.eq_active[w.eq[w.stance]] = 0
+        w.data.eq_active[w.eq[new]] = 1
+        mujoco.mj_kinematics(w.model, w.data)
+        q_plus, qd_plus = w.coordinates()
+        qp, qdp = a.delta_map(qm, qdm, "physical")
+        assert np.allclose(q_plus, qp, atol=1e-12)
+        assert np.allclose(qd_plus, qdp, atol=1e-9)
+        assert np.allclose(impulse, a.impact(qm, qdm)[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("p", ROBOTS)
+def test_pin_force_is_newtons_law_on_the_centre_of_mass(p):
+    w = Walker.create(p)
+    sym = symbolic()
+    j = w.jnt
+    for _ in range(3):
+        q, qd = rng.uniform([0.3, -2.5], [2.8, 2.5]), rng.normal(size=2)
+        w.data.ctrl[0] = rng.normal() * 3
+        w.place(q, qd, 1)
+        d = w.data
+        qed = d.qvel[[j["q1"], j["q2"], j["x"], j["z"]]]
+        qedd = d.qacc[[j["q1"], j["q2"], j["x"], j["z"]]]
+        newton = np.array(sym["newton"](q, qed, qedd, p.vector())).ravel()
+        assert np.allclose(w.pin_force(), newton, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def runs(gait_j1, gait_j2):
+    out = {}
+    for name, g in (("J1", gait_j1), ("J2", gait_j2)):
+        res = run(g, steps=20, initial_theta_dot=1.15 * g.delta * g.theta_dot_b)
+        out[name] = (g, res, evaluate(g, res))
+    return out
+
+
+@pytest.mark.parametrize("name", ["J1", "J2"])
+def test_gait_walks_and_converges_to_prediction(runs, name):
+    g, res, ev = runs[name]
+    assert res.steps_completed == 20 and not res.fell
+    m, p = ev["measured"], ev["predicted"]
+    assert m["theta_dot_b"] == pytest.approx(p["theta_dot_b"], rel=5e-3)
+    assert m["eigenvalue"] == pytest.approx(p["eigenvalue"], abs=0.02)
+    assert m["period"] == pytest.approx(p["period"], rel=1e-2)
+    assert ev["passed"], [c for c in ev["checks"] if not c["passed"]]
+
+
+@pytest.mark.parametrize("name", ["J1", "J2"])
+def test_physics_identities_along_the_run(runs, name):
+    g, res, ev = runs[name]
+    assert ev["mass_matrix_error"] < 1e-9
+    assert ev["impact_map_error"] < 1e-3
+    assert max(i.foot_drift for i in res.impacts) < 1e-6
+    assert ev["grf"]["trailing_foot_lifts_every_impact"]  # the physical relabelling lifts the trailing foot
+    assert res.penetrations == 0
+
+
+def test_reduced_model_grf_and_torque_equal_mujoco_on_the_converged_cycle(runs):
+    from walkover.budgets import cycle_profile
+
+    g, res, _ = runs["J2"]
+    prof = cycle_profile(g)
+    assert prof.unactuated_residual < 1e-6
+    t0, t1 = res.impacts[-2].time, res.impacts[-1].time
+    sel = (res.t > t0 + 0.005) & (res.t < t1 - 0.005)
+    fn = np.interp(res.theta[sel], prof.theta, prof.grf[:, 1])
+    ft = np.interp(res.theta[sel], prof.theta, prof.grf[:, 0])
+    tau = np.interp(res.theta[sel], prof.theta, prof.tau)
+    scale_f = np.abs(prof.grf).max()
+    assert np.abs(res.grf[sel, 1] - fn).max() < 0.01 * scale_f
+    assert np.abs(res.grf[sel, 0] - ft).max() < 0.01 * scale_f
+    assert np.abs(res.tau[sel] - tau).max() < 0.01 * np.abs(prof.tau).max()
+
+
+def test_uphill_gait_climbs(gait_uphill):
+    res = run(gait_uphill, steps=10)
+    assert res.steps_completed == 10
+    a = gait_uphill.params.slope
+    world_height = res.hip[:, 0] * math.sin(a) + res.hip[:, 1] * math.cos(a)
+    step_idx = [np.searchsorted(res.t, i.time) for i in res.impacts]
+    heights = world_height[np.minimum(step_idx, len(res.t) - 1)]
+    assert np.all(np.diff(heights) > 0) and heights[-1] - world_height[0] > 0.2
+
+
+def test_gait_for_other_parameters_validates_on_that_robot(gait_lc):
+    res = run(gait_lc, steps=12, initial_theta_dot=1.15 * gait_lc.delta * gait_lc.theta_dot_b)
+    ev = evaluate(gait_lc, res)
+    assert ev["passed"], [c for c in ev["checks"] if not c["passed"]]
+
+
+def test_paper_relabelling_is_caught_in_physics(gait_paper):
+    res = run(gait_paper, steps=3)
+    ev = evaluate(gait_paper, res)
+    inv = next(c for c in ev["checks"] if c["name"].startswith("hybrid invariance: post-impact"))
+    assert not inv["passed"] and inv["value"] > 0.1  # the post-impact velocity leaves the constraint
+
+
+def test_paper_push_is_survived_and_recovered(gait_j1):
+    push = paper_push(gait_j1)
+    res = run(gait_j1, steps=12, pushes=[push])
+    rec = recovery(gait_j1, res, push)
+    assert rec["recovered"] and not rec["fell"] and rec["recovery_steps"] <= 6
+    assert rec["min_theta_dot_after_push"] < 0.5 * res.theta_dot[res.t < push.start].min()  # close to a halt
+
+
+def test_far_larger_push_is_reported_as_fall(gait_j1):
+    push = paper_push(gait_j1)
+    big = Push((5 * push.force[0], 0.0), push.start, push.duration)
+    res = run(gait_j1, steps=12, pushes=[big])
+    assert res.fell and res.fall_reason and not recovery(gait_j1, res, big)["recovered"]
+
+
+def test_model_mismatch_runs_and_reports(gait_j2):
+    res = run(gait_j2, steps=8, robot=Params(m=0.33))
+    ev = evaluate(gait_j2, res, perturbed=False)
+    assert ev["steps_completed"] >= 1 and isinstance(ev["passed"], bool)

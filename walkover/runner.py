@@ -1,0 +1,335 @@
+"""Executes a gait in MuJoCo under the VHC controller: touchdown location, exact impacts, GRF, falls.
+
+The controller runs inside MuJoCo's control callback, so RK4 (default) integrates the closed
+loop itself at fourth order; `euler` holds the torque over each step like a sampled controller.
+Per step: mj_forward (kinematics, controller, constraint forces of the current state), the guard,
+then the integrator. A touchdown is located inside the step by the Illinois method on the step
+length, then the exact plastic impact is applied from MuJoCo's own mass matrix and foot Jacobian.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .controller import VHCController
+from .gait import Gait
+from .model import Acrobot, symbolic
+from .params import Params
+from .scene import Walker
+
+BODIES = ("hip", "stance", "swing")
+
+
+@dataclass
+class Push:
+    """A force window: (fx, fz) in N, slope frame (+x = walking direction), on a body, from start for duration."""
+
+    force: tuple[float, float]
+    start: float
+    duration: float
+    body: str = "hip"  # hip (at the hip point) | stance | swing (at the leg's COM)
+
+    def __post_init__(self):
+        if self.body not in BODIES:
+            raise ValueError(f"push body '{self.body}' must be one of {BODIES}")
+        if not (self.duration > 0 and self.start >= 0 and all(math.isfinite(f) for f in self.force)):
+            raise ValueError("a push needs a finite force, start >= 0 and duration > 0")
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.start + self.duration
+
+    @property
+    def impulse(self) -> np.ndarray:
+        return np.asarray(self.force, float) * self.duration
+
+
+@dataclass
+class Impact:
+    step: int
+    time: float
+    stance_before: int  # MuJoCo leg pinned before the impact
+    q_minus: np.ndarray
+    qd_minus: np.ndarray
+    q_plus: np.ndarray
+    qd_plus: np.ndarray
+    impulse: np.ndarray  # on the landing foot, slope frame (tangential, normal), N s
+    theta_dot_minus: float
+    h_plus: float
+    hdot_plus: float
+    trailing_foot_vz: float  # old stance foot's normal velocity just after impact (> 0: it lifts)
+    predicted_qd_plus: np.ndarray  # the analytic physical Delta applied to (q-, qd-)
+    foot_drift: float  # how far the pinned stance foot moved during the step (m)
+    grf_min_normal: float  # over the step that ended here
+    grf_max_ratio: float  # max |Ft|/Fn over the step (inf if Fn <= 0)
+    max_abs_h: float  # peak constraint error over the step
+
+
+@dataclass
+class RunResult:
+    """Everything a run measured. Arrays are sampled every `sample_every` physics steps."""
+
+    gait_name: str
+    steps_requested: int
+    steps_completed: int
+    fell: bool
+    fall_reason: str
+    timestep: float
+    integrator: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    h: np.ndarray
+    hdot: np.ndarray
+    grf: np.ndarray  # (tangential, normal) force on the stance foot, slope frame, N
+    stance: np.ndarray
+    hip: np.ndarray  # hip position, slope frame
+    swing_foot: np.ndarray
+    impacts: list[Impact] = field(default_factory=list)
+    penetrations: int = 0  # times the swing foot went below the ground between impacts
+    min_swing_height: float = math.inf
+    mass_matrix_error: float = 0.0
+    wall_seconds: float = 0.0
+    sim_seconds: float = 0.0
+    physics_steps: int = 0
+    pushes: list[Push] = field(default_factory=list)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else math.nan
+
+
+@contextlib.contextmanager
+def controller_in_loop(walker: Walker, ctrl: VHCController):
+    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run."""
+    d = walker.data
+    eq1 = walker.eq[1]
+
+    def callback(_m, _d):
+        q1, q2, v1, v2 = walker.joint_coordinates()
+        tau = ctrl((q1, q2), (v1, v2)).tau
+        d.ctrl[0] = tau if d.eq_active[eq1] else -tau
+
+    mujoco.set_mjcb_control(callback)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def _mass_matrix_error(walker: Walker, De) -> float:
+    """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
+    q, _ = walker.coordinates()
+    M = walker.mass_matrix()
+    j = walker.jnt
+    T = np.zeros((4, 4))  # analytic (qd1, qd2, stance-foot vx, vz) -> MuJoCo (x, z, q1, q2) velocities
+    if walker.stance == 1:
+        T[[j["q1"], j["q2"]], 0:2] = np.eye(2)
+    else:
+        T[j["q1"], 0:2] = [1.0, 1.0]
+        T[j["q2"], 0:2] = [0.0, -1.0]
+        T[[j["x"], j["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, walker.params.vector()))
+    T[[j["x"], j["z"]], 2:4] = np.eye(2)
+    return float(np.abs(T.T @ M @ T - De(q)).max())
+
+
+def run(
+    gait: Gait,
+    steps: int = 20,
+    robot: Params | None = None,
+    kp: float = 1e4,
+    kd: float = 200.0,
+    torque_limit: float | None = None,
+    timestep: float = 5e-4,
+    integrator: str = "rk4",
+    pushes: list[Push] | None = None,
+    initial_theta_dot: float | None = None,
+    sample_every: int = 4,
+    max_step_time: float | None = None,
+    progress=None,
+) -> RunResult:
+    """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
+
+    `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
+    model, so a different robot tests model mismatch.
+    """
+    robot = robot or gait.params
+    walker = Walker.create(robot, timestep, integrator)
+    m, d = walker.model, walker.data
+    ctrl = VHCController(gait, kp, kd, torque_limit)
+    analytic = Acrobot(gait.params)
+    De = lambda q: np.array(symbolic()["De"](q, robot.vector()))  # noqa: E731
+    pushes = list(pushes or [])
+    wd0 = initial_theta_dot if initial_theta_dot is not None else gait.delta * gait.theta_dot_b
+    _, dq, _ = gait.curve.derivatives([0.0])
+    walker.place(gait.q[0], dq[0] * wd0, stance=1, foot_x=0.0)
+    max_step_time = max_step_time or (8.0 * gait.period if math.isfinite(gait.period) else 20.0)
+    theta_b = gait.theta_b
+    integrate = mujoco.mj_Euler if integrator == "euler" else (lambda m_, d_: mujoco.mj_RungeKutta(m_, d_, 4))
+    keys = ("t", "q", "qd", "tau", "theta", "theta_dot", "h", "hdot", "grf", "stance", "hip", "swing_foot")
+    rec = {k: [] for k in keys}
+    impacts: list[Impact] = []
+    prev_state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    fell, reason = False, ""
+    penetrations, below, min_h = 0, False, math.inf
+    step_start, k, prev_height = d.time, 0, None
+    foot_start = walker.stance_foot().copy()
+    fn_min, ratio_max, h_max = math.inf, 0.0, 0.0
+    wall0 = time.perf_counter()
+    with controller_in_loop(walker, ctrl):
+        _set_pushes(walker, pushes, d.time)
+        mujoco.mj_forward(m, d)
+        mm_err = _mass_matrix_error(walker, De)
+        while len(impacts) < steps:
+            sw, st = walker.swing_foot(), walker.stance_foot()
+            q1, q2, v1, v2 = walker.joint_coordinates()
+            theta = ctrl.phase((q1, q2))
+            # touchdown: a genuine downward crossing ahead of the stance foot, late in the step
+            if prev_height is not None and sw[1] <= 0.0 < prev_height and sw[0] > st[0] and theta > 0.5 * theta_b:
+                _locate_touchdown(walker, prev_state)
+                imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
+                impacts.append(imp)
+                if progress:
+                    progress(len(impacts), steps, imp)
+                mm_err = max(mm_err, _mass_matrix_error(walker, De))
+                step_start, foot_start = d.time, walker.stance_foot().copy()
+                fn_min, ratio_max, h_max, below = math.inf, 0.0, 0.0, False
+                _set_pushes(walker, pushes, d.time)
+                mujoco.mj_forward(m, d)
+                sw, st = walker.swing_foot(), walker.stance_foot()
+                q1, q2, v1, v2 = walker.joint_coordinates()
+                theta = ctrl.phase((q1, q2))
+            hip = walker.point("hip")
+            fell, reason = _fall(q1, hip, theta, theta_b, d, step_start, max_step_time)
+            if fell:
+                break
+            out = ctrl.last  # evaluated by the control callback in mj_forward at this very state
+            grf = walker.pin_force()
+            fn_min = min(fn_min, grf[1])
+            ratio_max = max(ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
+            h_max = max(h_max, abs(out.h))
+            if 0.0 < theta < 0.98 * theta_b:
+                min_h = min(min_h, sw[1])
+                if sw[1] < -1e-4 and not below:
+                    penetrations += 1
+                below = sw[1] < -1e-4
+            if k % sample_every == 0:
+                sample = (d.time, (q1, q2), (v1, v2), out.tau, theta, out.theta_dot, out.h, out.hdot, grf,
+                          walker.stance, hip, sw)
+                for key, val in zip(keys, sample):
+                    rec[key].append(val)
+            mujoco.mj_getState(m, d, prev_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            prev_height = sw[1]
+            integrate(m, d)
+            k += 1
+            _set_pushes(walker, pushes, d.time)
+            mujoco.mj_forward(m, d)
+    wall = time.perf_counter() - wall0
+    arr = {key: np.array(v, dtype=float) for key, v in rec.items()}
+    arr["stance"] = arr["stance"].astype(int)
+    return RunResult(
+        gait_name=gait.name, steps_requested=steps, steps_completed=len(impacts), fell=fell, fall_reason=reason,
+        timestep=timestep, integrator=integrator, impacts=impacts, penetrations=penetrations,
+        min_swing_height=float(min_h), mass_matrix_error=mm_err, wall_seconds=wall, sim_seconds=float(d.time),
+        physics_steps=k, pushes=pushes, **arr,
+    )
+
+
+def _fall(q1, hip, theta, theta_b, d, step_start, max_step_time) -> tuple[bool, str]:
+    """Falls are results, not exceptions."""
+    t = d.time
+    if not 0.0 <= q1 <= math.pi:
+        return True, f"stance leg left [0, pi] (q1 = {q1:.3f}) at t = {t:.3f} s"
+    if hip[1] < 0.0:
+        return True, f"hip below the ground at t = {t:.3f} s"
+    if theta < -0.05 * theta_b:
+        return True, f"rolled back onto S+ (theta = {theta:.3f}) at t = {t:.3f} s"
+    if t - step_start > max_step_time:
+        return True, f"no impact within {max_step_time:.2f} s (t = {t:.3f} s)"
+    if not np.all(np.isfinite(d.qvel)):
+        return True, f"simulation diverged at t = {t:.3f} s"
+    return False, ""
+
+
+def _set_pushes(walker: Walker, pushes: list[Push], t: float) -> None:
+    d = walker.data
+    d.xfrc_applied[:] = 0.0
+    for p in pushes:
+        if not p.active(t):
+            continue
+        fw = walker.R @ np.asarray(p.force, float)  # slope frame -> world (x, z)
+        force = np.array([fw[0], 0.0, fw[1]])
+        if p.body == "hip":
+            body, point = walker.body["leg1"], d.site_xpos[walker.site["hip"]]
+        else:
+            body = walker.body[f"leg{walker.stance if p.body == 'stance' else walker.swing}"]
+            point = d.xipos[body]
+        d.xfrc_applied[body, :3] += force
+        d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], force)  # applied at the COM plus a moment
+
+
+def _locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
+    """Roll back one step and find the step length that lands the swing foot on the ground (Illinois)."""
+    m, d = walker.model, walker.data
+    h0 = m.opt.timestep
+    foot = f"foot{walker.swing}"
+
+    def height_after(alpha: float) -> float:
+        mujoco.mj_setState(m, d, prev_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        m.opt.timestep = alpha * h0
+        mujoco.mj_step(m, d)
+        mujoco.mj_kinematics(m, d)
+        return walker.point(foot)[1]
+
+    mujoco.mj_setState(m, d, prev_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    mujoco.mj_kinematics(m, d)
+    a, fa = 0.0, walker.point(foot)[1]
+    b, fb = 1.0, height_after(1.0)
+    c, fc, side = b, fb, 0
+    try:
+        for _ in range(100):
+            c = (a * fb - b * fa) / (fb - fa)
+            fc = height_after(c)
+            if abs(fc) < 1e-13 or b - a < 1e-15:
+                break
+            if fc * fb > 0:
+                b, fb = c, fc
+                if side == -1:
+                    fa /= 2
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb /= 2
+                side = 1
+    finally:
+        m.opt.timestep = h0
+
+
+def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max) -> Impact:
+    """Exact plastic impact at the swing foot; swap the pins; the old stance foot is released."""
+    m, d = walker.model, walker.data
+    mujoco.mj_forward(m, d)
+    q_minus, qd_minus = walker.coordinates()
+    thd_minus = ctrl(q_minus, qd_minus).theta_dot
+    drift = float(np.linalg.norm(walker.stance_foot() - foot_start))
+    new, old = walker.swing, walker.stance
+    qvel, impulse = walker.plastic_impact(new)
+    d.qvel[:] = qvel
+    d.eq_active[walker.eq[old]] = 0
+    walker.set_anchor(new)
+    d.eq_active[walker.eq[new]] = 1
+    mujoco.mj_forward(m, d)
+    q_plus, qd_plus = walker.coordinates()
+    trailing_vz = float((walker.R.T @ (walker.foot_jacobian(old) @ d.qvel))[1])
+    hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
+    _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
+    return Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, impulse, thd_minus, hp, hdp,
+                  trailing_vz, predicted, drift, fn_min, ratio_max, h_max)

@@ -1,0 +1,204 @@
+"""The MuJoCo walker: mjcf/acrobot.xml specialised to Params, with named, semantic accessors.
+
+Legs keep their identity in MuJoCo (leg 1 carries the slides and the absolute hinge); which foot
+is pinned changes at impacts. The controller's (stance, swing) coordinates are read from the
+geometry of whichever leg is stance; the paper's relabelling formula is never used here.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .params import Params
+
+XML = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "mjcf", "acrobot.xml")
+if not os.path.exists(XML):  # installed as a package: the XML ships beside the modules
+    XML = os.path.join(os.path.dirname(os.path.abspath(__file__)), "acrobot.xml")
+
+
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+
+
+def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4") -> mujoco.MjModel:
+    """Compile the walker with masses, lengths, inertias, gravity and slope taken from params."""
+    spec = mujoco.MjSpec.from_file(XML)
+    l, lc, m, Iz = params.l, params.lc, params.m, params.Iz
+    spec.option.timestep = timestep
+    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.gravity = [0.0, 0.0, -params.g]
+    a = params.slope  # positive uphill: the ground's x axis rises by a
+    spec.body("ground").quat = [math.cos(a / 2), 0.0, -math.sin(a / 2), 0.0]
+    for leg, com in (("leg1", lc), ("leg2", l - lc)):  # each COM at lc from its own foot
+        b = spec.body(leg)
+        b.mass, b.ipos, b.inertia = m, [com, 0.0, 0.0], [Iz, Iz, Iz]
+        spec.geom(leg).fromto = [0.0, 0.0, 0.0, l, 0.0, 0.0]
+    spec.body("leg2").pos = [l, 0.0, 0.0]
+    spec.site("hip").pos = [l, 0.0, 0.0]
+    spec.site("foot2").pos = [l, 0.0, 0.0]
+    spec.equality("pin1").solref = [2 * timestep, 1.0]
+    spec.equality("pin2").solref = [2 * timestep, 1.0]
+    return spec.compile()
+
+
+_EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
+
+
+def _wrap(x: float, low: float) -> float:
+    """x shifted by multiples of 2 pi into [low, low + 2 pi)."""
+    return (x - low) % (2 * math.pi) + low
+
+
+@dataclass
+class Walker:
+    """A compiled walker and its data, seen through (stance, swing) coordinates."""
+
+    params: Params
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+    @classmethod
+    def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4") -> Walker:
+        m = build_model(params, timestep, integrator)
+        w = cls(params, m, mujoco.MjData(m))
+        w._ids()
+        return w
+
+    def _ids(self):
+        m = self.model
+        self.site = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in ("foot1", "foot2", "hip")}
+        self.eq = {1: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "pin1"),
+                   2: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "pin2")}
+        self.mocap = {1: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor1")],
+                      2: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor2")]}
+        self.body = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("leg1", "leg2", "ground")}
+        self.jnt = {n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("x", "z", "q1", "q2")}
+        a = self.params.slope
+        self.R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])  # slope frame -> world (x, z)
+        self._cs = (math.cos(a), math.sin(a))
+
+    # --- geometry in the slope frame (x along the ground, z normal to it) ---
+    def to_slope(self, world_xyz) -> np.ndarray:
+        x, z = world_xyz[0], world_xyz[2]
+        c, s = self._cs
+        return np.array([c * x + s * z, -s * x + c * z])
+
+    def point(self, name: str) -> np.ndarray:
+        """Slope-frame (x, z) of a site: 'foot1', 'foot2' or 'hip'."""
+        return self.to_slope(self.data.site_xpos[self.site[name]])
+
+    @property
+    def stance(self) -> int:
+        return 1 if self.data.eq_active[self.eq[1]] else 2
+
+    @property
+    def swing(self) -> int:
+        return 3 - self.stance
+
+    def stance_foot(self) -> np.ndarray:
+        return self.point(f"foot{self.stance}")
+
+    def swing_foot(self) -> np.ndarray:
+        return self.point(f"foot{self.swing}")
+
+    def leg_angles(self) -> tuple[float, float]:
+        """Absolute angles of leg 1 and leg 2 (from foot towards hip for leg 1, hip towards foot for leg 2)."""
+        d = self.data
+        q1 = d.qpos[self.jnt["q1"]]
+        return q1, q1 + d.qpos[self.jnt["q2"]]
+
+    def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) of the pinned model: q1 stance angle from the ground, q2 swing relative to stance."""
+        d, j = self.data, self.jnt
+        w1, w2 = d.qvel[j["q1"]], d.qvel[j["q1"]] + d.qvel[j["q2"]]
+        hip = self.point("hip")
+        st, sw = self.stance_foot(), self.swing_foot()
+        a_st = math.atan2(hip[1] - st[1], hip[0] - st[0])
+        a_sw = math.atan2(sw[1] - hip[1], sw[0] - hip[0])
+        q1 = _wrap(a_st, -math.pi / 2)
+        q2 = _wrap(a_sw - q1, -math.pi)
+        ws, ww = (w1, w2) if self.stance == 1 else (w2, w1)
+        return np.array([q1, q2]), np.array([ws, ww - ws])
+
+    def joint_coordinates(self) -> tuple[float, float, float, float]:
+        """The same (q1, q2, qd1, qd2) as `coordinates`, from the legs' absolute angles (fast path)."""
+        d, j = self.data, self.jnt
+        a1, r, w1, wr = d.qpos[j["q1"]], d.qpos[j["q2"]], d.qvel[j["q1"]], d.qvel[j["q2"]]
+        if d.eq_active[self.eq[1]]:
+            q1, q2, v1, v2 = a1, r, w1, wr
+        else:  # leg 2 stance: its foot-to-hip direction is leg 2's angle + pi; leg 1 swings
+            q1, q2, v1, v2 = a1 + r + math.pi, -r, w1 + wr, -wr
+        return _wrap(q1, -math.pi / 2), _wrap(q2, -math.pi), v1, v2
+
+    def hip_torque_sign(self) -> float:
+        """The controller's torque acts on q2 = swing relative to stance; MuJoCo's motor on leg 2 vs leg 1."""
+        return 1.0 if self.stance == 1 else -1.0
+
+    # --- setting the state ---
+    def place(self, q, qd, stance: int = 1, foot_x: float = 0.0) -> None:
+        """Pin foot `stance` at slope-frame (foot_x, 0) with the robot at (q, qd) in (stance, swing) coordinates."""
+        d, j = self.data, self.jnt
+        q = np.asarray(q, float)
+        qd = np.asarray(qd, float)
+        if stance == 1:
+            a1, a2 = q[0], q[0] + q[1]  # leg 1 absolute, leg 2 absolute
+            w1, w12 = qd[0], qd[1]
+            root = np.array([foot_x, 0.0])
+            vroot = np.zeros(2)
+        else:
+            a1 = q[0] + q[1] + math.pi  # leg 1 from its foot to the hip
+            a2 = q[0] + math.pi  # leg 2 from the hip to its (pinned) foot
+            w1, w12 = qd[0] + qd[1], -qd[1]
+            l = self.params.l
+            hip = np.array([foot_x, 0.0]) + l * np.array([math.cos(q[0]), math.sin(q[0])])
+            root = hip - l * np.array([math.cos(a1), math.sin(a1)])
+            # velocity of leg 1's foot with leg 2's foot pinned
+            vhip = l * qd[0] * np.array([-math.sin(q[0]), math.cos(q[0])])
+            vroot = vhip + l * w1 * np.array([math.sin(a1), -math.cos(a1)])
+        d.qpos[[j["x"], j["z"], j["q1"], j["q2"]]] = [root[0], root[1], a1, a2 - a1]
+        d.qvel[[j["x"], j["z"], j["q1"], j["q2"]]] = [vroot[0], vroot[1], w1, w12]
+        d.eq_active[self.eq[stance]] = 1
+        d.eq_active[self.eq[3 - stance]] = 0
+        mujoco.mj_kinematics(self.model, d)
+        self.set_anchor(stance)
+        mujoco.mj_forward(self.model, d)
+
+    def set_anchor(self, leg: int) -> None:
+        """Put leg's mocap anchor where its foot is now (an anchor left behind would snap the foot back)."""
+        self.data.mocap_pos[self.mocap[leg]] = self.data.site_xpos[self.site[f"foot{leg}"]]
+
+    # --- dynamics quantities from MuJoCo ---
+    def mass_matrix(self) -> np.ndarray:
+        M = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, M)  # mujoco >= 4 signature (d.qM is gone)
+        return M
+
+    def foot_jacobian(self, leg: int) -> np.ndarray:
+        """World x, z rows of the foot site's translational Jacobian."""
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.site[f"foot{leg}"])
+        return jacp[[0, 2]]
+
+    def pin_force(self) -> np.ndarray:
+        """Force of the active pin on the stance foot, slope frame (tangential, normal), N."""
+        d = self.data
+        eq = self.eq[self.stance]
+        if d.nefc >= 3 and d.efc_type[0] == _EQUALITY and d.efc_id[0] == eq:  # the usual layout: pin rows first
+            return self.to_slope(d.efc_force[:3])
+        rows = np.flatnonzero((d.efc_type == _EQUALITY) & (d.efc_id == eq))
+        if rows.size < 3:
+            return np.zeros(2)
+        return self.to_slope(d.efc_force[rows[:3]])
+
+    def plastic_impact(self, leg: int) -> tuple[np.ndarray, np.ndarray]:
+        """Exact plastic impact at foot `leg` from MuJoCo's own M and foot Jacobian; returns (qvel+, impulse)."""
+        M = self.mass_matrix()
+        J = self.foot_jacobian(leg)
+        v = self.data.qvel.copy()
+        MiJt = np.linalg.solve(M, J.T)
+        lam = -np.linalg.solve(J @ MiJt, J @ v)
+        return v + MiJt @ lam, self.R.T @ lam
