@@ -6,6 +6,7 @@ Human-readable text goes to stdout; with --json the last stdout line is one JSON
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -198,8 +199,63 @@ def _print_checks(result: dict) -> None:
         print(f"  [{mark}] {c['name']:66s} {vs:>10s}  ({c['limit']})")
 
 
-def cmd_validate(a) -> int:
+@contextlib.contextmanager
+def _recorded_run(a, gait, robot, pushes=(), initial_theta_dot=None):
+    """Yield a function that runs the gait with an MCAP recorder (always) and a rerun review (if asked).
+
+    The recorder stays open until the caller has evaluated the run, so the verdict is the file's
+    last metadata record; on an error, Ctrl-C or SIGTERM the file is finished with what it holds.
+    """
+    from .recording import Recorder, default_path
+    from .review import LiveReview, Review, SinkError
     from .runner import run
+
+    try:
+        review = Review(a.rerun, gait.name, robot)
+    except SinkError as e:
+        raise UsageError(str(e)) from None
+    path = a.record or default_path(gait.name)
+    settings = {"steps": a.steps, "kp": a.kp, "kd": a.kd, "torque_limit": a.torque_limit, "timestep": a.timestep,
+                "integrator": a.integrator, "initial_theta_dot": initial_theta_dot,
+                "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
+                           for p in pushes]}
+    live = LiveReview(review, pushes) if review.enabled else None
+    with Recorder(path, gait, robot, settings, command=" ".join(sys.argv)) as rec:
+        def go():
+            res = run(gait, a.steps, robot, a.kp, a.kd, a.torque_limit, a.timestep, a.integrator, pushes=list(pushes),
+                      initial_theta_dot=initial_theta_dot, progress=_step_progress(a.steps, gait.theta_dot_b),
+                      observers=[rec] + ([live] if live else []))
+            if live:
+                live.flush()
+            return res
+
+        try:
+            yield go, rec, review, path
+        except (KeyboardInterrupt, SystemExit):
+            print(f"walkover {a.command}: interrupted; the recording so far is kept in {path}", file=sys.stderr)
+            raise
+        finally:
+            if live and review.kind != "serve":
+                review.close()
+
+
+def _finish_review(review, out, path) -> None:
+    print(f"recording: {path}  (open with: rerun {path}   or: walkover replay {path} --save OUT.rrd)")
+    if review.enabled:
+        if review.kind == "save":
+            print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
+        elif review.kind == "serve":
+            print("serving the review until Ctrl-C ...", file=sys.stderr, flush=True)
+            try:
+                while True:
+                    import time
+
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                pass
+
+
+def cmd_validate(a) -> int:
     from .validation import evaluate
 
     gait, robot = _physics_setup(a)
@@ -207,10 +263,13 @@ def cmd_validate(a) -> int:
     _progress(f"validating {a.gait} in MuJoCo: {a.steps} steps, {a.integrator} at {a.timestep:g} s, "
               f"kp={a.kp:g}, kd={a.kd:g}, start perturbed by {a.perturb:+.0%} in theta_dot")
     wd0 = (1 + a.perturb) * gait.delta * gait.theta_dot_b
-    res = run(gait, a.steps, robot, a.kp, a.kd, a.torque_limit, a.timestep, a.integrator,
-              initial_theta_dot=wd0, progress=_step_progress(a.steps, gait.theta_dot_b))
-    out = evaluate(gait, res, th, perturbed=a.perturb != 0)
+    with _recorded_run(a, gait, robot, (), wd0) as (go, rec, review, path):
+        res = go()
+        out = evaluate(gait, res, th, perturbed=a.perturb != 0)
+        rec.result(_finite(out))
     _report_physics(out, res)
+    _finish_review(review, out, path)
+    out["recording"] = path
     if a.json:
         _emit_json(out)
     return EXIT_OK if out["passed"] else EXIT_CHECK
@@ -233,7 +292,7 @@ def _report_physics(out: dict, res) -> None:
 
 
 def cmd_disturb(a) -> int:
-    from .runner import Push, run
+    from .runner import Push
     from .validation import evaluate, paper_push, recovery
 
     gait, robot = _physics_setup(a)
@@ -252,11 +311,14 @@ def cmd_disturb(a) -> int:
         push = paper_push(gait)
     _progress(f"disturbing {a.gait}: force {push.force} N on the {push.body} from t = {push.start:.3f} s "
               f"for {push.duration:.3f} s; {a.steps} steps")
-    res = run(gait, a.steps, robot, a.kp, a.kd, a.torque_limit, a.timestep, a.integrator, pushes=[push],
-              progress=_step_progress(a.steps, gait.theta_dot_b))
-    out = evaluate(gait, res, _thresholds(a.thresholds), perturbed=False)
-    out.update(recovery(gait, res, push))
+    with _recorded_run(a, gait, robot, [push]) as (go, rec, review, path):
+        res = go()
+        out = evaluate(gait, res, _thresholds(a.thresholds), perturbed=False)
+        out.update(recovery(gait, res, push))
+        rec.result(_finite(out))
     _report_physics(out, res)
+    _finish_review(review, out, path)
+    out["recording"] = path
     print(f"  recovered: {out['recovered']} after {out['recovery_steps']} step(s); min theta_dot after the push "
           f"{out['min_theta_dot_after_push']:.3f} rad/s; peak |h| {out['peak_constraint_error']:.3g}")
     if a.json:
@@ -277,6 +339,74 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
                    help="rk4: controller inside every stage (default); euler: torque held over each step")
     p.add_argument("--thresholds", default=None, help="override check thresholds, e.g. fixed_point_rtol=0.01,mu=0.8")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+    p.add_argument("--record", default=None, help="MCAP recording path (default recordings/<gait>-<time>.mcap)")
+    p.add_argument("--rerun", default="none", help="also review in rerun: save:PATH.rrd | serve | connect:URL | none")
+
+
+def cmd_info(a) -> int:
+    from .recording import RecordingError, recording_info
+
+    try:
+        info = recording_info(a.file)
+    except RecordingError as e:
+        print(f"walkover info: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"{info['file']}: gait {info['gait']}, walkover {info['version']}, recorded {info['wall_clock_start']}")
+    print(f"  {info['steps']} steps, {info['duration_s']:.2f} s of simulation, {info['messages']} messages")
+    for topic, n in sorted(info["topics"].items()):
+        print(f"    {topic:22s} {n}")
+    print(f"  robot: {info['robot_params']}")
+    print(f"  attachments: {', '.join(info['attachments']) or 'none'}")
+    if info["finished_run"]:
+        print(f"  checks passed: {info['checks_passed']}")
+    else:
+        print("  no result record: the run did not finish (interrupted or killed)")
+    if a.json:
+        _emit_json(info)
+    return EXIT_OK
+
+
+def cmd_replay(a) -> int:
+    from .recording import RecordingError, read_recording
+    from .review import replay
+
+    if bool(a.save) == bool(a.serve):
+        raise UsageError("give exactly one of --save OUT.rrd or --serve")
+    if a.save and not a.save.endswith(".rrd"):
+        raise UsageError(f"--save {a.save}: the output must end in .rrd")
+    try:
+        rec = read_recording(a.file)
+    except RecordingError as e:
+        print(f"walkover replay: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    sink = f"save:{a.save}" if a.save else "serve"
+    review = replay(rec, sink)
+    if a.save:
+        print(f"wrote {a.save} ({len(rec.impacts)} steps, {len(rec.samples['t'])} samples); open with: rerun {a.save}")
+    else:
+        print(f"serving {a.file} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr)
+        try:
+            import time
+
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return EXIT_OK
+
+
+def cmd_recover(a) -> int:
+    from .recording import RecordingError, recover
+
+    try:
+        out = recover(a.file, a.output)
+    except RecordingError as e:
+        print(f"walkover recover: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    state = "was already complete" if out["source_was_complete"] else "had a torn end"
+    print(f"wrote {a.output}: {out['messages']} messages on {out['channels']} channels, {out['metadata']} metadata "
+          f"records, {out['attachments']} attachments (the source {state})")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -346,6 +476,20 @@ def build_parser() -> argparse.ArgumentParser:
     db.add_argument("--duration", type=finite_float, default=None, help="push duration (s)")
     db.add_argument("--body", choices=["hip", "stance", "swing"], default="hip", help="where the push acts")
     db.set_defaults(func=cmd_disturb)
+
+    i = sub.add_parser("info", help="what is in a recording (from its summary, without reading it all)")
+    i.add_argument("file", help="an MCAP recording")
+    i.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
+    i.set_defaults(func=cmd_info)
+    r = sub.add_parser("replay", help="review a recording in rerun, from the MCAP alone")
+    r.add_argument("file", help="an MCAP recording")
+    r.add_argument("--save", default=None, help="write a .rrd file with the review layout")
+    r.add_argument("--serve", action="store_true", help="serve it to a rerun viewer (gRPC and web viewer) until Ctrl-C")
+    r.set_defaults(func=cmd_replay)
+    rc = sub.add_parser("recover", help="salvage a recording whose writer was killed (no footer)")
+    rc.add_argument("file", help="the broken MCAP file")
+    rc.add_argument("-o", "--output", required=True, help="the salvaged MCAP file to write")
+    rc.set_defaults(func=cmd_recover)
     return p
 
 

@@ -154,11 +154,13 @@ def run(
     sample_every: int = 4,
     max_step_time: float | None = None,
     progress=None,
+    observers=(),
 ) -> RunResult:
     """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
 
     `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
-    model, so a different robot tests model mismatch.
+    model, so a different robot tests model mismatch. Observers (e.g. a `recording.Recorder`) get
+    `sample(...)`, `impact(imp)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
     """
     robot = robot or gait.params
     walker = Walker.create(robot, timestep, integrator)
@@ -182,6 +184,7 @@ def run(
     step_start, k, prev_height = d.time, 0, None
     foot_start = walker.stance_foot().copy()
     fn_min, ratio_max, h_max = math.inf, 0.0, 0.0
+    push_state = [False] * len(pushes)
     wall0 = time.perf_counter()
     with controller_in_loop(walker, ctrl):
         _set_pushes(walker, pushes, d.time)
@@ -196,6 +199,8 @@ def run(
                 _locate_touchdown(walker, prev_state)
                 imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
                 impacts.append(imp)
+                for obs in observers:
+                    obs.impact(imp)
                 if progress:
                     progress(len(impacts), steps, imp)
                 mm_err = max(mm_err, _mass_matrix_error(walker, De))
@@ -209,7 +214,14 @@ def run(
             hip = walker.point("hip")
             fell, reason = _fall(q1, hip, theta, theta_b, d, step_start, max_step_time)
             if fell:
+                for obs in observers:
+                    obs.event(d.time, f"fell: {reason}", "error")
                 break
+            for n, p in enumerate(pushes):
+                if p.active(d.time) != push_state[n]:
+                    push_state[n] = not push_state[n]
+                    for obs in observers:
+                        obs.disturbance(p, push_state[n], d.time)
             out = ctrl.last  # evaluated by the control callback in mj_forward at this very state
             grf = walker.pin_force()
             fn_min = min(fn_min, grf[1])
@@ -225,6 +237,8 @@ def run(
                           walker.stance, hip, sw)
                 for key, val in zip(keys, sample):
                     rec[key].append(val)
+                for obs in observers:
+                    obs.sample(*sample, st)
             mujoco.mj_getState(m, d, prev_state, mujoco.mjtState.mjSTATE_INTEGRATION)
             prev_height = sw[1]
             integrate(m, d)

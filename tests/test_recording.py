@@ -1,0 +1,180 @@
+"""Recordings: exact MCAP read-back, rerun files, crash safety and clear errors."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rerun.chunk as rc
+
+from walkover.recording import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
+from walkover.review import LiveReview, Review
+from walkover.runner import run
+from walkover.validation import paper_push
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory, gait_j1):
+    folder = tmp_path_factory.mktemp("rec")
+    path = str(folder / "run.mcap")
+    rrd = str(folder / "live.rrd")
+    push = paper_push(gait_j1)
+    review = Review(f"save:{rrd}", gait_j1.name, gait_j1.params)
+    live = LiveReview(review, [push])
+    with Recorder(path, gait_j1, gait_j1.params, {"note": "test"}) as rec:
+        res = run(gait_j1, steps=7, pushes=[push], observers=[rec, live])
+        live.flush()
+        rec.result({"passed": True, "steps_completed": res.steps_completed})
+    review.close()
+    return path, rrd, res, rec.counts
+
+
+def test_recording_holds_the_runs_samples_exactly(recorded):
+    path, _, res, counts = recorded
+    r = read_recording(path, validate_crcs=True)
+    s = r.samples
+    assert len(s["t"]) == len(res.t) == counts["/walker/state"]
+    assert np.array_equal(s["t"], np.round(res.t * 1e9) / 1e9)
+    for name, arr in (("q1", res.q[:, 0]), ("q2", res.q[:, 1]), ("qd1", res.qd[:, 0]), ("tau", res.tau),
+                      ("theta", res.theta), ("theta_dot", res.theta_dot), ("h", res.h), ("grf_normal", res.grf[:, 1]),
+                      ("grf_tangential", res.grf[:, 0]), ("hip_x", res.hip[:, 0]), ("swing_z", res.swing_foot[:, 1])):
+        assert np.array_equal(s[name], arr), name
+    assert len(r.impacts) == res.steps_completed == 7
+    for got, imp in zip(r.impacts, res.impacts):
+        assert got.theta_dot_minus == imp.theta_dot_minus and list(got.qd_plus) == list(imp.qd_plus)
+    assert [d.active for _, d in r.disturbances] == [True, False]
+    assert r.metadata["settings"] == {"note": "test"} and r.metadata["result"]["passed"] is True
+    assert r.metadata["robot_params"]["m"] == 0.3
+    g = r.gait()
+    assert g.name == "beta45-J1" and len(g.q) >= 200
+    assert "walking_acrobot" in r.robot_description
+
+
+def test_info_reads_the_summary(recorded):
+    info = recording_info(recorded[0])
+    assert info["steps"] == 7 and info["finished_run"] and info["checks_passed"] is True
+    assert info["topics"]["/walker/state"] == recorded[3]["/walker/state"]
+    assert "gait.json" in info["attachments"] and info["duration_s"] > 5
+
+
+def _rrd_entities(path):
+    out = {}
+    for ch in rc.RrdReader(path).store().stream():
+        out.setdefault(ch.entity_path, []).append(ch)
+    return out
+
+
+def _scalars(chunks):
+    vals, times = [], []
+    for ch in chunks:
+        rb = ch.to_record_batch()
+        if "Scalars:scalars" in rb.schema.names:
+            vals.extend(x[0] for x in rb.column("Scalars:scalars").to_pylist())
+            times.extend(rb.column("sim_time").cast("int64").to_pylist())
+    order = np.argsort(times, kind="stable")
+    return np.array(vals)[order]
+
+
+@pytest.mark.parametrize("which", ["live", "replay"])
+def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
+    path, live_rrd, res, _ = recorded
+    if which == "replay":
+        rrd = str(tmp_path / "replay.rrd")
+        r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--save", rrd], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    else:
+        rrd = live_rrd
+    ents = _rrd_entities(rrd)
+    for e in ("/robot/legs", "/robot/hip", "/robot/ground", "/plots/theta_dot/theta_dot", "/plots/grf/grf_normal",
+              "/plots/grf/zero", "/plots/h/h", "/plots/q/q1", "/plots/friction_ratio/friction_ratio", "/events",
+              "/phase/steps/step001", "/phase/jumps/step002", "/robot/paths/step001", "/plots/tau/push_fx"):
+        assert e in ents, (e, sorted(ents))
+    assert np.allclose(_scalars(ents["/plots/theta_dot/theta_dot"]), res.theta_dot, rtol=0, atol=1e-12)
+    assert np.allclose(_scalars(ents["/plots/grf/grf_normal"]), res.grf[:, 1], rtol=0, atol=1e-12)
+    push = _scalars(ents["/plots/tau/push_fx"])
+    assert push.min() < 0 and push.max() == 0
+
+
+def _start_writer(tmp_path, steps=60):
+    gait = tmp_path / "g.json"
+    subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--cost", "J2", "-o", str(gait)],
+                   check=True, capture_output=True)
+    out = tmp_path / "killed.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "walkover", "validate", str(gait), "--steps", str(steps),
+                             "--record", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    t0 = time.time()
+    while (not out.exists() or out.stat().st_size < 200_000) and time.time() - t0 < 120:
+        time.sleep(0.05)
+    return proc, out
+
+
+def test_sigkill_loses_only_the_open_chunk_and_recover_salvages_the_rest(tmp_path):
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader
+
+    proc, out = _start_writer(tmp_path)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    with pytest.raises(RecordingError, match="recover"):
+        read_recording(str(out))
+    # what is on disk: complete chunks; count their messages and check each spans <= 0.1 s of simulation
+    on_disk, spans = 0, []
+    for emit, fh in ((True, open(out, "rb")), (False, open(out, "rb"))):
+        with fh:
+            try:
+                for rec in StreamReader(fh, emit_chunks=emit).records:
+                    if isinstance(rec, Chunk):
+                        spans.append((rec.message_end_time - rec.message_start_time) / 1e9)
+                    on_disk += isinstance(rec, Message)
+            except Exception:
+                pass  # the torn tail
+    fixed = tmp_path / "fixed.mcap"
+    r = subprocess.run([sys.executable, "-m", "walkover", "recover", str(out), "-o", str(fixed)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rec = read_recording(str(fixed))
+    assert sum(rec.counts.values()) == on_disk  # every message of every complete chunk is salvaged
+    assert max(spans) <= 0.1  # a killed writer loses at most the open chunk: <= ~0.1 s
+    t = rec.samples["t"]
+    assert len(t) > 100 and np.all(np.diff(t) > 0) and t[0] == 0.0
+    assert rec.gait().name and "result" not in rec.metadata
+
+
+def test_sigterm_finishes_the_file(tmp_path):
+    proc, out = _start_writer(tmp_path)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    assert proc.returncode != 0
+    r = read_recording(str(out))  # readable: footer and summary written
+    assert len(r.samples["t"]) > 100
+    assert not recording_info(str(out))["finished_run"]
+
+
+@pytest.mark.parametrize("content,match", [(b"", "empty"), (b"garbage" * 10, "not an MCAP file")])
+@pytest.mark.parametrize("cmd", ["info", "replay", "recover"])
+def test_bad_files_get_clear_errors(tmp_path, content, match, cmd):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(content)
+    extra = {"replay": ["--save", str(tmp_path / "o.rrd")], "recover": ["-o", str(tmp_path / "o.mcap")], "info": []}[cmd]
+    r = subprocess.run([sys.executable, "-m", "walkover", cmd, str(bad), *extra], capture_output=True, text=True)
+    assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "o.rrd").exists() and not (tmp_path / "o.mcap").exists()
+
+
+@pytest.mark.parametrize("cmd", ["info", "replay"])
+def test_truncated_file_points_to_recover(recorded, tmp_path, cmd):
+    data = open(recorded[0], "rb").read()
+    bad = tmp_path / "cut.mcap"
+    bad.write_bytes(data[: len(data) // 2])
+    extra = ["--save", str(tmp_path / "o.rrd")] if cmd == "replay" else []
+    r = subprocess.run([sys.executable, "-m", "walkover", cmd, str(bad), *extra], capture_output=True, text=True)
+    assert r.returncode == 2 and "walkover recover" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_chunks_are_small(recorded):
+    assert CHUNK_BYTES <= 64 * 1024
+    assert os.path.getsize(recorded[0]) > 10 * CHUNK_BYTES / 4
+    json.dumps(recording_info(recorded[0]))
