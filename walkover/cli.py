@@ -6,9 +6,9 @@ Human-readable text goes to stdout; with --json the last stdout line is one JSON
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
+import os
 import sys
 
 from . import __version__
@@ -35,19 +35,10 @@ def tangent_arg(text: str):
     return "auto" if text == "auto" else finite_float(text)
 
 
-def _finite(x):
-    """JSON has no NaN or infinity: write them as null."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x
-
-
 def _emit_json(obj: dict) -> None:
-    print(json.dumps(_finite(obj), allow_nan=False))
+    from .recording import json_safe
+
+    print(json.dumps(json_safe(obj), allow_nan=False))
 
 
 def _progress(msg: str) -> None:
@@ -131,7 +122,13 @@ def cmd_check(a) -> int:
 def cmd_demo(a) -> int:
     from .demo import run_demo
 
-    return run_demo(a.out)
+    return run_demo(a.out, quick=a.quick)
+
+
+def cmd_figures(a) -> int:
+    from .demo import run_figures
+
+    return run_figures(a.out)
 
 
 def _load_gait(path: str, command: str):
@@ -199,44 +196,23 @@ def _print_checks(result: dict) -> None:
         print(f"  [{mark}] {c['name']:66s} {vs:>10s}  ({c['limit']})")
 
 
-@contextlib.contextmanager
-def _recorded_run(a, gait, robot, pushes=(), initial_theta_dot=None):
-    """Yield a function that runs the gait with an MCAP recorder (always) and a rerun review (if asked).
-
-    The recorder stays open until the caller has evaluated the run, so the verdict is the file's
-    last metadata record; on an error, Ctrl-C or SIGTERM the file is finished with what it holds.
-    """
-    from .recording import Recorder, default_path
-    from .review import LiveReview, Review, SinkError
-    from .runner import run
+def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
+    from .experiments import recorded_run
+    from .review import SinkError, parse_sink
 
     try:
-        review = Review(a.rerun, gait.name, robot)
+        parse_sink(a.rerun)
     except SinkError as e:
         raise UsageError(str(e)) from None
-    path = a.record or default_path(gait.name)
-    settings = {"steps": a.steps, "kp": a.kp, "kd": a.kd, "torque_limit": a.torque_limit, "timestep": a.timestep,
-                "integrator": a.integrator, "initial_theta_dot": initial_theta_dot,
-                "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
-                           for p in pushes]}
-    live = LiveReview(review, pushes) if review.enabled else None
-    with Recorder(path, gait, robot, settings, command=" ".join(sys.argv)) as rec:
-        def go():
-            res = run(gait, a.steps, robot, a.kp, a.kd, a.torque_limit, a.timestep, a.integrator, pushes=list(pushes),
-                      initial_theta_dot=initial_theta_dot, progress=_step_progress(a.steps, gait.theta_dot_b),
-                      observers=[rec] + ([live] if live else []))
-            if live:
-                live.flush()
-            return res
-
-        try:
-            yield go, rec, review, path
-        except (KeyboardInterrupt, SystemExit):
-            print(f"walkover {a.command}: interrupted; the recording so far is kept in {path}", file=sys.stderr)
-            raise
-        finally:
-            if live and review.kind != "serve":
-                review.close()
+    try:
+        return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
+                            initial_theta_dot=initial_theta_dot, progress=_step_progress(a.steps, gait.theta_dot_b),
+                            kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
+                            integrator=a.integrator)
+    except (KeyboardInterrupt, SystemExit):
+        print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
+              file=sys.stderr)
+        raise
 
 
 def _finish_review(review, out, path) -> None:
@@ -263,10 +239,8 @@ def cmd_validate(a) -> int:
     _progress(f"validating {a.gait} in MuJoCo: {a.steps} steps, {a.integrator} at {a.timestep:g} s, "
               f"kp={a.kp:g}, kd={a.kd:g}, start perturbed by {a.perturb:+.0%} in theta_dot")
     wd0 = (1 + a.perturb) * gait.delta * gait.theta_dot_b
-    with _recorded_run(a, gait, robot, (), wd0) as (go, rec, review, path):
-        res = go()
-        out = evaluate(gait, res, th, perturbed=a.perturb != 0)
-        rec.result(_finite(out))
+    res, out, path, review = _recorded(a, gait, robot, lambda r: evaluate(gait, r, th, a.perturb != 0),
+                                       initial_theta_dot=wd0)
     _report_physics(out, res)
     _finish_review(review, out, path)
     out["recording"] = path
@@ -311,11 +285,9 @@ def cmd_disturb(a) -> int:
         push = paper_push(gait)
     _progress(f"disturbing {a.gait}: force {push.force} N on the {push.body} from t = {push.start:.3f} s "
               f"for {push.duration:.3f} s; {a.steps} steps")
-    with _recorded_run(a, gait, robot, [push]) as (go, rec, review, path):
-        res = go()
-        out = evaluate(gait, res, _thresholds(a.thresholds), perturbed=False)
-        out.update(recovery(gait, res, push))
-        rec.result(_finite(out))
+    th = _thresholds(a.thresholds)
+    res, out, path, review = _recorded(
+        a, gait, robot, lambda r: {**evaluate(gait, r, th, False), **recovery(gait, r, push)}, [push])
     _report_physics(out, res)
     _finish_review(review, out, path)
     out["recording"] = path
@@ -409,6 +381,92 @@ def cmd_recover(a) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(a) -> int:
+    from .sweep import frange, points, run_sweep, sweep_figure, write_tables
+
+    try:
+        betas, slopes = frange(a.beta), frange(a.slope)
+        tangents = ["auto"] if a.tangent == "auto" else frange(a.tangent)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if any(not 0 < b < 180 for b in betas):
+        raise UsageError("every --beta must lie strictly between 0 and 180 degrees")
+    if any(abs(s) >= 30 for s in slopes):
+        raise UsageError("every --slope must satisfy |slope| < 30 degrees")
+    if a.workers < 1:
+        raise UsageError("--workers must be >= 1")
+    specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps)
+    _progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
+    if a.executor == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
+    rows = run_sweep(specs, a.output, a.workers, a.executor)
+    csv_path, json_path = write_tables(rows, a.output)
+    fig = sweep_figure(rows, a.output)
+    ok = sum(r["status"] == "ok" for r in rows)
+    print(f"{ok}/{len(rows)} points have a gait; tables {csv_path}, {json_path}; figure {fig}")
+    return EXIT_OK
+
+
+def cmd_render(a) -> int:
+    from .render import RenderError, choose_backend
+
+    try:
+        backend = choose_backend()  # before mujoco makes a GL context
+    except RenderError as e:
+        print(f"walkover render: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    from .render import frames_from_samples, write_mp4
+
+    if not a.output.endswith(".mp4"):
+        raise UsageError(f"-o {a.output}: the output must end in .mp4")
+    if a.input.endswith(".mcap"):
+        from .params import Params
+        from .recording import RecordingError, read_recording
+
+        try:
+            rec = read_recording(a.input)
+        except RecordingError as e:
+            print(f"walkover render: {e}", file=sys.stderr)
+            return EXIT_USAGE
+        params, samples = Params.from_dict(rec.metadata["robot_params"]), rec.samples
+    else:
+        from .runner import run
+
+        gait = _load_gait(a.input, "render")
+        _progress(f"walking {a.input} for {a.steps} steps in MuJoCo ...")
+        res = run(gait, a.steps)
+        params = gait.params
+        samples = {"t": res.t, "q1": res.q[:, 0], "q2": res.q[:, 1], "stance": res.stance,
+                   "stance_x": _stance_x(res)}
+    _progress(f"rendering with MUJOCO_GL={backend} at {a.fps:g} fps ...")
+    try:
+        n = write_mp4(frames_from_samples(params, samples, a.fps, a.width, a.height), a.output, a.fps)
+    except RenderError as e:
+        print(f"walkover render: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"wrote {a.output}: {n} frames, {n / a.fps:.1f} s")
+    return EXIT_OK
+
+
+def _stance_x(res):
+    """Stance-foot position along the ground per sample (the foot stays put between impacts)."""
+    import numpy as np
+
+    x = np.zeros(len(res.t))
+    bounds = [0.0] + [i.time for i in res.impacts]
+    feet = [0.0]
+    for k in range(1, len(bounds)):
+        sel = res.t >= bounds[k]
+        if sel.any():
+            feet.append(res.swing_foot[np.argmax(sel) - 1, 0] if np.argmax(sel) > 0 else feet[-1])
+    for k, b in enumerate(bounds):
+        x[res.t >= b] = feet[min(k, len(feet) - 1)]
+    return x
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="walkover",
@@ -447,11 +505,42 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
     c.set_defaults(func=cmd_check)
 
-    d = sub.add_parser("demo", help="the paper's story end to end: synthesize, check, summarize",
-                       description="Synthesize the beta = pi/4 gaits (J1, J2), the paper-relabelling comparison "
-                                   "and the 2 degree uphill gait; re-check each; print a summary table.")
+    d = sub.add_parser("demo", help="the paper's story end to end, checked in MuJoCo, with recordings and figures",
+                       description="Synthesize the beta = pi/4 gaits (J1, J2), validate both in MuJoCo, show what the "
+                                   "paper's relabelling does in physics, run the 'paper' push, walk 2 degrees uphill; "
+                                   "write recordings (MCAP and rerun) and figures; print a summary table.")
     d.add_argument("--out", default="recordings", help="output folder (default recordings/)")
+    d.add_argument("--quick", action="store_true", help="fewer steps per run (for tests)")
     d.set_defaults(func=cmd_demo)
+    fg = sub.add_parser("figures", help="regenerate the paper's figures from real runs (PNG)")
+    fg.add_argument("--out", default="recordings/figures", help="output folder (default recordings/figures)")
+    fg.set_defaults(func=cmd_figures)
+    sw = sub.add_parser("sweep", help="synthesize (and validate) a grid of apertures, slopes and tangents in parallel",
+                        description="Every point is synthesized in a worker process; finished points are kept in "
+                                    "OUT/points, so a rerun resumes. Writes OUT/sweep.csv, OUT/sweep.json and "
+                                    "OUT/sweep_map.png (feasibility, eigenvalue, and the Pareto view of min normal "
+                                    "force vs eigenvalue vs peak torque vs period).")
+    sw.add_argument("--beta", required=True, help="apertures: A:B:STEP (inclusive), a number or a comma list")
+    sw.add_argument("--slope", default="0", help="slopes in degrees, same syntax (default 0)")
+    sw.add_argument("--tangent", default="auto", help="'auto' or tangent angles in degrees, same syntax")
+    sw.add_argument("--cost", choices=["J1", "J2"], default="J1")
+    sw.add_argument("--validate", action="store_true", help="also validate every gait in MuJoCo")
+    sw.add_argument("--steps", type=int, default=12, help="steps per validation (default 12)")
+    sw.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
+    sw.add_argument("--executor", choices=["local", "ray"], default="local",
+                    help="local processes, or a Ray cluster (RAY_ADDRESS, else a local Ray instance)")
+    sw.add_argument("-o", "--output", required=True, help="output folder")
+    sw.set_defaults(func=cmd_sweep)
+    rd = sub.add_parser("render", help="headless MuJoCo video (mp4) of a gait or a recorded run",
+                        description="A gait file is walked in MuJoCo first; a .mcap recording is rendered from its "
+                                    "samples. Uses EGL, else OSMesa (MUJOCO_GL overrides).")
+    rd.add_argument("input", help="GAIT.json or RUN.mcap")
+    rd.add_argument("-o", "--output", required=True, help="the mp4 to write")
+    rd.add_argument("--steps", type=int, default=6, help="steps to walk for a gait file (default 6)")
+    rd.add_argument("--fps", type=finite_float, default=30.0)
+    rd.add_argument("--width", type=int, default=640)
+    rd.add_argument("--height", type=int, default=480)
+    rd.set_defaults(func=cmd_render)
 
     v = sub.add_parser("validate", help="execute a gait in MuJoCo and compare with the theory",
                        description="Walk the gait on the pinned-foot acrobot in MuJoCo under the VHC controller and "

@@ -59,8 +59,23 @@ def _cdr_string(text: str) -> bytes:
     return b"\x00\x01\x00\x00" + struct.pack("<I", len(raw)) + raw
 
 
+def json_safe(x):
+    """JSON has no NaN or infinity (and no numpy scalars): write them as null / plain numbers."""
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [json_safe(v) for v in x]
+    return x
+
+
 def _meta(d: dict) -> dict[str, str]:
-    return {k: v if isinstance(v, str) else json.dumps(v) for k, v in d.items()}
+    return {k: v if isinstance(v, str) else json.dumps(json_safe(v), allow_nan=False) for k, v in d.items()}
 
 
 def _quat_y(angle: float):

@@ -95,7 +95,7 @@ class Review:
         return self._c * x - self._s * z, self._s * x + self._c * z
 
     def _static(self):
-        x0, x1 = -5.0, 60.0
+        x0, x1 = -2.0, 25.0
         (ax, az), (bx, bz) = self._world(x0, 0.0), self._world(x1, 0.0)
         self.rec.log("robot/ground", rr.LineStrips3D([[[ax, 0, az], [bx, 0, bz]]], colors=[[120, 120, 120]]), static=True)
         self.rec.log("robot/legs", rr.LineStrips3D.from_fields(colors=[[40, 90, 205], [25, 25, 25]], radii=[0.02]),

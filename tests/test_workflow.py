@@ -1,0 +1,172 @@
+"""The researcher's workflow: demo, figures carrying the run's data, sweeps, video."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from walkover import figures as F
+from walkover.params import Params
+from walkover.runner import run
+from walkover.sweep import points, run_sweep, sweep_point, write_tables
+from walkover.vcg import admissible_tangents
+
+
+def cli(*args, env=None, timeout=600):
+    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})})
+
+
+def test_demo_end_to_end(tmp_path):
+    r = cli("demo", "--quick", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "every outcome as expected" in r.stdout
+    assert "caught: hybrid invariance fails in physics" in r.stdout and "recovered: True" in r.stdout
+    assert "[1/9]" in r.stderr  # progress is shown
+    for name in ("beta45-J1", "beta45-J2", "beta45-J2-paper-relabel", "beta45-J1-push", "beta45-J1-uphill2"):
+        assert (tmp_path / f"demo-{name}.mcap").stat().st_size > 0 and (tmp_path / f"demo-{name}.rrd").exists()
+    figs = {p.name for p in (tmp_path / "figures").iterdir()}
+    assert {"fig6_vhc_beta45.png", "fig7_grf.png", "fig8_strobe.png", "fig9_phase_portrait.png",
+            "fig10_disturbance.png", "fig11_vhc_apertures.png", "fig12_vhc_uphill.png",
+            "prop2_admissible_tangents.png"} <= figs
+
+
+@pytest.fixture(scope="module")
+def short_run(gait_j1):
+    return run(gait_j1, steps=4, initial_theta_dot=1.2 * gait_j1.delta * gait_j1.theta_dot_b)
+
+
+def _lines(fig):
+    return [ln for ax in fig.axes for ln in ax.get_lines()]
+
+
+def test_phase_portrait_plots_the_runs_samples(short_run, gait_j1):
+    fig = F.phase_portrait(short_run, gait_j1)
+    branches = [ln for ln in _lines(fig) if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2]
+    assert np.array_equal(np.concatenate([ln.get_xdata() for ln in branches]), short_run.theta)
+    assert np.array_equal(np.concatenate([ln.get_ydata() for ln in branches]), short_run.theta_dot)
+    assert len(branches) == len(short_run.impacts)  # one branch per step (the run ends at its last impact)
+    assert sum(ln.get_linestyle() == "--" for ln in _lines(fig)) == len(branches) - 1  # the impact jumps
+
+
+def test_grf_figure_plots_the_pin_force(short_run, gait_j1):
+    ln = _lines(F.ground_force(short_run, gait_j1))[0]
+    assert np.array_equal(ln.get_xdata(), short_run.t) and np.array_equal(ln.get_ydata(), short_run.grf[:, 1])
+
+
+def test_strobe_and_curves_plot_the_gait(gait_j1):
+    fig = F.strobe(gait_j1)
+    q = gait_j1.curve.sigma(np.linspace(0, gait_j1.theta_b, 400))
+    assert np.allclose(fig.hips, [gait_j1.model.hip(x) for x in q])
+    curves = F.vhc_curves({"J1": gait_j1}, "t")
+    ln = [x for x in _lines(curves) if x.get_label() == "J1"][0]
+    expected = gait_j1.curve.sigma(np.linspace(0, gait_j1.theta_b, 600))
+    assert np.allclose(np.column_stack([ln.get_xdata(), ln.get_ydata()]), expected)
+
+
+def test_disturbance_figure_and_admissible_map():
+    p = Params()
+    fig = F.admissible_map(p, betas_deg=[45, 90])
+    b, phi, d2 = fig.data["physical"]
+    A = admissible_tangents(p, math.pi / 4, "physical", n=720)
+    assert np.allclose(phi[b == 45], np.degrees(A.phi[A.admissible])) and not (b == 90).any()
+    assert np.allclose(d2[b == 45], A.delta[A.admissible] ** 2)
+
+
+SPECS = points([30.0, 45.0, 90.0], [0.0], ["auto"], "J1", False, 6)
+NUMERIC = ["tangent_deg", "delta", "eigenvalue", "theta_dot_b", "period", "tau_peak", "grf_min_normal"]
+
+
+def _same(rows_a, rows_b):
+    assert [r["key"] for r in rows_a] == [r["key"] for r in rows_b]
+    for a, b in zip(rows_a, rows_b):
+        assert a["status"] == b["status"]
+        for k in NUMERIC:
+            if a[k] is None:
+                assert b[k] is None
+            else:
+                assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12), k
+
+
+@pytest.fixture(scope="module")
+def serial_rows(tmp_path_factory):
+    return run_sweep(SPECS, str(tmp_path_factory.mktemp("serial")), workers=1, progress=False)
+
+
+def test_sweep_statuses(serial_rows):
+    assert [r["status"] for r in serial_rows] == ["ok", "ok", "no_gait"]
+    assert serial_rows[2]["exit_code"] == 3 and "Proposition 2" in serial_rows[2]["message"]
+
+
+def test_parallel_sweep_equals_serial(serial_rows, tmp_path):
+    _same(serial_rows, run_sweep(SPECS, str(tmp_path), workers=2, progress=False))
+
+
+def test_interrupted_sweep_resumes(serial_rows, tmp_path):
+    out = str(tmp_path)
+    first = run_sweep(SPECS[:1], out, progress=False)  # as if interrupted after one point
+    marker = os.path.join(out, "points", SPECS[0]["key"] + ".json")
+    row = json.load(open(marker))
+    row["message"] = "kept from the first run"
+    json.dump(row, open(marker, "w"))
+    rows = run_sweep(SPECS, out, progress=False)
+    assert rows[0]["message"] == "kept from the first run"  # not recomputed
+    _same(serial_rows, rows)
+    csv_path, json_path = write_tables(rows, out)
+    assert open(csv_path).read().count("\n") == len(SPECS) + 1 and len(json.load(open(json_path))) == len(SPECS)
+    del first
+
+
+def test_ray_executor_matches_local(serial_rows, tmp_path):
+    pytest.importorskip("ray")
+    _same(serial_rows, run_sweep(SPECS, str(tmp_path), workers=2, executor="ray", progress=False))
+
+
+def test_sweep_cli(tmp_path):
+    r = cli("sweep", "--beta", "40:50:10", "--workers", "2", "-o", str(tmp_path))
+    assert r.returncode == 0 and "2/2 points have a gait" in r.stdout
+    assert (tmp_path / "sweep_map.png").exists() and (tmp_path / "sweep.csv").exists()
+    r = cli("sweep", "--beta", "40:50:10", "-o", str(tmp_path))
+    assert "resuming: 2 of 2 points already done" in r.stderr
+    assert cli("sweep", "--beta", "40:30:10", "-o", str(tmp_path)).returncode == 2
+
+
+def test_sweep_point_validates():
+    row = sweep_point({"key": "k", "beta_deg": 45.0, "slope_deg": 0.0, "tangent": "auto", "cost": "J2",
+                       "validate": True, "steps": 10})
+    assert row["validated"] is True and row["measured_theta_dot_b"] == pytest.approx(row["theta_dot_b"], rel=5e-3)
+
+
+@pytest.fixture(scope="module")
+def mcap_file(tmp_path_factory, gait_j2):
+    from walkover.recording import Recorder
+
+    path = str(tmp_path_factory.mktemp("v") / "r.mcap")
+    with Recorder(path, gait_j2, gait_j2.params) as rec:
+        run(gait_j2, steps=2, observers=[rec])
+    return path
+
+
+def test_render_writes_playable_mp4(mcap_file, tmp_path):
+    import imageio.v2 as imageio
+
+    out = tmp_path / "walk.mp4"
+    r = cli("render", mcap_file, "-o", str(out), "--fps", "15")
+    if "no OpenGL backend" in r.stderr:
+        pytest.skip("no GL backend on this machine: " + r.stderr[-200:])
+    assert r.returncode == 0, r.stderr
+    reader = imageio.get_reader(str(out))
+    first = reader.get_data(0)
+    assert reader.count_frames() > 10 and first.shape == (480, 640, 3) and first.std() > 1
+    reader.close()
+
+
+def test_render_without_gl_backend_names_the_package(mcap_file, tmp_path):
+    out = tmp_path / "walk.mp4"
+    for env in ({"MUJOCO_GL": "egl", "MUJOCO_EGL_DEVICE_ID": "99"}, {"MUJOCO_GL": "bogus"}):
+        r = cli("render", mcap_file, "-o", str(out), env=env)
+        assert r.returncode == 2 and "libegl1" in r.stderr and "libosmesa6" in r.stderr
+        assert "Traceback" not in r.stderr and not out.exists()
