@@ -9,7 +9,7 @@ import statistics
 import time
 
 from walkover.params import Params
-from walkover.synthesis import synthesize, transcription
+from walkover.synthesis import Budgets, Margins, synthesize, transcription
 
 APERTURES = (30, 35, 40, 45, 50, 55)
 
@@ -49,6 +49,21 @@ def main() -> None:
         solves.append(s_tot)
         walls.append(w_tot)
     rows.append((f"six apertures {APERTURES} J1, together", statistics.median(solves), statistics.median(walls), a.repeats))
+    grf_cases = (
+        ("pin-free walkover: beta=30, margin cost, Fn>=0, mu=0.6, impact cone 0.6, eps=0.1",
+         dict(beta_deg=30, cost="margin", margins=Margins(epsilon=0.1),
+              budgets=Budgets(min_normal=0.0, friction=0.6, impact_cone=0.6))),
+        ("budgeted J1: beta=40, |tau|<=20 N m, Fn>=-3 N", dict(beta_deg=40, cost="J1",
+                                                               budgets=Budgets(max_torque=20.0, min_normal=-3.0))),
+    )
+    for name, kw in grf_cases:
+        synthesize(p, **kw)  # warm: build the GRF-aware NLP once
+        solves, walls = [], []
+        for _ in range(a.repeats):
+            g, wall = timed(lambda kw=kw: synthesize(p, **kw))
+            solves.append(g.solver["solve_seconds"])
+            walls.append(wall)
+        rows.append((name, statistics.median(solves), statistics.median(walls), a.repeats))
     print("| case | median IPOPT solve (s) | median synthesize() wall (s) | runs |")
     print("|---|---|---|---|")
     for name, s, w, n in rows:

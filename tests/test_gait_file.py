@@ -39,7 +39,9 @@ def test_implicit_form_vanishes_on_curve_with_consistent_derivatives(gait_j1):
         assert abs(dh @ dqi) < 1e-8  # tangent to the curve: dh sigma' = 0
         eps = 1e-5
         num = np.array([(c.h(qi + eps * e)[1] - c.h(qi - eps * e)[1]) / (2 * eps) for e in np.eye(2)])
-        assert np.allclose(num, d2h, atol=1e-5 * max(1, np.abs(d2h).max()))
+        # S is a C2 cubic spline: its second derivative has kinks at knots, so a central difference across
+        # one errs by about eps times the jump of the third derivative
+        assert np.allclose(num, d2h, atol=5e-4 * max(1, np.abs(d2h).max()))
 
 
 def _tamper(gait, tmp_path, change):

@@ -46,8 +46,11 @@ def _progress(msg: str) -> None:
 
 
 def cmd_synth(a) -> int:
-    from .synthesis import Margins, SynthesisError, synthesize
+    from .synthesis import Budgets, Margins, SynthesisError, synthesize, synthesize_pin_free
 
+    if a.beta is None and not a.no_pin:
+        raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
+    a.beta = 30.0 if a.beta is None else a.beta
     if not 0 < a.beta < 180:
         raise UsageError(f"--beta {a.beta:g} must lie strictly between 0 and 180 degrees")
     if a.nodes < 10:
@@ -61,15 +64,35 @@ def cmd_synth(a) -> int:
     except ParamsError as e:
         raise UsageError(f"invalid parameters: {e}") from None
     margins = Margins(epsilon=a.epsilon, clearance=a.clearance, gamma=a.gamma)
+    for name in ("max_torque", "friction", "impact_cone"):
+        v = getattr(a, name)
+        if v is not None and v <= 0:
+            raise UsageError(f"--{name.replace('_', '-')} {v:g} must be > 0")
+    budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
+                      impact_cone=a.impact_cone)
+    if a.no_pin:
+        _progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
+        try:
+            gait = synthesize_pin_free(params, a.friction or 0.6, _progress, nodes=a.nodes, relabel=a.relabel)
+        except SynthesisError as e:
+            print(f"walkover synth: {e}", file=sys.stderr)
+            if a.json:
+                _emit_json({"error": str(e), "exit_code": e.code})
+            return e.code
+        return _write_gait(a, gait)
     _progress(f"synthesizing beta={a.beta:g} deg, slope={params.slope_deg:g} deg, cost {a.cost}, "
-              f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals ...")
+              f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets {budgets.to_dict()} ...")
     try:
-        gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins)
+        gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
             _emit_json({"error": str(e), "exit_code": e.code, **e.details})
         return e.code
+    return _write_gait(a, gait)
+
+
+def _write_gait(a, gait) -> int:
     gait.save(a.output)
     summary = synth_summary(gait)
     print(f"wrote {a.output}")
@@ -97,7 +120,9 @@ def synth_summary(gait) -> dict:
         "solve_seconds": gait.solver.get("solve_seconds"),
         "iterations": gait.solver.get("iterations"),
         "status": gait.solver.get("status"),
+        **gait.budgets,
         "budgets": gait.budgets,
+        "limits": gait.limits,
     }
 
 
@@ -208,7 +233,7 @@ def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
         return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
                             initial_theta_dot=initial_theta_dot, progress=_step_progress(a.steps, gait.theta_dot_b),
                             kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
-                            integrator=a.integrator)
+                            integrator=a.integrator, contact=getattr(a, "contact", "pin"), mu=getattr(a, "mu", 0.6))
     except (KeyboardInterrupt, SystemExit):
         print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
               file=sys.stderr)
@@ -480,10 +505,19 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
                                    "aperture (Proposition 1 or 2 fails); 4: the solver did not converge.")
-    s.add_argument("--beta", type=finite_float, required=True, help="leg aperture at impact, degrees, in (0, 180)")
+    s.add_argument("--beta", type=finite_float, default=None, help="leg aperture at impact, degrees, in (0, 180)")
     s.add_argument("--slope", type=finite_float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
-    s.add_argument("--cost", choices=["J1", "J2"], default="J1",
-                   help="J1: path length; J2: Poincare eigenvalue delta^2/M(theta_b) (frees the tangent). Default J1")
+    s.add_argument("--cost", choices=["J1", "J2", "margin", "effort"], default="J1",
+                   help="J1: path length; J2: Poincare eigenvalue delta^2/M(theta_b) (frees the tangent); margin: "
+                        "maximize the minimum normal-force margin; effort: integral of tau^2. Default J1")
+    s.add_argument("--max-torque", type=finite_float, default=None, help="hip torque budget |tau| <= NM on the cycle")
+    s.add_argument("--min-normal", type=finite_float, default=None,
+                   help="stance-foot normal force >= N on the cycle (negative: an allowed pin pull)")
+    s.add_argument("--friction", type=finite_float, default=None, help="friction cone |Ft| <= MU Fn through the step")
+    s.add_argument("--impact-cone", type=finite_float, default=None, help="impulse inside the cone |Lt| <= MU Ln")
+    s.add_argument("--no-pin", action="store_true",
+                   help="search aperture, tangent and energy margin for a walkover needing no pin (Fn > 0, friction "
+                        "--friction, default 0.6, impulse in the cone)")
     s.add_argument("--tangent", type=tangent_arg, default="auto",
                    help="angle of t(theta_b) in the (q1, q2) plane, degrees from +q1, or 'auto' (a decision variable)")
     s.add_argument("--nodes", type=int, default=40, help="collocation intervals (default 40, at least 10)")
@@ -548,6 +582,10 @@ def build_parser() -> argparse.ArgumentParser:
                                    "matrix and ground reaction forces against the predictions. Exit 0: walked all "
                                    "steps and every check passed; 1: a check failed or it fell; 2: bad input.")
     _physics_args(v, 20)
+    v.add_argument("--contact", choices=["pin", "friction"], default="pin",
+                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: EXPERIMENTAL, "
+                        "real frictional point contacts and no pin (reports slip and lift; see the README)")
+    v.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     v.add_argument("--perturb", type=finite_float, default=0.15,
                    help="start with theta_dot this fraction off the limit cycle, to measure the eigenvalue (default 0.15)")
     v.set_defaults(func=cmd_validate)

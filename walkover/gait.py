@@ -26,6 +26,21 @@ SCHEMA = "walkover.gait/1"
 MIN_SAMPLES = 200
 
 
+def json_safe(x):
+    """JSON has no NaN or infinity (and no numpy scalars): write them as null / plain numbers."""
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [json_safe(v) for v in x]
+    return x
+
+
 class GaitFileError(ValueError):
     """A gait file that cannot be used (the message says what is wrong)."""
 
@@ -124,7 +139,8 @@ class Gait:
     f_sign: float = 1.0
     margins: dict = field(default_factory=dict)
     solver: dict = field(default_factory=dict)
-    budgets: dict = field(default_factory=dict)
+    budgets: dict = field(default_factory=dict)  # what the gait asks of the robot (budgets.budgets)
+    limits: dict = field(default_factory=dict)  # the budgets it was synthesized under (None: no limit)
     name: str = ""
 
     @property
@@ -156,7 +172,8 @@ class Gait:
             "period": self.period,
             "margins": self.margins,
             "solver": self.solver,
-            "budgets": self.budgets,
+            "budgets": json_safe(self.budgets),
+            "limits": json_safe(self.limits),
             "theta": self.theta.tolist(),
             "q": self.q.tolist(),
             "u": self.u.tolist(),
@@ -265,12 +282,13 @@ def _parse(d) -> Gait:
     margins = d.get("margins", {})
     solver = d.get("solver", {})
     budgets = d.get("budgets", {})
-    if not all(isinstance(x, dict) for x in (margins, solver, budgets)):
-        raise GaitFileError("'margins', 'solver' and 'budgets' must be objects")
+    limits = d.get("limits", {})
+    if not all(isinstance(x, dict) for x in (margins, solver, budgets, limits)):
+        raise GaitFileError("'margins', 'solver', 'budgets' and 'limits' must be objects")
     return Gait(
         params=params, beta_deg=beta_deg, cost=str(d.get("cost", "")), tangent_deg=_number(d, "tangent_deg"),
         relabel=relabel, theta=theta, q=q, u=u, delta=_number(d, "delta"), eigenvalue=_number(d, "eigenvalue"),
         theta_dot_b=_number(d, "theta_dot_b", finite=False), period=_number(d, "period", finite=False),
         theta_b=_number(d, "theta_b"), f_sign=f_sign, margins=margins, solver=solver, budgets=budgets,
-        name=str(d.get("name", "")),
+        limits=limits, name=str(d.get("name", "")),
     )

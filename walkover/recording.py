@@ -26,6 +26,7 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
 from . import __version__
+from .gait import json_safe
 from .schemas import message_classes
 
 CHUNK_BYTES = 8 * 1024  # ~0.07 s of simulation at the default sampling (measured 0.148 s at 16 KiB)
@@ -57,21 +58,6 @@ def _cdr_string(text: str) -> bytes:
     """std_msgs/msg/String in CDR: encapsulation header, length with terminator, bytes."""
     raw = text.encode() + b"\x00"
     return b"\x00\x01\x00\x00" + struct.pack("<I", len(raw)) + raw
-
-
-def json_safe(x):
-    """JSON has no NaN or infinity (and no numpy scalars): write them as null / plain numbers."""
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [json_safe(v) for v in x]
-    return x
 
 
 def _meta(d: dict) -> dict[str, str]:

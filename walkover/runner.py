@@ -100,6 +100,8 @@ class RunResult:
     sim_seconds: float = 0.0
     physics_steps: int = 0
     pushes: list[Push] = field(default_factory=list)
+    contact: str = "pin"
+    mu: float = math.nan
 
     @property
     def real_time_factor(self) -> float:
@@ -155,6 +157,8 @@ def run(
     max_step_time: float | None = None,
     progress=None,
     observers=(),
+    contact: str = "pin",
+    mu: float = 0.6,
 ) -> RunResult:
     """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
 
@@ -163,7 +167,8 @@ def run(
     `sample(...)`, `impact(imp)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
     """
     robot = robot or gait.params
-    walker = Walker.create(robot, timestep, integrator)
+    walker = Walker.create(robot, timestep, integrator, contact, mu)
+    friction = contact == "friction"
     m, d = walker.model, walker.data
     ctrl = VHCController(gait, kp, kd, torque_limit)
     analytic = Acrobot(gait.params)
@@ -185,6 +190,7 @@ def run(
     foot_start = walker.stance_foot().copy()
     fn_min, ratio_max, h_max = math.inf, 0.0, 0.0
     push_state = [False] * len(pushes)
+    stance_lift = 0.0
     wall0 = time.perf_counter()
     with controller_in_loop(walker, ctrl):
         _set_pushes(walker, pushes, d.time)
@@ -196,8 +202,12 @@ def run(
             theta = ctrl.phase((q1, q2))
             # touchdown: a genuine downward crossing ahead of the stance foot, late in the step
             if prev_height is not None and sw[1] <= 0.0 < prev_height and sw[0] > st[0] and theta > 0.5 * theta_b:
-                _locate_touchdown(walker, prev_state)
-                imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
+                if friction:  # MuJoCo's contact resolves the impact; the controller swaps legs
+                    imp = _touchdown(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
+                                     stance_lift)
+                else:
+                    _locate_touchdown(walker, prev_state)
+                    imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
                 impacts.append(imp)
                 for obs in observers:
                     obs.impact(imp)
@@ -205,7 +215,7 @@ def run(
                     progress(len(impacts), steps, imp)
                 mm_err = max(mm_err, _mass_matrix_error(walker, De))
                 step_start, foot_start = d.time, walker.stance_foot().copy()
-                fn_min, ratio_max, h_max, below = math.inf, 0.0, 0.0, False
+                fn_min, ratio_max, h_max, below, stance_lift = math.inf, 0.0, 0.0, False, 0.0
                 _set_pushes(walker, pushes, d.time)
                 mujoco.mj_forward(m, d)
                 sw, st = walker.swing_foot(), walker.stance_foot()
@@ -223,7 +233,8 @@ def run(
                     for obs in observers:
                         obs.disturbance(p, push_state[n], d.time)
             out = ctrl.last  # evaluated by the control callback in mj_forward at this very state
-            grf = walker.pin_force()
+            grf = walker.stance_force()
+            stance_lift = max(stance_lift, st[1])
             fn_min = min(fn_min, grf[1])
             ratio_max = max(ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
             h_max = max(h_max, abs(out.h))
@@ -252,7 +263,7 @@ def run(
         gait_name=gait.name, steps_requested=steps, steps_completed=len(impacts), fell=fell, fall_reason=reason,
         timestep=timestep, integrator=integrator, impacts=impacts, penetrations=penetrations,
         min_swing_height=float(min_h), mass_matrix_error=mm_err, wall_seconds=wall, sim_seconds=float(d.time),
-        physics_steps=k, pushes=pushes, **arr,
+        physics_steps=k, pushes=pushes, contact=contact, mu=mu if friction else math.nan, **arr,
     )
 
 
@@ -325,6 +336,25 @@ def _locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
                 side = 1
     finally:
         m.opt.timestep = h0
+
+
+def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift) -> Impact:
+    """Frictional contact: record the step, measure the old stance foot's slip and lift, swap legs."""
+    m, d = walker.model, walker.data
+    q_minus, qd_minus = walker.coordinates()
+    thd_minus = ctrl(q_minus, qd_minus).theta_dot
+    slip = float(abs(walker.stance_foot()[0] - foot_start[0]))
+    old = walker.stance
+    walker.stance_leg = 3 - old
+    mujoco.mj_forward(m, d)
+    q_plus, qd_plus = walker.coordinates()
+    _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
+    nan2 = np.full(2, math.nan)
+    imp = Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, nan2, thd_minus, math.nan, math.nan,
+                 float((walker.R.T @ (walker.foot_jacobian(old) @ d.qvel))[1]), predicted, slip, fn_min, ratio_max,
+                 h_max)
+    imp.stance_lift = float(lift)
+    return imp
 
 
 def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max) -> Impact:

@@ -24,8 +24,16 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
-def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4") -> mujoco.MjModel:
-    """Compile the walker with masses, lengths, inertias, gravity and slope taken from params."""
+FOOT_RADIUS = 0.005  # point feet for frictional contact; the floor is lowered by this much
+
+
+def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
+                mu: float = 0.6) -> mujoco.MjModel:
+    """Compile the walker with masses, lengths, inertias, gravity and slope taken from params.
+
+    contact="pin": welds pin the stance foot, no contacts. contact="friction": no welds; small foot
+    spheres touch the floor through MuJoCo's frictional contact (friction cone mu, stiff contact).
+    """
     spec = mujoco.MjSpec.from_file(XML)
     l, lc, m, Iz = params.l, params.lc, params.m, params.Iz
     spec.option.timestep = timestep
@@ -42,6 +50,20 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4")
     spec.site("foot2").pos = [l, 0.0, 0.0]
     spec.equality("pin1").solref = [2 * timestep, 1.0]
     spec.equality("pin2").solref = [2 * timestep, 1.0]
+    if contact == "friction":
+        spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        # the floor sits in the static "ground" body, leg 1's parent: parent-child filtering would drop its contacts
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        floor = spec.geom("floor")
+        floor.contype, floor.conaffinity, floor.pos = 1, 1, [0.0, 0.0, -FOOT_RADIUS]
+        floor.friction = [mu, 0.0, 0.0]
+        for leg, x in (("leg1", 0.0), ("leg2", l)):
+            spec.body(leg).add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FOOT_RADIUS, 0, 0],
+                                    pos=[x, 0.0, 0.0], contype=1, conaffinity=1, condim=3, friction=[mu, 0.0, 0.0],
+                                    solref=[2 * timestep, 1.0], solimp=[0.99, 0.999, 0.001, 0.5, 2], mass=0.0)
+    elif contact != "pin":
+        raise ValueError(f"contact '{contact}' must be 'pin' or 'friction'")
     return spec.compile()
 
 
@@ -61,10 +83,14 @@ class Walker:
     model: mujoco.MjModel
     data: mujoco.MjData
 
+    contact: str = "pin"
+    stance_leg: int = 1  # in frictional contact, which leg the controller treats as stance
+
     @classmethod
-    def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4") -> Walker:
-        m = build_model(params, timestep, integrator)
-        w = cls(params, m, mujoco.MjData(m))
+    def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
+               mu: float = 0.6) -> Walker:
+        m = build_model(params, timestep, integrator, contact, mu)
+        w = cls(params, m, mujoco.MjData(m), contact)
         w._ids()
         return w
 
@@ -77,6 +103,7 @@ class Walker:
                       2: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor2")]}
         self.body = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("leg1", "leg2", "ground")}
         self.jnt = {n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("x", "z", "q1", "q2")}
+        self._foot_geom = {leg: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"leg{leg}_foot") for leg in (1, 2)}
         a = self.params.slope
         self.R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])  # slope frame -> world (x, z)
         self._cs = (math.cos(a), math.sin(a))
@@ -93,6 +120,8 @@ class Walker:
 
     @property
     def stance(self) -> int:
+        if self.contact == "friction":
+            return self.stance_leg
         return 1 if self.data.eq_active[self.eq[1]] else 2
 
     @property
@@ -128,7 +157,7 @@ class Walker:
         """The same (q1, q2, qd1, qd2) as `coordinates`, from the legs' absolute angles (fast path)."""
         d, j = self.data, self.jnt
         a1, r, w1, wr = d.qpos[j["q1"]], d.qpos[j["q2"]], d.qvel[j["q1"]], d.qvel[j["q2"]]
-        if d.eq_active[self.eq[1]]:
+        if (self.stance_leg == 1) if self.contact == "friction" else d.eq_active[self.eq[1]]:
             q1, q2, v1, v2 = a1, r, w1, wr
         else:  # leg 2 stance: its foot-to-hip direction is leg 2's angle + pi; leg 1 swings
             q1, q2, v1, v2 = a1 + r + math.pi, -r, w1 + wr, -wr
@@ -161,8 +190,10 @@ class Walker:
             vroot = vhip + l * w1 * np.array([math.sin(a1), -math.cos(a1)])
         d.qpos[[j["x"], j["z"], j["q1"], j["q2"]]] = [root[0], root[1], a1, a2 - a1]
         d.qvel[[j["x"], j["z"], j["q1"], j["q2"]]] = [vroot[0], vroot[1], w1, w12]
-        d.eq_active[self.eq[stance]] = 1
+        pinned = self.contact == "pin"
+        d.eq_active[self.eq[stance]] = 1 if pinned else 0
         d.eq_active[self.eq[3 - stance]] = 0
+        self.stance_leg = stance
         mujoco.mj_kinematics(self.model, d)
         self.set_anchor(stance)
         mujoco.mj_forward(self.model, d)
@@ -182,6 +213,25 @@ class Walker:
         jacp = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, self.data, jacp, None, self.site[f"foot{leg}"])
         return jacp[[0, 2]]
+
+    def contact_force(self, leg: int) -> np.ndarray:
+        """Frictional contact force of the floor on foot `leg`, slope frame (tangential, normal), N."""
+        m, d = self.model, self.data
+        gid = self._foot_geom[leg]
+        total = np.zeros(3)
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if gid not in (c.geom1, c.geom2):
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            world = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2 by geom1; the floor is geom1 or geom2
+            total += world if c.geom2 == gid else -world
+        return self.to_slope(total)
+
+    def stance_force(self) -> np.ndarray:
+        """Ground force on the stance foot: the pin's, or the frictional contact's."""
+        return self.contact_force(self.stance) if self.contact == "friction" else self.pin_force()
 
     def pin_force(self) -> np.ndarray:
         """Force of the active pin on the stance foot, slope frame (tangential, normal), N."""

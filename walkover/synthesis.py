@@ -16,15 +16,18 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 from scipy.interpolate import CubicSpline
 
+from .budgets import budgets as budget_report
 from .checks import check_gait
 from .gait import Gait
 from .model import RELABELS, symbolic
 from .ocp import Collocation, Constraint, Ocp
 from .params import Params
-from .reduced import limit_cycle, terms, virtual_mass, virtual_potential
+from .reduced import _terms, limit_cycle, terms, virtual_mass, virtual_potential
 from .vcg import F_ACR, Coordinates, admissible_tangents, endpoint_data, endpoint_function, proposition1
 
-COSTS = ("J1", "J2")
+COSTS = ("J1", "J2", "margin", "effort")
+NO_LIMIT = 1e6  # stands for "no budget" inside the NLP
+TIGHTEN = 0.98
 MIN_NODES = 10
 N_SAMPLES = 801
 
@@ -54,13 +57,37 @@ class Margins:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class Budgets:
+    """What the robot may be asked for on the limit cycle (Section X): None means no limit."""
+
+    max_torque: float | None = None  # |tau| <= (N m)
+    min_normal: float | None = None  # stance-foot normal force >= (N); negative allows a pin pull
+    friction: float | None = None  # |Ft| <= mu Fn through the step
+    impact_cone: float | None = None  # |Lambda_t| <= mu Lambda_n at the impact
+
+    @property
+    def active(self) -> bool:
+        return any(v is not None for v in asdict(self).values())
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+NO_BUDGETS = Budgets()
+
+
 @functools.cache
-def gait_problem(relabel: str, tangent_free: bool) -> Ocp:
-    """(28)-(36) with the extended VCG (38); data (beta, robot, margins, weights) are parameters."""
+def gait_problem(relabel: str, tangent_free: bool, grf: bool = False) -> Ocp:
+    """(28)-(36) with the extended VCG (38); data (beta, robot, margins, weights) are parameters.
+
+    With `grf`, the limit cycle's q, qd, qdd (Section X: from sigma, u, u' and theta_dot) give the
+    hip torque and the stance-foot force at every path point, and budgets constrain them.
+    """
     x = ca.SX.sym("x", 4)  # q1, q2, u, V
     v = ca.SX.sym("v")  # u' (38)
-    z = ca.SX.sym("z", 3 if tangent_free else 2)  # theta_b, V(theta_b), [phi]
-    par = ca.SX.sym("par", 17)
+    z = ca.SX.sym("z", (3 if tangent_free else 2) + (1 if grf else 0))  # theta_b, V(theta_b), [phi], [margin]
+    par = ca.SX.sym("par", 23)
     beta, p, f_sign = par[0], par[1:7], par[7]
     eps, eps1, eps2, clearance, gamma, w_j1, w_j2, phi_fixed, kappa = (par[i] for i in range(8, 17))
     theta_b, V_b = z[0], z[1]
@@ -81,6 +108,31 @@ def gait_problem(relabel: str, tangent_free: bool) -> Ocp:
     height = sym["swing_foot"](q, p)[1]
     W = ca.vertcat(q[1] + 2 * q[0] - 2 * math.pi, -2 * q[0] - q[1], -q[0], q[0] - math.pi)
     scalar = [Constraint("stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + eps, -np.inf, 0.0)]
+    path_grf, effort_term, margin_term = [], 0.0, 0.0
+    if grf:
+        f_min, mu, tau_max, mu_imp, w_margin, w_effort = (par[i] for i in range(17, 23))
+        s_margin = z[-1]
+        w2 = -2 * V_b / (M_b - delta**2)  # theta_dot_b*^2 on the limit cycle
+        g_vec = ca.solve(D, ca.DM([0.0, 1.0]))
+        ddq = ca.mtimes(ca.jacobian(g_vec, q), dq) * u + g_vec * v  # sigma'' from the extended VCG
+        M = (D[0, 0] / d11_plus) ** 2
+        speed2 = (delta**2 * w2 - 2 * V) / M  # theta_dot^2 from the energy of (18)
+        _, _, psi1, psi2 = _terms()(q, dq, ddq, p)
+        qdd = ddq * speed2 + dq * (psi1 + psi2 * speed2)
+        # velocity terms are quadratic in qd = sigma' theta_dot, hence linear in theta_dot^2: no square root
+        zero2 = ca.DM.zeros(2)
+        force = sym["grf"](q, zero2, qdd, p) + speed2 * (sym["grf"](q, dq, zero2, p) - sym["grf"](q, zero2, zero2, p))
+        hip_torque = (ca.mtimes(D, qdd) + speed2 * sym["coriolis"](q, dq, p) + sym["gradP"](q, p))[1]
+        path_grf = [
+            Constraint("normal-force budget", force[1] - f_min - s_margin, 0.0, np.inf),
+            Constraint("friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]), 0.0, np.inf),
+            Constraint("torque budget", ca.vertcat(tau_max - hip_torque, tau_max + hip_torque), 0.0, np.inf),
+        ]
+        _, impulse = sym["impact"](qm, ep["dsigma_b"], p)  # the cone is homogeneous in theta_dot_b > 0
+        scalar.append(Constraint("impact friction cone", ca.vertcat(impulse[1], mu_imp * impulse[1] - impulse[0],
+                                                                     mu_imp * impulse[1] + impulse[0]), 0.0, np.inf))
+        effort_term = w_effort * hip_torque**2
+        margin_term = w_margin * s_margin
     if tangent_free:
         scalar += [
             Constraint("eigenvalue bounds (35)", delta**2 / M_b - ca.vertcat(eps1, 1 - eps2), [0, -np.inf], [np.inf, 0]),
@@ -101,18 +153,21 @@ def gait_problem(relabel: str, tangent_free: bool) -> Ocp:
             Constraint("safe set W (36)", W, -np.inf, 0.0),
             Constraint("swing-foot clearance", height - clearance * ca.sin(math.pi * tau) ** 2, 0.0, np.inf),
             Constraint("stability (34)", barrier + V + eps, -np.inf, 0.0),
+            *path_grf,
         ],
         scalar=scalar,
-        lagrange=w_j1 * ca.norm_2(dq),  # J1: path length
-        mayer=w_j2 * delta**2 / M_b,  # J2: the eigenvalue
+        lagrange=w_j1 * ca.norm_2(dq) + effort_term,  # J1: path length
+        mayer=w_j2 * delta**2 / M_b - margin_term,  # J2: the eigenvalue
         smoothing=gamma,  # J_reg
     )
 
 
 @functools.cache
-def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3) -> Collocation:
+def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3, grf: bool = False) -> Collocation:
     """The built NLP for one problem structure; reused across apertures, robots and margins."""
-    return Collocation(gait_problem(relabel, tangent_free), intervals=nodes, degree=degree)
+    # second derivatives of the force and torque expressions cost more than they save: quasi-Newton there
+    ipopt = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 300} if grf else None
+    return Collocation(gait_problem(relabel, tangent_free, grf), intervals=nodes, degree=degree, ipopt=ipopt)
 
 
 def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float):
@@ -142,8 +197,13 @@ def synthesize(
     nodes: int = 40,
     relabel: str = "physical",
     margins: Margins = Margins(),
+    budgets: Budgets = NO_BUDGETS,
 ) -> Gait:
-    """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks."""
+    """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks.
+
+    `budgets` bound the hip torque and stance-foot forces on the limit cycle (Section X); the
+    default is the paper's problem without them.
+    """
     if not (math.isfinite(beta_deg) and 0 < beta_deg < 180):
         raise ValueError(f"beta={beta_deg} degrees must lie in (0, 180)")
     if cost not in COSTS:
@@ -188,18 +248,28 @@ def synthesize(
             raise SynthesisError(3, f"tangent {float(tangent):g} deg gives eigenvalue delta^2 = {eig:.3g}, outside "
                                     f"(35) ({margins.epsilon1}, {1 - margins.epsilon2}); pick another tangent or --tangent auto")
         starts, bounds_phi = [phi], None
-    w_j1, w_j2 = (1.0, 0.0) if cost == "J1" else (0.0, 1.0)
-    col = transcription(relabel, tangent_free, nodes)
+    w_j1, w_j2 = {"J1": (1.0, 0.0), "J2": (0.0, 1.0)}.get(cost, (0.0, 0.0))
+    grf = budgets.active or cost in ("margin", "effort")
+
+    def lim(x):  # 2 % inside the budget, so the smoothed curve still honours it
+        return NO_LIMIT if x is None else TIGHTEN * float(x)
+
+    weight = 2 * params.m * params.g
+    f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + (1 - TIGHTEN) * weight
+    grf_par = [f_min, lim(budgets.friction), lim(budgets.max_torque), lim(budgets.impact_cone),
+               1.0 if cost == "margin" else 0.0, 1e-3 if cost == "effort" else 0.0]
+    col = transcription(relabel, tangent_free, nodes, grf=grf)
     attempts, sol = [], None
     for phi0 in starts:
         ep0 = endpoint_data(params, beta, phi0, relabel)
         x_g, v_g, _ = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
         Vb0 = float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])
         par = [beta, *params.vector(), pr.f_sign, margins.epsilon, margins.epsilon1, margins.epsilon2,
-               margins.clearance, margins.gamma, w_j1, w_j2, phi0, margins.transversality]
-        z0 = [pr.theta_b, Vb0] + ([phi0] if tangent_free else [])
-        zb = ([0.5 * pr.theta_b, -np.inf] + ([bounds_phi[0]] if tangent_free else []),
-              [2.0 * pr.theta_b, np.inf] + ([bounds_phi[1]] if tangent_free else []))
+               margins.clearance, margins.gamma, w_j1, w_j2, phi0, margins.transversality, *grf_par]
+        z0 = [pr.theta_b, Vb0] + ([phi0] if tangent_free else []) + ([0.0] if grf else [])
+        margin_ub = [np.inf if cost == "margin" else 0.0] if grf else []
+        zb = ([0.5 * pr.theta_b, -np.inf] + ([bounds_phi[0]] if tangent_free else []) + ([0.0] if grf else []),
+              [2.0 * pr.theta_b, np.inf] + ([bounds_phi[1]] if tangent_free else []) + margin_ub)
         sol = col.solve(par, z0, x_g, v_g, z_bounds=zb)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
@@ -207,9 +277,12 @@ def synthesize(
             break
     if not sol.success:
         worst = max(sol.violations.items(), key=lambda kv: kv[1])
-        raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; most violated: "
-                                f"{worst[0]} by {worst[1]:.3g}. Try --tangent auto or another tangent, a smaller "
-                                "--clearance, more --nodes, or a smaller epsilon.", {"attempts": attempts})
+        hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
+                if grf and worst[0] in ("normal-force budget", "friction cone", "torque budget", "impact friction cone")
+                else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
+        raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; binding constraint: "
+                                f"{worst[0]} (violated by {worst[1]:.3g}); {hint}.",
+                             {"attempts": attempts, "binding": worst[0]})
     phi_opt = float(sol.z[2]) if tangent_free else phi
     gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins)
     gait.solver = {
@@ -218,11 +291,55 @@ def synthesize(
         "degree": col.d, "transcription": "legendre collocation", "theta_b_optimizer": float(sol.z[0]),
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
+    gait.limits = budgets.to_dict()
+    gait.budgets = budget_report(gait)
+    over = budget_violations(gait.budgets, budgets)
+    if over:
+        raise SynthesisError(4, "the smoothed gait exceeds its budgets: " + "; ".join(over) + ". Try more --nodes.",
+                             {"binding": over[0]})
     report = check_gait(gait)
     if not report.passed:
         bad = "; ".join(f"{i.name} = {i.value:.3g} (needs {i.limit})" for i in report.failures())
         raise SynthesisError(4, f"the smoothed gait fails re-checks: {bad}. Try more --nodes.")
     return gait
+
+
+def budget_violations(measured: dict, budgets: Budgets) -> list[str]:
+    """Which budgets a gait's measured limit-cycle demands exceed (empty: all honoured)."""
+    out = []
+    if budgets.max_torque is not None and measured["tau_peak"] > budgets.max_torque:
+        out.append(f"torque budget: peak {measured['tau_peak']:.3g} > {budgets.max_torque:g} N m")
+    if budgets.min_normal is not None and measured["grf_min_normal"] < budgets.min_normal:
+        out.append(f"normal-force budget: min {measured['grf_min_normal']:.3g} < {budgets.min_normal:g} N")
+    if budgets.friction is not None and measured["grf_max_friction_ratio"] > budgets.friction:
+        out.append(f"friction cone: |Ft|/Fn {measured['grf_max_friction_ratio']:.3g} > {budgets.friction:g}")
+    if budgets.impact_cone is not None and measured["impact_friction_ratio"] > budgets.impact_cone:
+        out.append(f"impact friction cone: {measured['impact_friction_ratio']:.3g} > {budgets.impact_cone:g}")
+    return out
+
+
+PIN_FREE_SEARCH = [(b, e) for b in (30.0, 25.0, 35.0, 20.0, 40.0) for e in (0.1, 0.3)]
+
+
+def synthesize_pin_free(params: Params, friction: float = 0.6, progress=None, **kw) -> Gait:
+    """Section X's open question: search aperture and energy margin (the tangent is a decision variable)
+    for a walkover with Fn > 0, |Ft| <= mu Fn through the step and the impulse inside the cone."""
+    tried = []
+    for beta, eps in PIN_FREE_SEARCH:
+        if progress:
+            progress(f"  trying beta = {beta:g} deg, epsilon = {eps:g} ...")
+        try:
+            g = synthesize(params, beta, "margin", "auto", margins=Margins(epsilon=eps),
+                           budgets=Budgets(min_normal=0.0, friction=friction, impact_cone=friction), **kw)
+        except SynthesisError as e:
+            tried.append(f"beta={beta:g}, eps={eps:g}: {e}")
+            continue
+        if g.budgets["grf_min_normal"] > 0 and g.budgets["trailing_foot_lifts"]:
+            g.solver["pin_free_search"] = tried + [f"beta={beta:g}, eps={eps:g}: found"]
+            return g
+        tried.append(f"beta={beta:g}, eps={eps:g}: normal force not positive")
+    raise SynthesisError(4, f"no pin-free walkover found for mu = {friction:g}; tried: " + " | ".join(tried),
+                         {"tried": tried})
 
 
 def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Gait:
@@ -252,5 +369,5 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     return gait
 
 
-__all__ = ["Margins", "SynthesisError", "synthesize", "gait_problem", "transcription", "COSTS",
-           "cumulative_simpson", "terms"]
+__all__ = ["Margins", "Budgets", "NO_BUDGETS", "SynthesisError", "synthesize", "synthesize_pin_free",
+           "gait_problem", "transcription", "COSTS", "cumulative_simpson", "terms"]

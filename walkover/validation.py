@@ -108,8 +108,14 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
     check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",
           result.penetrations == 0)
+    contact = {"mode": result.contact, "mu": result.mu,
+               "max_slip": max((i.foot_drift for i in result.impacts), default=math.nan) if result.contact == "friction"
+               else 0.0,
+               "max_stance_lift": max((getattr(i, "stance_lift", 0.0) for i in result.impacts), default=math.nan)
+               if result.contact == "friction" else 0.0}
     return {
         "gait": gait.name,
+        "contact": contact,
         "steps_completed": result.steps_completed,
         "fell": result.fell,
         "fall_reason": result.fall_reason,
