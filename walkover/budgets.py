@@ -6,12 +6,15 @@ follows from (6) and the stance-foot force from the unpinned model's extra rows.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
+from .model import symbolic
 from .reduced import terms, virtual_mass, virtual_potential
 
 
@@ -31,11 +34,20 @@ class CycleProfile:
     unactuated_residual: float  # max |row 1 of (6)|: zero iff the cycle is a solution of the pinned dynamics
 
 
+@functools.cache
+def _cycle_terms():
+    """(q, qd, qdd, p) -> (D qdd + C qd + grad P, stance-foot force, swing-foot height), mapped over columns."""
+    q, qd, qdd, p = ca.SX.sym("q", 2), ca.SX.sym("qd", 2), ca.SX.sym("qdd", 2), ca.SX.sym("p", 6)
+    sym = symbolic()
+    lhs = ca.mtimes(sym["D"](q, p), qdd) + sym["coriolis"](q, qd, p) + sym["gradP"](q, p)
+    return ca.Function("cycle_terms", [q, qd, qdd, p], [lhs, sym["grf"](q, qd, qdd, p), sym["swing_foot"](q, p)[1]])
+
+
 def cycle_profile(gait, n: int = 2001) -> CycleProfile:
     """q, qd, qdd, tau and the stance-foot force along the limit cycle (needs (19) to hold)."""
     if not math.isfinite(gait.theta_dot_b):
         raise ValueError("the gait has no limit cycle (conditions (19) fail)")
-    p, model = gait.params, gait.model
+    p = gait.params
     th = np.linspace(0.0, gait.theta_b, n)
     q, dq, ddq = gait.curve.derivatives(th)
     M = virtual_mass(p, q[:, 1], q[0, 1])
@@ -45,16 +57,11 @@ def cycle_profile(gait, n: int = 2001) -> CycleProfile:
     wdd = psi1 + psi2 * w**2
     qd = dq * w[:, None]
     qdd = ddq * (w**2)[:, None] + dq * wdd[:, None]
-    tau = np.empty(n)
-    grf = np.empty((n, 2))
-    height = np.empty(n)
-    resid = 0.0
-    for i in range(n):
-        lhs = model.D(q[i]) @ qdd[i] + model.coriolis(q[i], qd[i]) + model.gradP(q[i])
-        tau[i] = lhs[1]  # B = [0, 1]: the first row must vanish, the second is the hip torque
-        resid = max(resid, abs(lhs[0]))
-        grf[i] = model.grf(q[i], qd[i], qdd[i])
-        height[i] = model.swing_foot_height(q[i])
+    lhs, force, height = (np.array(x) for x in _cycle_terms()(q.T, qd.T, qdd.T, p.vector()))
+    tau = lhs[1]  # B = [0, 1]: the first row of (6) must vanish, the second is the hip torque
+    resid = float(np.abs(lhs[0]).max())
+    grf = force.T
+    height = height.reshape(-1)
     time = cumulative_trapezoid(1.0 / np.maximum(w, 1e-9), th, initial=0.0)
     return CycleProfile(th, time, q, qd, qdd, w, tau, grf, height, resid)
 
