@@ -15,20 +15,6 @@ ROBOTS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04, l=0.9), Params(slope_deg=2.0
 rng = np.random.default_rng(7)
 
 
-def _T(walker, q):
-    """Analytic extended velocities (qd1, qd2, stance foot vx, vz) -> MuJoCo (x, z, q1, q2)."""
-    j = walker.jnt
-    T = np.zeros((4, 4))
-    if walker.stance == 1:
-        T[[j["q1"], j["q2"]], 0:2] = np.eye(2)
-    else:
-        T[j["q1"], 0:2] = [1.0, 1.0]
-        T[j["q2"], 0:2] = [0.0, -1.0]
-        T[[j["x"], j["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, walker.params.vector()))
-    T[[j["x"], j["z"]], 2:4] = np.eye(2)
-    return T
-
-
 @pytest.mark.parametrize("p", ROBOTS)
 @pytest.mark.parametrize("stance", [1, 2])
 def test_mujoco_mass_matrix_and_bias_equal_analytic_model(p, stance):
@@ -38,7 +24,7 @@ def test_mujoco_mass_matrix_and_bias_equal_analytic_model(p, stance):
         q = rng.uniform([0.3, -2.5], [2.8, 2.5])
         qd = rng.normal(size=2) * 2
         w.place(q, qd, stance)
-        T = _T(w, q)
+        T = w.extended_velocity_map(q)
         assert np.allclose(T.T @ w.mass_matrix() @ T, np.array(sym["De"](q, p.vector())), atol=1e-9)
         # bias: T^T (qfrc_bias + M Tdot qd); Tdot qd is the swing foot's velocity-product acceleration
         Tdot_qd = np.zeros(4)

@@ -99,21 +99,26 @@ def check_gait(gait, claim_rtol: float = 2e-3) -> Report:
     r.add("G.C", "(19a) 0 < delta^2/M(theta_b) < 1", lc.eigenvalue, "in (0, 1)", lc.margin_19a > 0)
     r.add("G.C", "(19b) margin -(V_b d^2/(M_b - d^2) + V_max)", lc.margin_19b, "> 0", lc.margin_19b > 0)
     r.recomputed = {"delta": delta, "min_clearance": float(heights.min()), **lc.to_dict()}
-    if gait.limits and lc.exists_and_stable:  # budgets the file was synthesized under, recomputed on its cycle
+    # the budgets the file was synthesized under, recomputed on its limit cycle
+    if any(v is not None for v in gait.limits.values()) and lc.exists_and_stable:
         from .budgets import budgets as measure
         from .synthesis import Budgets, budget_violations
 
         got = measure(gait)
         r.recomputed["budgets"] = got
-        lim = Budgets(**{k: gait.limits.get(k) for k in ("max_torque", "min_normal", "friction", "impact_cone")})
+        names = ("max_torque", "min_normal", "friction", "impact_cone")
+        lim = Budgets(**{k: gait.limits.get(k) for k in names})
         over = budget_violations(got, lim)
         r.add("G.D", "budgets honoured on the limit cycle (" + ", ".join(f"{k}={v:g}" for k, v in gait.limits.items()
               if v is not None) + ")", len(over), "= 0 exceeded", not over)
-        for key in ("tau_peak", "grf_min_normal"):
-            if gait.budgets.get(key) is not None:
-                err = abs(gait.budgets[key] - got[key]) / max(abs(got[key]), 1.0)
-                r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {10 * claim_rtol}",
-                      err <= 10 * claim_rtol)
+    for key in ("tau_peak", "grf_min_normal"):
+        if gait.budgets.get(key) is not None and lc.exists_and_stable:
+            from .budgets import budgets as measure
+
+            got = r.recomputed.setdefault("budgets", measure(gait))
+            err = abs(gait.budgets[key] - got[key]) / max(abs(got[key]), 1.0)
+            r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {10 * claim_rtol}",
+                  err <= 10 * claim_rtol)
     for key, got in (("delta", delta), ("eigenvalue", lc.eigenvalue), ("theta_b", th[-1]),
                      ("theta_dot_b", lc.theta_dot_b), ("period", lc.period)):
         claimed = getattr(gait, key)

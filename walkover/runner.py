@@ -130,15 +130,7 @@ def _mass_matrix_error(walker: Walker, De) -> float:
     """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
     q, _ = walker.coordinates()
     M = walker.mass_matrix()
-    j = walker.jnt
-    T = np.zeros((4, 4))  # analytic (qd1, qd2, stance-foot vx, vz) -> MuJoCo (x, z, q1, q2) velocities
-    if walker.stance == 1:
-        T[[j["q1"], j["q2"]], 0:2] = np.eye(2)
-    else:
-        T[j["q1"], 0:2] = [1.0, 1.0]
-        T[j["q2"], 0:2] = [0.0, -1.0]
-        T[[j["x"], j["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, walker.params.vector()))
-    T[[j["x"], j["z"]], 2:4] = np.eye(2)
+    T = walker.extended_velocity_map(q)
     return float(np.abs(T.T @ M @ T - De(q)).max())
 
 

@@ -202,6 +202,21 @@ class Walker:
         """Put leg's mocap anchor where its foot is now (an anchor left behind would snap the foot back)."""
         self.data.mocap_pos[self.mocap[leg]] = self.data.site_xpos[self.site[f"foot{leg}"]]
 
+    def extended_velocity_map(self, q) -> np.ndarray:
+        """T: analytic extended velocities (qd1, qd2, stance-foot vx, vz) -> MuJoCo's (x, z, q1, q2) velocities."""
+        from .model import symbolic
+
+        j = self.jnt
+        T = np.zeros((4, 4))
+        if self.stance == 1:
+            T[[j["q1"], j["q2"]], 0:2] = np.eye(2)
+        else:  # leg 1 swings: its hinge is q1 + q2 - pi of the stance model, its foot rides on the swing foot
+            T[j["q1"], 0:2] = [1.0, 1.0]
+            T[j["q2"], 0:2] = [0.0, -1.0]
+            T[[j["x"], j["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, self.params.vector()))
+        T[[j["x"], j["z"]], 2:4] = np.eye(2)
+        return T
+
     # --- dynamics quantities from MuJoCo ---
     def mass_matrix(self) -> np.ndarray:
         M = np.zeros((self.model.nv, self.model.nv))
