@@ -20,16 +20,19 @@ def main() -> None:
     a = ap.parse_args()
     gait = synthesize(Params(), 45, "J2")
     run(gait, steps=1)  # compile the controller once
-    print("| integrator | timestep (s) | median real-time factor | median physics steps/s | fixed-point rel. error | runs |")
-    print("|---|---|---|---|---|---|")
-    for integ, h in (("rk4", 5e-4), ("euler", 5e-4), ("rk4", 1e-3)):
+    print("| integrator | timestep (s) | control callback | median real-time factor | median physics steps/s | "
+          "fixed-point rel. error | runs |")
+    print("|---|---|---|---|---|---|---|")
+    cases = (("rk4", 5e-4, True), ("rk4", 5e-4, False), ("euler", 5e-4, True), ("rk4", 1e-3, True))
+    for integ, h, native in cases:
         rtf, sps, err = [], [], []
         for _ in range(a.repeats):
-            r = run(gait, steps=a.steps, integrator=integ, timestep=h)
+            r = run(gait, steps=a.steps, integrator=integ, timestep=h, native=native)
             rtf.append(r.real_time_factor)
             sps.append(r.physics_steps / r.wall_seconds)
             err.append(abs(r.impacts[-1].theta_dot_minus / gait.theta_dot_b - 1))
-        print(f"| {integ} | {h:g} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
+        kind = "native" if native else "Python"
+        print(f"| {integ} | {h:g} | {kind} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
               f"{statistics.median(err):.1e} | {a.repeats} |")
 
 

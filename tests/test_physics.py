@@ -174,3 +174,14 @@ def test_model_mismatch_runs_and_reports(gait_j2):
     res = run(gait_j2, steps=8, robot=Params(m=0.33))
     ev = evaluate(gait_j2, res, perturbed=False)
     assert ev["steps_completed"] >= 1 and isinstance(ev["passed"], bool)
+
+
+def test_native_callback_equals_python_callback(gait_j2):
+    from walkover.native import library
+
+    if library() is None:
+        pytest.skip("no C compiler: the Python callback is the only one")
+    a, b = run(gait_j2, steps=3, native=True), run(gait_j2, steps=3, native=False)
+    assert len(a.t) == len(b.t)
+    assert np.allclose(a.tau, b.tau, rtol=0, atol=1e-7) and np.allclose(a.h, b.h, rtol=0, atol=1e-12)
+    assert all(abs(x.theta_dot_minus - y.theta_dot_minus) < 1e-9 for x, y in zip(a.impacts, b.impacts))

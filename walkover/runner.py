@@ -109,19 +109,32 @@ class RunResult:
 
 
 @contextlib.contextmanager
-def controller_in_loop(walker: Walker, ctrl: VHCController):
-    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run."""
+def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True):
+    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
+
+    Yields a function returning the controller's latest output. Pinned runs use the native callback
+    (walkover.native) when it can be built; the Python callback computes the same numbers.
+    """
     d = walker.data
-    eq1 = walker.eq[1]
+    loop = None
+    if native and walker.contact == "pin":
+        from .native import NativeLoop, library
 
-    def callback(_m, _d):
-        q1, q2, v1, v2 = walker.joint_coordinates()
-        tau = ctrl((q1, q2), (v1, v2)).tau
-        d.ctrl[0] = tau if d.eq_active[eq1] else -tau
+        so = library()
+        loop = NativeLoop(so, walker, ctrl) if so is not None else None
+    if loop is not None:
+        mujoco.set_mjcb_control(loop.callback)
+        last = lambda: loop.last  # noqa: E731
+    else:
+        def callback(_m, _d):
+            q1, q2, v1, v2 = walker.joint_coordinates()
+            tau = ctrl((q1, q2), (v1, v2)).tau
+            d.ctrl[0] = tau if (walker.stance == 1) else -tau
 
-    mujoco.set_mjcb_control(callback)
+        mujoco.set_mjcb_control(callback)
+        last = lambda: ctrl.last  # noqa: E731
     try:
-        yield
+        yield last
     finally:
         mujoco.set_mjcb_control(None)
 
@@ -151,6 +164,7 @@ def run(
     observers=(),
     contact: str = "pin",
     mu: float = 0.6,
+    native: bool = True,
 ) -> RunResult:
     """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
 
@@ -184,7 +198,7 @@ def run(
     push_state = [False] * len(pushes)
     stance_lift = 0.0
     wall0 = time.perf_counter()
-    with controller_in_loop(walker, ctrl):
+    with controller_in_loop(walker, ctrl, native) as last_output:
         _set_pushes(walker, pushes, d.time)
         mujoco.mj_forward(m, d)
         mm_err = _mass_matrix_error(walker, De)
@@ -224,7 +238,7 @@ def run(
                     push_state[n] = not push_state[n]
                     for obs in observers:
                         obs.disturbance(p, push_state[n], d.time)
-            out = ctrl.last  # evaluated by the control callback in mj_forward at this very state
+            out = last_output()  # evaluated by the control callback in mj_forward at this very state
             grf = walker.stance_force()
             stance_lift = max(stance_lift, st[1])
             fn_min = min(fn_min, grf[1])
