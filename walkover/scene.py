@@ -55,6 +55,7 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
         # the floor sits in the static "ground" body, leg 1's parent: parent-child filtering would drop its contacts
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.noslip_iterations = 20  # without it the soft friction let even a pin-free gait fall in 0.04 s
         floor = spec.geom("floor")
         floor.contype, floor.conaffinity, floor.pos = 1, 1, [0.0, 0.0, -FOOT_RADIUS]
         floor.friction = [mu, 0.0, 0.0]
