@@ -36,7 +36,7 @@ def tangent_arg(text: str):
 
 
 def _emit_json(obj: dict) -> None:
-    from .recording import json_safe
+    from .gait import json_safe
 
     print(json.dumps(json_safe(obj), allow_nan=False))
 
@@ -156,7 +156,7 @@ def cmd_figures(a) -> int:
     return run_figures(a.out)
 
 
-def _load_gait(path: str, command: str):
+def _load_gait(path: str):
     from .gait import Gait, GaitFileError
 
     try:
@@ -188,7 +188,7 @@ def _thresholds(text: str | None):
 
 
 def _physics_setup(a):
-    gait = _load_gait(a.gait, a.command)
+    gait = _load_gait(a.gait)
     if a.steps < 1:
         raise UsageError(f"--steps {a.steps} must be >= 1")
     if not (a.kp > 0 and a.kd > 0):
@@ -240,7 +240,7 @@ def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
         raise
 
 
-def _finish_review(review, out, path) -> None:
+def _finish_review(review, path) -> None:
     print(f"recording: {path}  (open with: rerun {path}   or: walkover replay {path} --save OUT.rrd)")
     if review.enabled:
         if review.kind == "save":
@@ -267,7 +267,7 @@ def cmd_validate(a) -> int:
     res, out, path, review = _recorded(a, gait, robot, lambda r: evaluate(gait, r, th, a.perturb != 0),
                                        initial_theta_dot=wd0)
     _report_physics(out, res)
-    _finish_review(review, out, path)
+    _finish_review(review, path)
     out["recording"] = path
     if a.json:
         _emit_json(out)
@@ -314,7 +314,7 @@ def cmd_disturb(a) -> int:
     res, out, path, review = _recorded(
         a, gait, robot, lambda r: {**evaluate(gait, r, th, False), **recovery(gait, r, push)}, [push])
     _report_physics(out, res)
-    _finish_review(review, out, path)
+    _finish_review(review, path)
     out["recording"] = path
     print(f"  recovered: {out['recovered']} after {out['recovery_steps']} step(s); min theta_dot after the push "
           f"{out['min_theta_dot_after_push']:.3f} rad/s; peak |h| {out['peak_constraint_error']:.3g}")
@@ -460,7 +460,7 @@ def cmd_render(a) -> int:
     else:
         from .runner import run
 
-        gait = _load_gait(a.input, "render")
+        gait = _load_gait(a.input)
         _progress(f"walking {a.input} for {a.steps} steps in MuJoCo ...")
         res = run(gait, a.steps)
         params = gait.params

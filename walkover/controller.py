@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from .compiled import Compiled
 from .gait import Gait, implicit_function
@@ -118,9 +117,3 @@ class VHCController:
         """(h, hdot) at a state: zero on the constraint manifold Gamma."""
         out = self(q, qd)
         return out.h, out.hdot
-
-
-def curve_controller_consistency(gait: Gait) -> float:
-    """Largest |h| of the controller on the gait's own samples (0 up to rounding)."""
-    ctrl = VHCController(gait)
-    return max(abs(ctrl(q, np.zeros(2)).h) for q in gait.q[::20])

@@ -9,7 +9,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
-import math
 import os
 import shutil
 import subprocess
@@ -138,4 +137,4 @@ class NativeLoop:
         return ControllerOutput(v[0], v[1], v[2], v[3], v[4])
 
 
-__all__ = ["library", "NativeLoop", "math"]
+__all__ = ["library", "NativeLoop"]

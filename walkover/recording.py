@@ -27,7 +27,7 @@ from mcap_protobuf.schema import register_schema
 
 from . import __version__
 from .gait import json_safe
-from .schemas import message_classes
+from .schemas import MESSAGES, message_classes
 
 CHUNK_BYTES = 8 * 1024  # ~0.07 s of simulation at the default sampling (measured 0.148 s at 16 KiB)
 TF_EVERY = 5  # frame transforms every 5th sample (100 Hz at the defaults)
@@ -219,12 +219,12 @@ def default_path(gait_name: str, folder: str = "recordings") -> str:
     return os.path.join(folder, f"{gait_name or 'gait'}-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
 
 
-__all__ = ["Recorder", "RecordingError", "default_path", "urdf", "np"]
+__all__ = ["Recorder", "RecordingError", "default_path", "urdf", "read_recording", "recording_info", "recover"]
 
 
 # --- reading ---------------------------------------------------------------------------------
 
-SAMPLE_FIELDS = [f[0] for f in __import__("walkover.schemas", fromlist=["MESSAGES"]).MESSAGES["Sample"]]
+SAMPLE_FIELDS = [f[0] for f in MESSAGES["Sample"]]
 
 
 @dataclass

@@ -74,7 +74,6 @@ class Review:
         self._c, self._s = math.cos(a), math.sin(a)
         self.rec = rr.RecordingStream("walkover", recording_id=recording_id) if self.enabled else None
         self.url = None
-        self._buf: dict[str, list] = {}
         self._last_theta = None
         if not self.enabled:
             return

@@ -16,8 +16,6 @@ import numpy as np
 from .params import Params
 
 XML = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "mjcf", "acrobot.xml")
-if not os.path.exists(XML):  # installed as a package: the XML ships beside the modules
-    XML = os.path.join(os.path.dirname(os.path.abspath(__file__)), "acrobot.xml")
 
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,

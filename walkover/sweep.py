@@ -16,8 +16,6 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-import numpy as np
-
 COLUMNS = ["key", "beta_deg", "slope_deg", "tangent", "cost", "status", "exit_code", "tangent_deg", "delta",
            "eigenvalue", "theta_dot_b", "period", "solve_seconds", "tau_peak", "grf_min_normal",
            "grf_max_friction_ratio", "trailing_foot_lifts", "validated", "measured_theta_dot_b",
@@ -198,4 +196,4 @@ def sweep_figure(rows: list[dict], out_dir: str) -> str:
     return F.save(fig, out_dir, "sweep_map.png")
 
 
-__all__ = ["frange", "points", "run_sweep", "sweep_point", "write_tables", "sweep_figure", "np"]
+__all__ = ["frange", "points", "run_sweep", "sweep_point", "write_tables", "sweep_figure"]

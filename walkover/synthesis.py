@@ -13,7 +13,6 @@ from dataclasses import asdict, dataclass, replace
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import cumulative_simpson
 from scipy.interpolate import CubicSpline
 
 from .budgets import budgets as budget_report
@@ -22,7 +21,7 @@ from .gait import Gait
 from .model import RELABELS, symbolic
 from .ocp import Collocation, Constraint, Ocp
 from .params import Params
-from .reduced import _terms, limit_cycle, terms, virtual_mass, virtual_potential
+from .reduced import _terms, limit_cycle, virtual_mass, virtual_potential
 from .vcg import F_ACR, Coordinates, admissible_tangents, endpoint_data, endpoint_function, proposition1
 
 COSTS = ("J1", "J2", "margin", "effort")
@@ -182,7 +181,7 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
         V = virtual_potential(params, th, q, f_sign) if len(th) > 2 else np.zeros_like(th)
         return np.column_stack([q, S(th, 1), V])
 
-    return state, (lambda tau: S(np.asarray(tau) * theta_b, 2)), S
+    return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
 
 
 def _angle_deg(phi: float) -> float:
@@ -262,7 +261,7 @@ def synthesize(
     attempts, sol = [], None
     for phi0 in starts:
         ep0 = endpoint_data(params, beta, phi0, relabel)
-        x_g, v_g, _ = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
+        x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
         Vb0 = float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])
         par = [beta, *params.vector(), pr.f_sign, margins.epsilon, margins.epsilon1, margins.epsilon2,
                margins.clearance, margins.gamma, w_j1, w_j2, phi0, margins.transversality, *grf_par]
@@ -370,4 +369,4 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
 
 
 __all__ = ["Margins", "Budgets", "NO_BUDGETS", "SynthesisError", "synthesize", "synthesize_pin_free",
-           "gait_problem", "transcription", "COSTS", "cumulative_simpson", "terms"]
+           "budget_violations", "gait_problem", "transcription", "COSTS"]
