@@ -78,3 +78,49 @@ def test_infeasible_budget_exits_4_naming_the_binding_constraint(tmp_path):
                         "--json"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 4 and "binding constraint: torque budget" in r.stderr and not out.exists()
     assert json.loads(r.stdout.strip().splitlines()[-1])["binding"] == "torque budget"
+
+
+# --- walking on MuJoCo's frictional contact, no pin ---
+
+@pytest.fixture(scope="module")
+def pin_free_on_friction(pin_free):
+    return run(pin_free, steps=20, contact="friction", mu=0.8)
+
+
+def test_pin_free_gait_walks_on_frictional_contact_to_the_predicted_cycle(pin_free, pin_free_on_friction):
+    res = pin_free_on_friction
+    ev = evaluate(pin_free, res, perturbed=False)
+    assert res.steps_completed == 20 and not res.fell
+    assert abs(ev["measured"]["theta_dot_b"] / pin_free.theta_dot_b - 1) < 0.005
+    assert abs(ev["measured"]["period"] / pin_free.period - 1) < 0.01
+    c = ev["contact"]
+    assert c["max_slip"] < 1e-3 and c["max_stance_lift"] < 1e-5  # the foot neither slides nor lifts
+    assert ev["passed"], [x for x in ev["checks"] if not x["passed"]]
+    assert all(i.trailing_foot_vz > 0 for i in res.impacts)
+
+
+def test_frictional_contact_force_equals_the_pin_force_over_a_step(pin_free):
+    """Leg 1 stance, first step: MuJoCo's contact force against the pin's, at equal phase."""
+    pin = run(pin_free, steps=1, sample_every=1)
+    fr = run(pin_free, steps=1, contact="friction", mu=0.8, sample_every=1)
+    theta = np.linspace(0.05, 0.95, 19) * pin_free.theta_b
+    a_, b_ = (r.t < r.impacts[0].time - 1e-3 for r in (pin, fr))  # the step only, theta rising
+    for k in (0, 1):
+        a = np.interp(theta, pin.theta[a_], pin.grf[a_, k])
+        b = np.interp(theta, fr.theta[b_], fr.grf[b_, k])
+        assert np.abs(a - b).max() < 0.03 * pin_free.model.weight
+    assert abs(fr.impacts[0].theta_dot_minus / pin.impacts[0].theta_dot_minus - 1) < 0.005
+
+
+def test_pin_free_gait_slips_when_friction_is_below_its_need(pin_free):
+    need = pin_free.budgets["grf_max_friction_ratio"]
+    res = run(pin_free, steps=3, contact="friction", mu=0.5 * need)
+    assert res.fell and "slid" in res.fall_reason and res.max_slip > 0.04
+
+
+def test_gait_that_needs_the_pin_loses_its_footing_on_frictional_contact(gait_j1):
+    assert gait_j1.budgets["grf_min_normal"] < 0  # the pin must pull
+    res = run(gait_j1, steps=3, contact="friction", mu=0.8)
+    ev = evaluate(gait_j1, res, perturbed=False)
+    assert res.fell and res.fall_reason.startswith("stance foot") and res.steps_completed == 0 and not ev["passed"]
+    assert ev["contact"]["max_stance_lift"] > 1e-3 or ev["contact"]["max_slip"] > 0.04

@@ -191,6 +191,13 @@ def _physics_setup(a):
     gait = _load_gait(a.gait)
     if a.steps < 1:
         raise UsageError(f"--steps {a.steps} must be >= 1")
+    from .runner import DEFAULT_STEPPING
+
+    default_h, default_integrator = DEFAULT_STEPPING[getattr(a, "contact", "pin")]
+    a.timestep = default_h if a.timestep is None else a.timestep
+    a.integrator = a.integrator or default_integrator
+    if not getattr(a, "mu", 1.0) > 0:
+        raise UsageError(f"--mu {a.mu:g} must be > 0 (a friction coefficient)")
     if not (a.kp > 0 and a.kd > 0):
         raise UsageError("--kp and --kd must be > 0")
     if not 0 < a.timestep <= 0.005:
@@ -280,11 +287,16 @@ def _report_physics(out: dict, res) -> None:
     print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
     for k in ("theta_dot_b", "eigenvalue", "period"):
         print(f"  {k:14s} {p[k]:12.5f} {m[k]:12.5f}")
-    g = out["grf"]
-    print(f"  stance-foot normal force: min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
-          f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}; a real foot would "
-          f"{'lift' if g['real_foot_would_lift'] else 'stay down'}"
-          f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
+    g, c = out["grf"], out["contact"]
+    if c["mode"] == "friction":
+        print(f"  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
+              f"taken out), lift <= {c['max_stance_lift'] * 1e6:.2f} um, contact force absent in "
+              f"<= {c['max_contact_lost']:.1%} of a step" + (f"; {c['failure']}" if "failure" in c else ""))
+    else:
+        print(f"  stance-foot normal force: min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
+              f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}; a real foot would "
+              f"{'lift' if g['real_foot_would_lift'] else 'stay down'}"
+              f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
     print(f"  real-time factor {out['real_time_factor']:.1f}x ({res.physics_steps} physics steps in {res.wall_seconds:.1f} s)")
     _print_checks(out)
     print("all checks passed" if out["passed"] else "some checks FAILED")
@@ -331,9 +343,11 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("--kp", type=finite_float, default=1e4, help="controller gain Kp (default 1e4)")
     p.add_argument("--kd", type=finite_float, default=200.0, help="controller gain Kd (default 200)")
     p.add_argument("--torque-limit", type=finite_float, default=None, help="saturate the hip torque (N m)")
-    p.add_argument("--timestep", type=finite_float, default=5e-4, help="MuJoCo timestep in s (default 5e-4)")
-    p.add_argument("--integrator", choices=["rk4", "euler"], default="rk4",
-                   help="rk4: controller inside every stage (default); euler: torque held over each step")
+    p.add_argument("--timestep", type=finite_float, default=None,
+                   help="MuJoCo timestep in s (default 5e-4 pinned, 2.5e-4 with --contact friction)")
+    p.add_argument("--integrator", choices=["rk4", "euler"], default=None,
+                   help="rk4: controller inside every stage (default when pinned); euler: torque held over each step "
+                        "(default with --contact friction)")
     p.add_argument("--thresholds", default=None, help="override check thresholds, e.g. fixed_point_rtol=0.01,mu=0.8")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
     p.add_argument("--record", default=None, help="MCAP recording path (default recordings/<gait>-<time>.mcap)")
@@ -583,8 +597,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "steps and every check passed; 1: a check failed or it fell; 2: bad input.")
     _physics_args(v, 20)
     v.add_argument("--contact", choices=["pin", "friction"], default="pin",
-                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: EXPERIMENTAL, "
-                        "real frictional point contacts and no pin (reports slip and lift; see the README)")
+                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: no pin, "
+                        "1 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see the README)")
     v.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     v.add_argument("--perturb", type=finite_float, default=0.15,
                    help="start with theta_dot this fraction off the limit cycle, to measure the eigenvalue (default 0.15)")

@@ -20,9 +20,16 @@ from .controller import VHCController
 from .gait import Gait
 from .model import Acrobot, symbolic
 from .params import Params
-from .scene import Walker
+from .scene import FOOT_RADIUS, Walker
 
 BODIES = ("hip", "stance", "swing")
+# (timestep, integrator) by contact. Pinned: RK4 with tau* in its stages. Frictional: MuJoCo's
+# contacts misbehave under RK4's stages (theta_dot_b off by up to 12 %), so semi-implicit Euler at
+# a finer step (theta_dot_b -0.3 %, period +0.1 % on the pin-free gait).
+DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (2.5e-4, "euler")}
+SWING_CONTACT_CLEARANCE = 1e-3  # m: the trailing foot's contact comes back once it is this high
+LIFT_FAILURE = 5e-3  # m: a stance foot this far up has lost the ground
+SLIP_FAILURE = 0.05  # m in one step
 
 
 @dataclass
@@ -67,6 +74,8 @@ class Impact:
     grf_min_normal: float  # over the step that ended here
     grf_max_ratio: float  # max |Ft|/Fn over the step (inf if Fn <= 0)
     max_abs_h: float  # peak constraint error over the step
+    stance_lift: float = 0.0  # frictional contact: highest the stance foot rose above the ground over the step (m)
+    contact_lost: float = 0.0  # frictional contact: fraction of the step's physics steps without stance contact force
 
 
 @dataclass
@@ -102,6 +111,8 @@ class RunResult:
     pushes: list[Push] = field(default_factory=list)
     contact: str = "pin"
     mu: float = math.nan
+    max_slip: float = 0.0  # frictional contact, whole run (m): stance-foot sliding within a step, rolling taken out
+    max_stance_lift: float = 0.0  # frictional contact, whole run (m)
 
     @property
     def real_time_factor(self) -> float:
@@ -154,8 +165,8 @@ def run(
     kp: float = 1e4,
     kd: float = 200.0,
     torque_limit: float | None = None,
-    timestep: float = 5e-4,
-    integrator: str = "rk4",
+    timestep: float | None = None,
+    integrator: str | None = None,
     pushes: list[Push] | None = None,
     initial_theta_dot: float | None = None,
     sample_every: int = 4,
@@ -171,10 +182,13 @@ def run(
     `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
     model, so a different robot tests model mismatch. Observers (e.g. a `recording.Recorder`) get
     `sample(...)`, `impact(imp)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
+    timestep and integrator default by contact (DEFAULT_STEPPING).
     """
     robot = robot or gait.params
-    walker = Walker.create(robot, timestep, integrator, contact, mu)
     friction = contact == "friction"
+    timestep = timestep or DEFAULT_STEPPING[contact][0]
+    integrator = integrator or DEFAULT_STEPPING[contact][1]
+    walker = Walker.create(robot, timestep, integrator, contact, mu)
     m, d = walker.model, walker.data
     ctrl = VHCController(gait, kp, kd, torque_limit)
     analytic = Acrobot(gait.params)
@@ -192,11 +206,12 @@ def run(
     prev_state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
     fell, reason = False, ""
     penetrations, below, min_h = 0, False, math.inf
-    step_start, k, prev_height = d.time, 0, None
-    foot_start = walker.stance_foot().copy()
+    step_start, k, k_step, prev_height = d.time, 0, 0, None
+    foot_start = _foot_mark(walker)
     fn_min, ratio_max, h_max = math.inf, 0.0, 0.0
     push_state = [False] * len(pushes)
-    stance_lift = 0.0
+    stance_lift, lost = 0.0, 0
+    max_slip, max_lift = 0.0, 0.0  # over the whole run, the unfinished step included
     wall0 = time.perf_counter()
     with controller_in_loop(walker, ctrl, native) as last_output:
         _set_pushes(walker, pushes, d.time)
@@ -209,8 +224,9 @@ def run(
             # touchdown: a genuine downward crossing ahead of the stance foot, late in the step
             if prev_height is not None and sw[1] <= 0.0 < prev_height and sw[0] > st[0] and theta > 0.5 * theta_b:
                 if friction:  # MuJoCo's contact resolves the impact; the controller swaps legs
+                    _locate_touchdown(walker, prev_state)
                     imp = _touchdown(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
-                                     stance_lift)
+                                     stance_lift, lost / max(k - k_step, 1))
                 else:
                     _locate_touchdown(walker, prev_state)
                     imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
@@ -220,15 +236,22 @@ def run(
                 if progress:
                     progress(len(impacts), steps, imp)
                 mm_err = max(mm_err, _mass_matrix_error(walker, De))
-                step_start, foot_start = d.time, walker.stance_foot().copy()
-                fn_min, ratio_max, h_max, below, stance_lift = math.inf, 0.0, 0.0, False, 0.0
+                step_start, foot_start = d.time, _foot_mark(walker)
+                fn_min, ratio_max, h_max, below, stance_lift, lost, k_step = math.inf, 0.0, 0.0, False, 0.0, 0, k
                 _set_pushes(walker, pushes, d.time)
                 mujoco.mj_forward(m, d)
                 sw, st = walker.swing_foot(), walker.stance_foot()
                 q1, q2, v1, v2 = walker.joint_coordinates()
                 theta = ctrl.phase((q1, q2))
+            if friction and not walker.foot_contact(walker.swing) and sw[1] > SWING_CONTACT_CLEARANCE:
+                walker.set_foot_contact(walker.swing, True)
             hip = walker.point("hip")
             fell, reason = _fall(q1, hip, theta, theta_b, d, step_start, max_step_time)
+            if friction:
+                slip = stance_slip(walker, foot_start)
+                max_slip, max_lift = max(max_slip, slip), max(max_lift, st[1])
+                if not fell:
+                    fell, reason = _foot_failure(st, slip, d.time)
             if fell:
                 for obs in observers:
                     obs.event(d.time, f"fell: {reason}", "error")
@@ -241,6 +264,7 @@ def run(
             out = last_output()  # evaluated by the control callback in mj_forward at this very state
             grf = walker.stance_force()
             stance_lift = max(stance_lift, st[1])
+            lost += grf[1] <= 0.0
             fn_min = min(fn_min, grf[1])
             ratio_max = max(ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
             h_max = max(h_max, abs(out.h))
@@ -269,7 +293,8 @@ def run(
         gait_name=gait.name, steps_requested=steps, steps_completed=len(impacts), fell=fell, fall_reason=reason,
         timestep=timestep, integrator=integrator, impacts=impacts, penetrations=penetrations,
         min_swing_height=float(min_h), mass_matrix_error=mm_err, wall_seconds=wall, sim_seconds=float(d.time),
-        physics_steps=k, pushes=pushes, contact=contact, mu=mu if friction else math.nan, **arr,
+        physics_steps=k, pushes=pushes, contact=contact, mu=mu if friction else math.nan, max_slip=max_slip,
+        max_stance_lift=max_lift, **arr,
     )
 
 
@@ -344,23 +369,49 @@ def _locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
         m.opt.timestep = h0
 
 
-def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift) -> Impact:
-    """Frictional contact: record the step, measure the old stance foot's slip and lift, swap legs."""
+def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift, lost) -> Impact:
+    """Frictional contact, at the located touchdown: record the step and swap legs; MuJoCo's contact does the impact.
+
+    The trailing foot's contact is switched off until it clears SWING_CONTACT_CLEARANCE: MuJoCo's
+    convex contact model pushes a foot that leaves the ground while sliding (70 N measured on the
+    pin-free gait's trailing foot, enough to add 1.8 % to theta_dot_b), where rigid contact gives
+    none. The rigid impact law's verdict that the foot lifts is recorded as trailing_foot_vz.
+    """
     m, d = walker.model, walker.data
+    mujoco.mj_forward(m, d)
     q_minus, qd_minus = walker.coordinates()
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
-    slip = float(abs(walker.stance_foot()[0] - foot_start[0]))
     old = walker.stance
+    slip = stance_slip(walker, foot_start)
+    vz = float((walker.R.T @ (walker.foot_jacobian(old) @ walker.plastic_impact(3 - old)[0]))[1])
     walker.stance_leg = 3 - old
+    walker.set_foot_contact(old, False)
     mujoco.mj_forward(m, d)
-    q_plus, qd_plus = walker.coordinates()
     _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
     nan2 = np.full(2, math.nan)
-    imp = Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, nan2, thd_minus, math.nan, math.nan,
-                 float((walker.R.T @ (walker.foot_jacobian(old) @ d.qvel))[1]), predicted, slip, fn_min, ratio_max,
-                 h_max)
-    imp.stance_lift = float(lift)
-    return imp
+    return Impact(step, float(d.time), old, q_minus, qd_minus, nan2, nan2, nan2, thd_minus, math.nan, math.nan, vz,
+                  predicted, slip, fn_min, ratio_max, h_max, float(lift), float(lost))
+
+
+def _foot_mark(walker: Walker) -> np.ndarray:
+    """Where the stance foot is and the stance leg's angle: the start of a step, for drift and slip."""
+    return np.r_[walker.stance_foot(), walker.coordinates()[0][0]]
+
+
+def stance_slip(walker: Walker, foot_start: np.ndarray) -> float:
+    """How far the stance foot slid since foot_start (m), its rolling (radius x leg rotation) taken out."""
+    q, _ = walker.coordinates()
+    x = walker.stance_foot()[0] - foot_start[0]
+    return float(abs(x + FOOT_RADIUS * (q[0] - foot_start[2])))
+
+
+def _foot_failure(st: np.ndarray, slip: float, t: float) -> tuple[bool, str]:
+    """Frictional contact: a stance foot that lifts or slides this far has lost its footing."""
+    if st[1] > LIFT_FAILURE:
+        return True, f"stance foot lifted {st[1] * 1e3:.1f} mm off the ground at t = {t:.3f} s"
+    if slip > SLIP_FAILURE:
+        return True, f"stance foot slid {slip * 1e3:.0f} mm at t = {t:.3f} s"
+    return False, ""
 
 
 def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max) -> Impact:
@@ -369,7 +420,7 @@ def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max) 
     mujoco.mj_forward(m, d)
     q_minus, qd_minus = walker.coordinates()
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
-    drift = float(np.linalg.norm(walker.stance_foot() - foot_start))
+    drift = float(np.linalg.norm(walker.stance_foot() - foot_start[:2]))
     new, old = walker.swing, walker.stance
     qvel, impulse = walker.plastic_impact(new)
     d.qvel[:] = qvel

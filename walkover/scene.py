@@ -22,7 +22,13 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
-FOOT_RADIUS = 0.005  # point feet for frictional contact; the floor is lowered by this much
+# Frictional contact (measured on the pin-free gait, see the README): 1 mm foot spheres roll 0.5 mm
+# a step; a near-hard (d = 0.9999), overdamped contact stops a landing foot without a bounce; the
+# floor overlaps a foot placed at z = 0 by 0.1 um so that its contact exists from the first step.
+FOOT_RADIUS = 0.001
+CONTACT_SOLIMP = [0.9999, 0.9999, 0.001, 0.5, 2]
+CONTACT_DAMPRATIO = 5.0
+CONTACT_OVERLAP = 1e-7
 
 
 def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
@@ -53,14 +59,16 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
         # the floor sits in the static "ground" body, leg 1's parent: parent-child filtering would drop its contacts
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-        spec.option.noslip_iterations = 20  # without it the soft friction let even a pin-free gait fall in 0.04 s
+        solref = [2 * timestep, CONTACT_DAMPRATIO]
         floor = spec.geom("floor")
-        floor.contype, floor.conaffinity, floor.pos = 1, 1, [0.0, 0.0, -FOOT_RADIUS]
+        floor.contype, floor.conaffinity, floor.pos = 1, 1, [0.0, 0.0, -FOOT_RADIUS + CONTACT_OVERLAP]
         floor.friction = [mu, 0.0, 0.0]
+        # MuJoCo mixes the two geoms' solref/solimp: a default floor made the impact take ~30 ms
+        floor.solref, floor.solimp = solref, CONTACT_SOLIMP
         for leg, x in (("leg1", 0.0), ("leg2", l)):
             spec.body(leg).add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FOOT_RADIUS, 0, 0],
                                     pos=[x, 0.0, 0.0], contype=1, conaffinity=1, condim=3, friction=[mu, 0.0, 0.0],
-                                    solref=[2 * timestep, 1.0], solimp=[0.99, 0.999, 0.001, 0.5, 2], mass=0.0)
+                                    solref=solref, solimp=CONTACT_SOLIMP, mass=0.0)
     elif contact != "pin":
         raise ValueError(f"contact '{contact}' must be 'pin' or 'friction'")
     return spec.compile()
@@ -193,6 +201,9 @@ class Walker:
         d.eq_active[self.eq[stance]] = 1 if pinned else 0
         d.eq_active[self.eq[3 - stance]] = 0
         self.stance_leg = stance
+        if not pinned:  # the trailing foot leaves the ground; see runner._touchdown for why its contact waits
+            self.set_foot_contact(stance, True)
+            self.set_foot_contact(3 - stance, False)
         mujoco.mj_kinematics(self.model, d)
         self.set_anchor(stance)
         mujoco.mj_forward(self.model, d)
@@ -242,6 +253,13 @@ class Walker:
             world = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2 by geom1; the floor is geom1 or geom2
             total += world if c.geom2 == gid else -world
         return self.to_slope(total)
+
+    def foot_contact(self, leg: int) -> bool:
+        return bool(self.model.geom_contype[self._foot_geom[leg]])
+
+    def set_foot_contact(self, leg: int, on: bool) -> None:
+        g = self._foot_geom[leg]
+        self.model.geom_contype[g] = self.model.geom_conaffinity[g] = 1 if on else 0
 
     def stance_force(self) -> np.ndarray:
         """Ground force on the stance foot: the pin's, or the frictional contact's."""

@@ -24,6 +24,8 @@ class Thresholds:
     grf_rtol: float = 0.02  # measured vs predicted min normal force, relative to max(|pred|, weight)
     pin_drift: float = 1e-6  # m per step
     mu: float = 0.6  # friction coefficient of a real foot, for the lift/slip report
+    slip: float = 1e-3  # frictional contact: stance-foot sliding per step, rolling taken out (m)
+    lift: float = 1e-4  # frictional contact: how high the stance foot may rise (m)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -77,9 +79,10 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     settled = settled or result.impacts[-3:]
     fn_min = min((i.grf_min_normal for i in settled), default=math.nan)
     ratio = max((i.grf_max_ratio for i in settled), default=math.nan)
+    friction = result.contact == "friction"
     imp_err = max((float(np.abs(i.qd_plus - i.predicted_qd_plus).max()) for i in result.impacts), default=math.nan)
     drift = max((i.foot_drift for i in result.impacts), default=math.nan)
-    angle, hplus = _invariance(result, gait) if result.impacts else (math.nan, math.nan)
+    angle, hplus = _invariance(result, gait) if result.impacts and not friction else (math.nan, math.nan)
     trailing = [i.trailing_foot_vz for i in result.impacts]
     weight = gait.model.weight
     checks = []
@@ -96,23 +99,35 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
         check("eigenvalue: abs. error", err, f"<= {th.eigenvalue_atol}", err <= th.eigenvalue_atol)
     rel = abs(measured["period"] / predicted["period"] - 1)
     check("period: rel. error", rel, f"<= {th.period_rtol}", rel <= th.period_rtol)
-    check("hybrid invariance: post-impact velocity off the constraint (sin)", angle, f"<= {th.invariance}",
-          angle <= th.invariance)
-    check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
-    check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {th.impact_map}", imp_err <= th.impact_map)
+    if not friction:  # with contact the impact takes MuJoCo a few steps: no instantaneous q+ to compare
+        check("hybrid invariance: post-impact velocity off the constraint (sin)", angle, f"<= {th.invariance}",
+              angle <= th.invariance)
+        check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
+        check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {th.impact_map}", imp_err <= th.impact_map)
     check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
           result.mass_matrix_error <= th.mass_matrix)
-    scale = max(abs(fn_pred), weight)
-    grf_err = abs(fn_min - fn_pred) / scale
-    check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}", grf_err <= th.grf_rtol)
-    check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
+    contact = {"mode": result.contact, "mu": result.mu, "max_slip": 0.0, "max_stance_lift": 0.0,
+               "max_contact_lost": 0.0}
+    if friction:
+        contact.update(max_slip=result.max_slip, max_stance_lift=result.max_stance_lift,
+                       max_contact_lost=max((i.contact_lost for i in result.impacts), default=0.0))
+        # a foot that lost its footing ends the run, so the failing step is measured too
+        if result.fell and result.fall_reason.startswith("stance foot"):
+            contact["failure"] = result.fall_reason
+        check("stance foot slip per step, rolling taken out (m)", contact["max_slip"], f"<= {th.slip}",
+              contact["max_slip"] <= th.slip and "slid" not in result.fall_reason)
+        check("stance foot lift (m)", contact["max_stance_lift"], f"<= {th.lift}",
+              contact["max_stance_lift"] <= th.lift and "lifted" not in result.fall_reason)
+        check("trailing foot leaves the ground at every impact (rigid impact law)", min(trailing, default=math.nan),
+              "> 0", bool(trailing) and min(trailing) > 0)
+    else:
+        scale = max(abs(fn_pred), weight)
+        grf_err = abs(fn_min - fn_pred) / scale
+        check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}",
+              grf_err <= th.grf_rtol)
+        check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
     check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",
           result.penetrations == 0)
-    contact = {"mode": result.contact, "mu": result.mu,
-               "max_slip": max((i.foot_drift for i in result.impacts), default=math.nan) if result.contact == "friction"
-               else 0.0,
-               "max_stance_lift": max((getattr(i, "stance_lift", 0.0) for i in result.impacts), default=math.nan)
-               if result.contact == "friction" else 0.0}
     return {
         "gait": gait.name,
         "contact": contact,
