@@ -124,3 +124,24 @@ def test_gait_that_needs_the_pin_loses_its_footing_on_frictional_contact(gait_j1
     ev = evaluate(gait_j1, res, perturbed=False)
     assert res.fell and res.fall_reason.startswith("stance foot") and res.steps_completed == 0 and not ev["passed"]
     assert ev["contact"]["max_stance_lift"] > 1e-3 or ev["contact"]["max_slip"] > 0.04
+
+
+def test_synth_defaults_to_budgets_an_order_of_magnitude_below_plain_j1(tmp_path):
+    def synth(*extra):
+        out = tmp_path / f"g{len(extra)}.json"
+        r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", *extra, "-o", str(out), "--json"],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.strip().splitlines()[-1])
+
+    default, plain = synth(), synth("--no-budgets")
+    assert default["limits"]["max_torque"] == 20.0 and default["limits"]["min_normal"] == -3.0
+    assert default["tau_peak"] <= 20.0 and default["grf_min_normal"] >= -3.0
+    assert plain["limits"]["max_torque"] is None
+    assert default["tau_peak"] <= plain["tau_peak"] / 10 and -default["grf_min_normal"] <= -plain["grf_min_normal"] / 10
+
+
+def test_no_budgets_with_a_budget_is_refused(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--no-budgets", "--max-torque", "9",
+                        "-o", str(tmp_path / "g.json")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "contradicts" in r.stderr and not (tmp_path / "g.json").exists()

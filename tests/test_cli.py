@@ -2,12 +2,16 @@
 import json
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
+WORKDIR = tempfile.mkdtemp(prefix="walkover-cli-")  # default recordings/ land here, not in the checkout
+
 
 def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=WORKDIR)
 
 
 def test_synth_writes_file_and_json(tmp_path):

@@ -46,7 +46,7 @@ def _progress(msg: str) -> None:
 
 
 def cmd_synth(a) -> int:
-    from .synthesis import Budgets, Margins, SynthesisError, synthesize, synthesize_pin_free
+    from .synthesis import DEFAULT_BUDGETS, Budgets, Margins, SynthesisError, synthesize_pin_free, synthesize_within_budgets
 
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
@@ -70,6 +70,10 @@ def cmd_synth(a) -> int:
             raise UsageError(f"--{name.replace('_', '-')} {v:g} must be > 0")
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
+    if a.no_budgets and budgets.active:
+        raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
+    if not budgets.active and not a.no_budgets:
+        budgets = DEFAULT_BUDGETS
     if a.no_pin:
         _progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
         try:
@@ -83,7 +87,8 @@ def cmd_synth(a) -> int:
     _progress(f"synthesizing beta={a.beta:g} deg, slope={params.slope_deg:g} deg, cost {a.cost}, "
               f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets {budgets.to_dict()} ...")
     try:
-        gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets)
+        gait = synthesize_within_budgets(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
+                                         _progress)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -288,14 +293,15 @@ def _report_physics(out: dict, res) -> None:
     for k in ("theta_dot_b", "eigenvalue", "period"):
         print(f"  {k:14s} {p[k]:12.5f} {m[k]:12.5f}")
     g, c = out["grf"], out["contact"]
+    who = "contact" if c["mode"] == "friction" else "pin"
+    print(f"  stance-foot normal force ({who}): min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
+          f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}", end="")
     if c["mode"] == "friction":
-        print(f"  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
+        print(f"\n  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
               f"taken out), lift <= {c['max_stance_lift'] * 1e6:.2f} um, contact force absent in "
               f"<= {c['max_contact_lost']:.1%} of a step" + (f"; {c['failure']}" if "failure" in c else ""))
     else:
-        print(f"  stance-foot normal force: min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
-              f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}; a real foot would "
-              f"{'lift' if g['real_foot_would_lift'] else 'stay down'}"
+        print(f"; a real foot would {'lift' if g['real_foot_would_lift'] else 'stay down'}"
               f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
     print(f"  real-time factor {out['real_time_factor']:.1f}x ({res.physics_steps} physics steps in {res.wall_seconds:.1f} s)")
     _print_checks(out)
@@ -344,7 +350,7 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("--kd", type=finite_float, default=200.0, help="controller gain Kd (default 200)")
     p.add_argument("--torque-limit", type=finite_float, default=None, help="saturate the hip torque (N m)")
     p.add_argument("--timestep", type=finite_float, default=None,
-                   help="MuJoCo timestep in s (default 5e-4 pinned, 2.5e-4 with --contact friction)")
+                   help="MuJoCo timestep in s (default 5e-4 pinned, 1e-4 with --contact friction)")
     p.add_argument("--integrator", choices=["rk4", "euler"], default=None,
                    help="rk4: controller inside every stage (default when pinned); euler: torque held over each step "
                         "(default with --contact friction)")
@@ -529,6 +535,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stance-foot normal force >= N on the cycle (negative: an allowed pin pull)")
     s.add_argument("--friction", type=finite_float, default=None, help="friction cone |Ft| <= MU Fn through the step")
     s.add_argument("--impact-cone", type=finite_float, default=None, help="impulse inside the cone |Lt| <= MU Ln")
+    s.add_argument("--no-budgets", action="store_true",
+                   help="the paper's unconstrained OCP; by default |tau| <= 20 N m and Fn >= -3 N apply when no budget "
+                        "option is given (a plain J1 gait needs ~220 N m and a 32 N pin pull at beta = 45)")
     s.add_argument("--no-pin", action="store_true",
                    help="search aperture, tangent and energy margin for a walkover needing no pin (Fn > 0, friction "
                         "--friction, default 0.6, impulse in the cone)")

@@ -1,8 +1,9 @@
 """tau* as a native MuJoCo control callback: the controller's CasADi code generated as C, plus the
 joint reading and the spline lookup, so RK4's four controller evaluations per step cost no Python.
 
-Same numbers as the Python callback (a test holds them equal); used for pinned runs when a C
-compiler is present, otherwise the Python callback runs.
+Same numbers as the Python callback (a test holds them equal); used when a C compiler is present,
+otherwise the Python callback runs. With frictional contact leg 1 is always the stance leg
+(Walker.swap_legs), so the pins' state is not read.
 """
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ void walkover_configure(const double* phase_tail, const double* tau_tail, double
 
 void walkover_control(const mjModel* m, mjData* d) {
   double a1 = d->qpos[qa1], r = d->qpos[qa2], w1 = d->qvel[va1], wr = d->qvel[va2];
-  int s1 = d->eq_active[eq1];
+  int s1 = eq1 < 0 ? 1 : d->eq_active[eq1];  /* eq1 < 0: frictional contact, leg 1 always stands */
   double q1 = s1 ? a1 : a1 + r + M_PI, q2 = s1 ? r : -r, v1 = s1 ? w1 : w1 + wr, v2 = s1 ? wr : -wr;
   q1 = wrap(q1, -M_PI / 2); q2 = wrap(q2, -M_PI);
   in_phase[0] = q1; in_phase[1] = q2;
@@ -126,7 +127,8 @@ class NativeLoop:
         dof = {n: m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("q1", "q2")}
         lim = ctrl.torque_limit
         so.walkover_configure(self._phase_tail, self._tau_tail, self._knots, self._coef, S.n + 1, j["q1"], j["q2"],
-                              dof["q1"], dof["q2"], walker.eq[1], 0 if lim is None else 1,
+                              dof["q1"], dof["q2"], -1 if walker.contact == "friction" else walker.eq[1],
+                              0 if lim is None else 1,
                               0.0 if lim is None else float(lim))
         self.callback = ctypes.cast(so.walkover_control, self.CALLBACK)
         self._last = (arr * 5).in_dll(so, "walkover_last")

@@ -24,9 +24,10 @@ from .scene import FOOT_RADIUS, Walker
 
 BODIES = ("hip", "stance", "swing")
 # (timestep, integrator) by contact. Pinned: RK4 with tau* in its stages. Frictional: MuJoCo's
-# contacts misbehave under RK4's stages (theta_dot_b off by up to 12 %), so semi-implicit Euler at
-# a finer step (theta_dot_b -0.3 %, period +0.1 % on the pin-free gait).
-DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (2.5e-4, "euler")}
+# contacts misbehave under RK4's stages (theta_dot at impact off by up to 12 %), so semi-implicit
+# Euler, whose held torque biases the pin-free gait by -0.2 % in theta_dot_b (+1.7 % in its very
+# sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
+DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (1e-4, "euler")}
 SWING_CONTACT_CLEARANCE = 1e-3  # m: the trailing foot's contact comes back once it is this high
 LIFT_FAILURE = 5e-3  # m: a stance foot this far up has lost the ground
 SLIP_FAILURE = 0.05  # m in one step
@@ -123,12 +124,12 @@ class RunResult:
 def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True):
     """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
 
-    Yields a function returning the controller's latest output. Pinned runs use the native callback
+    Yields a function returning the controller's latest output. Runs use the native callback
     (walkover.native) when it can be built; the Python callback computes the same numbers.
     """
     d = walker.data
     loop = None
-    if native and walker.contact == "pin":
+    if native and (walker.contact == "pin" or walker.stance_leg == 1):
         from .native import NativeLoop, library
 
         so = library()
@@ -226,7 +227,7 @@ def run(
                 if friction:  # MuJoCo's contact resolves the impact; the controller swaps legs
                     _locate_touchdown(walker, prev_state)
                     imp = _touchdown(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
-                                     stance_lift, lost / max(k - k_step, 1))
+                                     stance_lift, lost / max(k - k_step, 1), mu)
                 else:
                     _locate_touchdown(walker, prev_state)
                     imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
@@ -248,7 +249,7 @@ def run(
             hip = walker.point("hip")
             fell, reason = _fall(q1, hip, theta, theta_b, d, step_start, max_step_time)
             if friction:
-                slip = stance_slip(walker, foot_start)
+                slip = stance_slip(walker, foot_start, st, q1)
                 max_slip, max_lift = max(max_slip, slip), max(max_lift, st[1])
                 if not fell:
                     fell, reason = _foot_failure(st, slip, d.time)
@@ -264,9 +265,10 @@ def run(
             out = last_output()  # evaluated by the control callback in mj_forward at this very state
             grf = walker.stance_force()
             stance_lift = max(stance_lift, st[1])
-            lost += grf[1] <= 0.0
-            fn_min = min(fn_min, grf[1])
-            ratio_max = max(ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
+            if k > k_step or not friction:  # a contact's force in its very first step is still building up
+                lost += grf[1] <= 0.0
+                fn_min = min(fn_min, grf[1])
+                ratio_max = max(ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
             h_max = max(h_max, abs(out.h))
             if 0.0 < theta < 0.98 * theta_b:
                 min_h = min(min_h, sw[1])
@@ -369,13 +371,15 @@ def _locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
         m.opt.timestep = h0
 
 
-def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift, lost) -> Impact:
-    """Frictional contact, at the located touchdown: record the step and swap legs; MuJoCo's contact does the impact.
+def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift, lost, mu) -> Impact:
+    """Frictional contact, at the located touchdown: the rigid plastic impact if its impulse is in the cone.
 
-    The trailing foot's contact is switched off until it clears SWING_CONTACT_CLEARANCE: MuJoCo's
-    convex contact model pushes a foot that leaves the ground while sliding (70 N measured on the
-    pin-free gait's trailing foot, enough to add 1.8 % to theta_dot_b), where rigid contact gives
-    none. The rigid impact law's verdict that the foot lifts is recorded as trailing_foot_vz.
+    MuJoCo's soft contact spreads the impact over one physics step, during which the controller
+    sees half pre-, half post-impact velocities (26 N m for 0.25 ms); the transient that followed
+    needed mu = 0.8 where the gait needs 0.6. An impulse outside the cone is left to MuJoCo's
+    contact, which then slides. The trailing foot's contact is switched off until it clears
+    SWING_CONTACT_CLEARANCE: MuJoCo's convex contact model pushes a foot that leaves the ground
+    while sliding (70 N measured), where rigid contact gives none.
     """
     m, d = walker.model, walker.data
     mujoco.mj_forward(m, d)
@@ -383,26 +387,29 @@ def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_ma
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
     old = walker.stance
     slip = stance_slip(walker, foot_start)
-    vz = float((walker.R.T @ (walker.foot_jacobian(old) @ walker.plastic_impact(3 - old)[0]))[1])
-    walker.stance_leg = 3 - old
-    walker.set_foot_contact(old, False)
-    mujoco.mj_forward(m, d)
+    walker.swap_legs()  # the landing leg becomes MuJoCo's leg 1; the trailing foot's contact waits
+    qvel, impulse = walker.plastic_impact(1)
+    vz = float((walker.R.T @ (walker.foot_jacobian(2) @ qvel))[1])
+    if impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]:
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+    q_plus, qd_plus = walker.coordinates()
+    hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
     _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
-    nan2 = np.full(2, math.nan)
-    return Impact(step, float(d.time), old, q_minus, qd_minus, nan2, nan2, nan2, thd_minus, math.nan, math.nan, vz,
+    return Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, impulse, thd_minus, hp, hdp, vz,
                   predicted, slip, fn_min, ratio_max, h_max, float(lift), float(lost))
 
 
 def _foot_mark(walker: Walker) -> np.ndarray:
     """Where the stance foot is and the stance leg's angle: the start of a step, for drift and slip."""
-    return np.r_[walker.stance_foot(), walker.coordinates()[0][0]]
+    return np.r_[walker.stance_foot(), walker.joint_coordinates()[0]]
 
 
-def stance_slip(walker: Walker, foot_start: np.ndarray) -> float:
+def stance_slip(walker: Walker, foot_start: np.ndarray, st: np.ndarray | None = None, q1: float | None = None) -> float:
     """How far the stance foot slid since foot_start (m), its rolling (radius x leg rotation) taken out."""
-    q, _ = walker.coordinates()
-    x = walker.stance_foot()[0] - foot_start[0]
-    return float(abs(x + FOOT_RADIUS * (q[0] - foot_start[2])))
+    st = walker.stance_foot() if st is None else st
+    q1 = walker.joint_coordinates()[0] if q1 is None else q1
+    return float(abs(st[0] - foot_start[0] + FOOT_RADIUS * (q1 - foot_start[2])))
 
 
 def _foot_failure(st: np.ndarray, slip: float, t: float) -> tuple[bool, str]:

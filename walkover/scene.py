@@ -22,10 +22,11 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
-# Frictional contact (measured on the pin-free gait, see the README): 1 mm foot spheres roll 0.5 mm
-# a step; a near-hard (d = 0.9999), overdamped contact stops a landing foot without a bounce; the
+# Frictional contact (measured on the pin-free gait, see the README): 0.2 mm foot spheres (a rolling
+# 1 mm foot cost theta_dot_b 0.15 %)
+# A near-hard (d = 0.9999), overdamped contact stops a landing foot without a bounce; the
 # floor overlaps a foot placed at z = 0 by 0.1 um so that its contact exists from the first step.
-FOOT_RADIUS = 0.001
+FOOT_RADIUS = 2e-4
 CONTACT_SOLIMP = [0.9999, 0.9999, 0.001, 0.5, 2]
 CONTACT_DAMPRATIO = 5.0
 CONTACT_OVERLAP = 1e-7
@@ -206,6 +207,25 @@ class Walker:
             self.set_foot_contact(3 - stance, False)
         mujoco.mj_kinematics(self.model, d)
         self.set_anchor(stance)
+        mujoco.mj_forward(self.model, d)
+
+    def swap_legs(self) -> None:
+        """Make the swing leg MuJoCo's leg 1, the root of the chain, with the same physical state.
+
+        Frictional contact only: MuJoCo's constraint acceleration leaves out dJ/dt qd, exact for the
+        root foot (its position is the slide joints) but not for the foot at the end of the chain,
+        which then crept up ~1 mm/s under load and lost contact on 12 % of the physics steps (leg 2
+        stance, pin-free gait). The legs are identical, so renaming them changes no physics.
+        """
+        d, j = self.data, self.jnt
+        a1, r, w1, wr = (float(d.qpos[j["q1"]]), float(d.qpos[j["q2"]]), float(d.qvel[j["q1"]]),
+                         float(d.qvel[j["q2"]]))
+        foot = self.point("foot2")
+        v = self.R.T @ (self.foot_jacobian(2) @ d.qvel)
+        d.qpos[[j["x"], j["z"], j["q1"], j["q2"]]] = [foot[0], foot[1], _wrap(a1 + r + math.pi, -math.pi), -r]
+        d.qvel[[j["x"], j["z"], j["q1"], j["q2"]]] = [v[0], v[1], w1 + wr, -wr]
+        self.set_foot_contact(1, True)
+        self.set_foot_contact(2, False)
         mujoco.mj_forward(self.model, d)
 
     def set_anchor(self, leg: int) -> None:

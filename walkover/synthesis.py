@@ -74,6 +74,9 @@ class Budgets:
 
 
 NO_BUDGETS = Budgets()
+# `walkover synth` without budget options: an order of magnitude below a plain J1 solve at beta = 45
+# (about 220 N m and a 32 N pin pull on a 5.9 N robot); see synthesize_within_budgets
+DEFAULT_BUDGETS = Budgets(max_torque=20.0, min_normal=-3.0)
 
 
 @functools.cache
@@ -370,3 +373,28 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
 
 __all__ = ["Margins", "Budgets", "NO_BUDGETS", "SynthesisError", "synthesize", "synthesize_pin_free",
            "budget_violations", "gait_problem", "transcription", "COSTS"]
+
+
+def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
+                              nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
+                              budgets: Budgets = DEFAULT_BUDGETS, progress=None) -> Gait:
+    """synthesize() under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
+
+    A smaller epsilon in (34) lets the step slow down, which is what lower torques need (beta = 50
+    failed at epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its
+    spline overshot (beta = 20). The gait's own `margins` record which attempt succeeded.
+    """
+    tries = [(margins, nodes), (replace(margins, epsilon=min(margins.epsilon, 0.3)), nodes),
+             (replace(margins, epsilon=min(margins.epsilon, 0.3)), max(nodes, 60))]
+    first = None
+    for n, (m, k) in enumerate(dict.fromkeys(tries)):
+        try:
+            return synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets)
+        except SynthesisError as e:
+            if e.code != 4:
+                raise
+            first = first or e
+            if progress:
+                progress(f"  attempt {n + 1} (epsilon {m.epsilon:g}, {k} intervals): {e}")
+    raise SynthesisError(4, f"{first} No retry (epsilon 0.3, 60 intervals) met the budgets {budgets.to_dict()} either; "
+                            "pass looser budgets, or --no-budgets for the paper's unconstrained gait.", first.details)

@@ -120,11 +120,10 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
               contact["max_stance_lift"] <= th.lift and "lifted" not in result.fall_reason)
         check("trailing foot leaves the ground at every impact (rigid impact law)", min(trailing, default=math.nan),
               "> 0", bool(trailing) and min(trailing) > 0)
-    else:
-        scale = max(abs(fn_pred), weight)
-        grf_err = abs(fn_min - fn_pred) / scale
-        check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}",
-              grf_err <= th.grf_rtol)
+    scale = max(abs(fn_pred), weight)
+    grf_err = abs(fn_min - fn_pred) / scale
+    check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}", grf_err <= th.grf_rtol)
+    if not friction:
         check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
     check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",
           result.penetrations == 0)
