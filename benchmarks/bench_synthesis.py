@@ -9,7 +9,7 @@ import statistics
 import time
 
 from walkover.params import Params
-from walkover.synthesis import Budgets, Margins, synthesize, transcription
+from walkover.synthesis import Budgets, Margins, synthesize, synthesize_within_budgets, transcription
 
 APERTURES = (30, 35, 40, 45, 50, 55)
 
@@ -64,6 +64,13 @@ def main() -> None:
             solves.append(g.solver["solve_seconds"])
             walls.append(wall)
         rows.append((name, statistics.median(solves), statistics.median(walls), a.repeats))
+    solves, walls = [], []
+    for _ in range(a.repeats):  # what `walkover synth --beta 45` runs: the plain solve, then the budgeted one
+        g, wall = timed(lambda: synthesize_within_budgets(p, 45))
+        solves.append(g.solver["solve_seconds"])
+        walls.append(wall)
+    rows.append(("default budgets (walkover synth): beta=45 J1, plain then |tau|<=20 N m, Fn>=-3 N",
+                 statistics.median(solves), statistics.median(walls), a.repeats))
     print("| case | median IPOPT solve (s) | median synthesize() wall (s) | runs |")
     print("|---|---|---|---|")
     for name, s, w, n in rows:

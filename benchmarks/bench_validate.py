@@ -1,7 +1,8 @@
 """Real-time factor of `walkover validate` (controller in the loop, exact impacts, GRF every step).
 
 Run: .venv/bin/python benchmarks/bench_validate.py [--repeats 5] [--steps 10]
-Medians of repeated runs of the beta = 45 deg J2 gait, as a table.
+Medians of repeated runs of the beta = 45 deg J2 gait on the pin, and of the pin-free gait on
+MuJoCo's frictional contact (mu = 0.6), as two tables.
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import statistics
 
 from walkover.params import Params
 from walkover.runner import run
-from walkover.synthesis import synthesize
+from walkover.synthesis import synthesize, synthesize_pin_free
 
 
 def main() -> None:
@@ -33,6 +34,18 @@ def main() -> None:
             err.append(abs(r.impacts[-1].theta_dot_minus / gait.theta_dot_b - 1))
         kind = "native" if native else "Python"
         print(f"| {integ} | {h:g} | {kind} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
+              f"{statistics.median(err):.1e} | {a.repeats} |")
+    free = synthesize_pin_free(Params(), friction=0.6)
+    print("\n| frictional contact, pin-free gait | timestep (s) | control callback | median real-time factor | "
+          "fixed-point rel. error (last impact) | runs |")
+    print("|---|---|---|---|---|---|")
+    for h, native in ((1e-4, True), (1e-4, False), (2.5e-4, True)):
+        rtf, err = [], []
+        for _ in range(a.repeats):
+            r = run(free, steps=max(2, a.steps // 3), contact="friction", mu=0.6, timestep=h, native=native)
+            rtf.append(r.real_time_factor)
+            err.append(abs(r.impacts[-1].theta_dot_minus / free.theta_dot_b - 1))
+        print(f"| euler | {h:g} | {'native' if native else 'Python'} | {statistics.median(rtf):.1f}x | "
               f"{statistics.median(err):.1e} | {a.repeats} |")
 
 

@@ -46,7 +46,15 @@ def _progress(msg: str) -> None:
 
 
 def cmd_synth(a) -> int:
-    from .synthesis import DEFAULT_BUDGETS, Budgets, Margins, SynthesisError, synthesize_pin_free, synthesize_within_budgets
+    from .synthesis import (
+        DEFAULT_BUDGETS,
+        Budgets,
+        Margins,
+        SynthesisError,
+        synthesize,
+        synthesize_pin_free,
+        synthesize_within_budgets,
+    )
 
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
@@ -72,8 +80,8 @@ def cmd_synth(a) -> int:
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
         raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
-    if not budgets.active and not a.no_budgets:
-        budgets = DEFAULT_BUDGETS
+    defaults = not budgets.active and not a.no_budgets
+    budgets = DEFAULT_BUDGETS if defaults else budgets
     if a.no_pin:
         _progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
         try:
@@ -87,8 +95,11 @@ def cmd_synth(a) -> int:
     _progress(f"synthesizing beta={a.beta:g} deg, slope={params.slope_deg:g} deg, cost {a.cost}, "
               f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets {budgets.to_dict()} ...")
     try:
-        gait = synthesize_within_budgets(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                         _progress)
+        if defaults:  # the default budgets come with retries (synthesize_within_budgets); budgets you set do not
+            gait = synthesize_within_budgets(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
+                                             _progress)
+        else:
+            gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -126,6 +137,7 @@ def synth_summary(gait) -> dict:
         "iterations": gait.solver.get("iterations"),
         "status": gait.solver.get("status"),
         **gait.budgets,
+        **{f"unbudgeted_{k}": v for k, v in gait.solver.get("unbudgeted", {}).items()},
         "budgets": gait.budgets,
         "limits": gait.limits,
     }

@@ -380,21 +380,30 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None) -> Gait:
     """synthesize() under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
-    A smaller epsilon in (34) lets the step slow down, which is what lower torques need (beta = 50
-    failed at epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its
-    spline overshot (beta = 20). The gait's own `margins` record which attempt succeeded.
+    The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
+    raised at once; if it succeeds, its demands are kept in `solver["unbudgeted"]` for comparison.
+    A smaller epsilon in (34) lets the step slow down, which lower torques need (beta = 50 failed at
+    epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its spline
+    overshot (beta = 20). The gait's own `margins` and `solver` say which attempt succeeded.
     """
-    tries = [(margins, nodes), (replace(margins, epsilon=min(margins.epsilon, 0.3)), nodes),
-             (replace(margins, epsilon=min(margins.epsilon, 0.3)), max(nodes, 60))]
-    first = None
-    for n, (m, k) in enumerate(dict.fromkeys(tries)):
-        try:
-            return synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets)
-        except SynthesisError as e:
-            if e.code != 4:
-                raise
-            first = first or e
-            if progress:
-                progress(f"  attempt {n + 1} (epsilon {m.epsilon:g}, {k} intervals): {e}")
-    raise SynthesisError(4, f"{first} No retry (epsilon 0.3, 60 intervals) met the budgets {budgets.to_dict()} either; "
+    plain = synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, NO_BUDGETS)
+    eased = replace(margins, epsilon=min(margins.epsilon, 0.3))
+    first, n = None, 0
+    for m in dict.fromkeys([margins, eased]):
+        for k in dict.fromkeys([nodes, max(nodes, 60)]):
+            n += 1
+            try:
+                gait = synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets)
+            except SynthesisError as e:
+                if e.code != 4:
+                    raise
+                first = first or e
+                if progress:
+                    progress(f"  attempt {n} (epsilon {m.epsilon:g}, {k} intervals): {e}")
+                if "smoothed gait exceeds" not in str(e):
+                    break  # more nodes only help a smoothed curve that overshot its budget
+                continue
+            gait.solver["unbudgeted"] = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
+            return gait
+    raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {budgets.to_dict()} either; "
                             "pass looser budgets, or --no-budgets for the paper's unconstrained gait.", first.details)
