@@ -25,13 +25,15 @@ def test_demo_end_to_end(tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "every outcome as expected" in r.stdout
     assert "caught: hybrid invariance fails in physics" in r.stdout and "recovered: True" in r.stdout
-    assert "[1/9]" in r.stderr  # progress is shown
-    for name in ("beta45-J1", "beta45-J2", "beta45-J2-paper-relabel", "beta45-J1-push", "beta45-J1-uphill2"):
+    assert "caught: stance foot" in r.stdout  # the J1 gait on frictional contact
+    assert "[1/12]" in r.stderr and "[12/12]" in r.stderr  # progress is shown
+    for name in ("beta45-J1", "beta45-J2", "beta45-J2-paper-relabel", "beta45-J1-push", "beta45-J1-uphill2",
+                 "pin-free-friction", "beta45-J1-friction"):
         assert (tmp_path / f"demo-{name}.mcap").stat().st_size > 0 and (tmp_path / f"demo-{name}.rrd").exists()
     figs = {p.name for p in (tmp_path / "figures").iterdir()}
     assert {"fig6_vhc_beta45.png", "fig7_grf.png", "fig8_strobe.png", "fig9_phase_portrait.png",
             "fig10_disturbance.png", "fig11_vhc_apertures.png", "fig12_vhc_uphill.png",
-            "prop2_admissible_tangents.png"} <= figs
+            "prop2_admissible_tangents.png", "pin_free_friction.png"} <= figs
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +57,18 @@ def test_phase_portrait_plots_the_runs_samples(short_run, gait_j1):
 def test_grf_figure_plots_the_pin_force(short_run, gait_j1):
     ln = _lines(F.ground_force(short_run, gait_j1))[0]
     assert np.array_equal(ln.get_xdata(), short_run.t) and np.array_equal(ln.get_ydata(), short_run.grf[:, 1])
+
+
+def test_frictional_walk_figure_plots_the_contact_force():
+    from walkover.budgets import cycle_profile
+    from walkover.synthesis import synthesize_pin_free
+
+    g = synthesize_pin_free(Params())
+    res = run(g, steps=2, contact="friction", mu=0.6)
+    fig = F.frictional_walk(res, g, cycle_profile(g), 0.6)
+    fn, ratio = fig.axes[0].get_lines()[0], fig.axes[1].get_lines()[0]
+    assert np.array_equal(fn.get_xdata(), res.t) and np.array_equal(fn.get_ydata(), res.grf[:, 1])
+    assert np.allclose(ratio.get_ydata(), np.abs(res.grf[:, 0]) / res.grf[:, 1], equal_nan=True)
 
 
 def test_strobe_and_curves_plot_the_gait(gait_j1):

@@ -2,7 +2,8 @@
 
 Synthesizes the beta = pi/4 gaits (J1, J2), validates both in MuJoCo, shows what the paper's
 velocity relabelling does in physics, pushes the robot as in Fig. 10, walks a 2 degree slope
-uphill, and writes recordings (MCAP + rerun), figures and a summary table.
+uphill, walks a pin-free gait on frictional contact (and shows the J1 gait losing its footing
+there), and writes recordings (MCAP + rerun), figures and a summary table.
 """
 from __future__ import annotations
 
@@ -17,10 +18,11 @@ from .checks import check_gait
 from .experiments import recorded_run
 from .gait import Gait
 from .params import Params
-from .synthesis import synthesize
+from .synthesis import synthesize, synthesize_pin_free
 from .validation import evaluate, paper_push, recovery
 
 FIG11_APERTURES = (30, 40, 50, 60)
+MU = 0.6  # the friction coefficient the pin-free gait is designed for, and walks on
 
 
 def _say(msg: str) -> None:
@@ -42,7 +44,7 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
     cases = (("beta45-J1", Params(), "J1", "physical"), ("beta45-J2", Params(), "J2", "physical"),
              ("beta45-J2-paper-relabel", Params(), "J2", "paper"), ("beta45-J1-uphill2", Params(slope_deg=2.0), "J1",
                                                                    "physical"))
-    n_tasks = len(cases) + 5
+    n_tasks = len(cases) + 8
     k = 0
 
     def tick(text):
@@ -56,18 +58,22 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
         path = os.path.join(out_dir, f"demo-{name}.json")
         g.save(path)
         story.gaits[name] = Gait.load(path)
+    tick(f"searching a pin-free walkover (mu = {MU})")
+    path = os.path.join(out_dir, "demo-pin-free.json")
+    synthesize_pin_free(Params(), friction=MU).save(path)
+    story.gaits["pin-free"] = Gait.load(path)
     tick(f"synthesizing the apertures of Fig. 11: {FIG11_APERTURES}")
     story.aperture_gaits = {f"beta = {b} deg": synthesize(Params(), b, "J1") for b in FIG11_APERTURES}
 
-    def physics(name, gait, n, pushes=(), perturb=0.15, verdict=None):
-        tick(f"{'disturbing' if pushes else 'validating'} {name} in MuJoCo ({n} steps)")
-        base = name if not pushes else name + "-push"
+    def physics(name, gait, n, pushes=(), perturb=0.15, verdict=None, contact="pin"):
+        tick(f"{'disturbing' if pushes else 'validating'} {name} in MuJoCo ({n} steps, {contact})")
+        base = (name if not pushes else name + "-push") + ("-friction" if contact == "friction" else "")
         rrd = os.path.join(out_dir, f"demo-{base}.rrd") if rerun else None
         wd0 = (1 + perturb) * gait.delta * gait.theta_dot_b if perturb else None
         verdict = verdict or (lambda r: evaluate(gait, r, perturbed=bool(perturb)))
         res, out, path, _ = recorded_run(gait, n, verdict, record=os.path.join(out_dir, f"demo-{base}.mcap"),
                                          rerun=f"save:{rrd}" if rrd else "none", pushes=pushes,
-                                         initial_theta_dot=wd0, command="walkover demo")
+                                         initial_theta_dot=wd0, command="walkover demo", contact=contact, mu=MU)
         story.runs[base] = (res, out, path, rrd)
 
     physics("beta45-J1", story.gaits["beta45-J1"], steps)
@@ -78,6 +84,8 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
     physics("beta45-J1", g1, max(12, steps - 4), pushes=[story.push], perturb=0.0,
             verdict=lambda r: {**evaluate(g1, r, perturbed=False), **recovery(g1, r, story.push)})
     physics("beta45-J1-uphill2", story.gaits["beta45-J1-uphill2"], steps)
+    physics("pin-free", story.gaits["pin-free"], max(8, steps // 2), contact="friction")
+    physics("beta45-J1", g1, 3, contact="friction")
     return story
 
 
@@ -96,6 +104,8 @@ def make_figures(story: Story, folder: str) -> list[str]:
         F.save(F.vhc_curves({"2 deg uphill, J1": story.gaits["beta45-J1-uphill2"]},
                             "Fig. 12: VHC on a 2 degree uphill slope, beta = pi/4"), folder, "fig12_vhc_uphill.png"),
         F.save(F.admissible_map(Params()), folder, "prop2_admissible_tangents.png"),
+        F.save(F.frictional_walk(story.runs["pin-free-friction"][0], story.gaits["pin-free"],
+                                 cycle_profile(story.gaits["pin-free"]), MU), folder, "pin_free_friction.png"),
     ]
     return paths
 
@@ -108,7 +118,7 @@ def summary_rows(story: Story) -> list[dict]:
                      "theta_dot_b": (p["theta_dot_b"], m["theta_dot_b"]), "eigenvalue": (p["eigenvalue"], m["eigenvalue"]),
                      "period": (p["period"], m["period"]), "min_normal": out["grf"]["min_normal"],
                      "passed": out["passed"], "failed": [c["name"] for c in out["checks"] if not c["passed"]],
-                     "recovered": out.get("recovered"), "mcap": path, "rrd": rrd})
+                     "recovered": out.get("recovered"), "mcap": path, "rrd": rrd, "fall_reason": res.fall_reason})
     return rows
 
 
@@ -124,7 +134,8 @@ def run_demo(out_dir: str = "recordings", quick: bool = False) -> int:
         ok = check_gait(g).passed
         print(f"{name:26s} {g.tangent_deg:8.2f} {g.delta:7.4f} {g.eigenvalue:7.4f} {g.solver['solve_seconds']:8.3f}  "
               f"{'pass' if ok else 'FAIL'}")
-    print("\nPhysics (MuJoCo, pinned foot, VHC controller): predicted / measured")
+    print(f"\nPhysics (MuJoCo, VHC controller; pinned foot, or -friction: point feet on mu = {MU}, no pin): "
+          "predicted / measured")
     print(f"{'run':28s} {'steps':>5s} {'theta_dot_b':>17s} {'eigenvalue':>15s} {'period (s)':>15s} {'min Fn':>8s}  verdict")
 
     def pair(x, fmt):
@@ -137,6 +148,10 @@ def run_demo(out_dir: str = "recordings", quick: bool = False) -> int:
         if r["case"].endswith("paper-relabel"):
             caught = any(n.startswith("hybrid invariance") for n in r["failed"])
             verdict = "caught: hybrid invariance fails in physics" if caught else "NOT caught"
+            expected_ok &= caught
+        elif r["case"] == "beta45-J1-friction":
+            caught = r["fell"] and r["fall_reason"].startswith("stance foot")
+            verdict = f"caught: {r['fall_reason']}" if caught else "NOT caught"
             expected_ok &= caught
         elif r["case"].endswith("-push"):
             verdict = f"recovered: {r['recovered']}"

@@ -121,6 +121,42 @@ def ground_force(result, gait, profile=None):
     return fig
 
 
+def frictional_walk(result, gait, profile, mu: float):
+    """Walking on MuJoCo's frictional contact, no pin: normal force and |Ft|/Fn against the reduced model."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.2), sharex=True)
+    fn = result.grf[:, 1]
+    ratio = np.where(fn > 0, np.abs(result.grf[:, 0]) / np.maximum(fn, 1e-12), np.nan)
+    a1.plot(result.t, fn, lw=1, label="MuJoCo contact force, normal")
+    a2.plot(result.t, ratio, lw=1, label="MuJoCo contact |Ft|/Fn")
+    if result.impacts:
+        t0 = result.impacts[-2].time if len(result.impacts) > 1 else 0.0
+        pr = profile.grf
+        a1.plot(t0 + profile.time, pr[:, 1], "--", color="#c0392b", lw=1, label="reduced model on the cycle")
+        a2.plot(t0 + profile.time, np.abs(pr[:, 0]) / pr[:, 1], "--", color="#c0392b", lw=1,
+                label="reduced model on the cycle")
+    a1.axhline(0, color="k", lw=0.8)
+    a1.axhline(gait.model.weight, color="grey", lw=0.8, ls=":", label="robot weight")
+    a2.axhline(mu, color="k", lw=0.8, ls=":", label=f"friction coefficient mu = {mu:g}")
+    for a in (a1, a2):
+        for i in result.impacts:
+            a.axvline(i.time, color="grey", lw=0.4, alpha=0.5)
+        a.legend(fontsize=7, loc="upper right")
+    top = 3 * gait.model.weight
+    if np.nanmax(fn) > top:  # a slipping foot's transient would flatten the walk into a line
+        a1.set_ylim(min(-1.0, float(np.nanmin(fn)) - 1.0), top)
+        a1.text(0.01, 0.95, f"clipped at {top:.1f} N (peak {np.nanmax(fn):.1f} N)", transform=a1.transAxes, fontsize=7,
+                va="top")
+    a1.set_ylabel("normal force (N)")
+    a2.set_ylabel("|Ft| / Fn")
+    a2.set_ylim(0, 1.2 * mu)
+    a2.set_xlabel("t (s)")
+    slip = max((i.foot_drift for i in result.impacts), default=float("nan"))
+    a1.set_title(f"{gait.name} on frictional contact, no pin: {result.steps_completed} steps, stance-foot slip "
+                 f"<= {slip * 1e3:.2f} mm/step", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def disturbance(result, push):
     """Fig. 10: state on the constraint manifold before/after the push, and the VHC error h(t)."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.0))
