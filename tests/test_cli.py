@@ -104,6 +104,8 @@ def test_disturb_reports_fall_with_exit_1(gait_file):
     (["--robot-params", "m=-2"], "m=-2"),
     (["--thresholds", "speed=1"], "unknown threshold"),
     (["--timestep", "0.1"], "--timestep"),
+    (["--contact", "friction", "--mu", "-1"], "--mu"),
+    (["--contact", "glue"], "invalid choice"),
 ])
 def test_validate_bad_input(gait_file, args, match):
     r = run("validate", str(gait_file), *args)

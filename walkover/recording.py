@@ -172,7 +172,7 @@ class Recorder:
             hdot_plus=imp.hdot_plus, trailing_foot_vz=imp.trailing_foot_vz,
             predicted_qd_plus=list(imp.predicted_qd_plus), foot_drift=imp.foot_drift,
             grf_min_normal=imp.grf_min_normal, grf_max_ratio=imp.grf_max_ratio, max_abs_h=imp.max_abs_h,
-            stance_before=imp.stance_before)
+            stance_before=imp.stance_before, stance_lift=imp.stance_lift, contact_lost=imp.contact_lost)
         self._write("/walker/impact", msg, imp.time)
         self.log(imp.time, f"impact {imp.step}: theta_dot- = {imp.theta_dot_minus:.4f} rad/s, "
                            f"impulse (t, n) = ({imp.impulse[0]:.3f}, {imp.impulse[1]:.3f}) N s")

@@ -250,7 +250,7 @@ def run(
             fell, reason = _fall(q1, hip, theta, theta_b, d, step_start, max_step_time)
             if friction:
                 slip = stance_slip(walker, foot_start, st, q1)
-                max_slip, max_lift = max(max_slip, slip), max(max_lift, st[1])
+                max_slip, max_lift = max(max_slip, slip), max(max_lift, float(st[1]))
                 if not fell:
                     fell, reason = _foot_failure(st, slip, d.time)
             if fell:

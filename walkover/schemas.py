@@ -23,7 +23,8 @@ MESSAGES = {
                ("theta_dot_minus", _D.TYPE_DOUBLE), ("h_plus", _D.TYPE_DOUBLE), ("hdot_plus", _D.TYPE_DOUBLE),
                ("trailing_foot_vz", _D.TYPE_DOUBLE), ("predicted_qd_plus", _D.TYPE_DOUBLE, True),
                ("foot_drift", _D.TYPE_DOUBLE), ("grf_min_normal", _D.TYPE_DOUBLE), ("grf_max_ratio", _D.TYPE_DOUBLE),
-               ("max_abs_h", _D.TYPE_DOUBLE), ("stance_before", _D.TYPE_INT32)],
+               ("max_abs_h", _D.TYPE_DOUBLE), ("stance_before", _D.TYPE_INT32), ("stance_lift", _D.TYPE_DOUBLE),
+               ("contact_lost", _D.TYPE_DOUBLE)],
     "Disturbance": [("fx", _D.TYPE_DOUBLE), ("fz", _D.TYPE_DOUBLE), ("start", _D.TYPE_DOUBLE),
                     ("duration", _D.TYPE_DOUBLE), ("body", _D.TYPE_STRING), ("active", _D.TYPE_BOOL)],
 }
