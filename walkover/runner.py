@@ -224,12 +224,11 @@ def run(
             theta = ctrl.phase((q1, q2))
             # touchdown: a genuine downward crossing ahead of the stance foot, late in the step
             if prev_height is not None and sw[1] <= 0.0 < prev_height and sw[0] > st[0] and theta > 0.5 * theta_b:
-                if friction:  # MuJoCo's contact resolves the impact; the controller swaps legs
-                    _locate_touchdown(walker, prev_state)
+                _locate_touchdown(walker, prev_state)
+                if friction:  # the landing leg becomes the root; its contact holds it from now on
                     imp = _touchdown(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
                                      stance_lift, lost / max(k - k_step, 1), mu)
                 else:
-                    _locate_touchdown(walker, prev_state)
                     imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
                 impacts.append(imp)
                 for obs in observers:

@@ -20,6 +20,9 @@ class Thresholds:
     invariance: float = 0.01  # sin(angle) of post-impact velocity off the curve's tangent
     h_plus: float = 1e-3  # |h| right after impact
     impact_map: float = 1e-3  # |qd+ measured - P Omega qd-| (rad/s)
+    # on frictional contact the 0.2 mm foot rolls at r * omega before impact, which the pinned Delta
+    # leaves out: 7.6e-4 rad/s on the pin-free cycle, 1.5e-3 right after a 15 % perturbation
+    impact_map_friction: float = 3e-3
     mass_matrix: float = 1e-9
     grf_rtol: float = 0.02  # measured vs predicted min normal force, relative to max(|pred|, weight)
     pin_drift: float = 1e-6  # m per step
@@ -82,7 +85,7 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     friction = result.contact == "friction"
     imp_err = max((float(np.abs(i.qd_plus - i.predicted_qd_plus).max()) for i in result.impacts), default=math.nan)
     drift = max((i.foot_drift for i in result.impacts), default=math.nan)
-    angle, hplus = _invariance(result, gait) if result.impacts and not friction else (math.nan, math.nan)
+    angle, hplus = _invariance(result, gait) if result.impacts else (math.nan, math.nan)
     trailing = [i.trailing_foot_vz for i in result.impacts]
     weight = gait.model.weight
     checks = []
@@ -99,11 +102,11 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
         check("eigenvalue: abs. error", err, f"<= {th.eigenvalue_atol}", err <= th.eigenvalue_atol)
     rel = abs(measured["period"] / predicted["period"] - 1)
     check("period: rel. error", rel, f"<= {th.period_rtol}", rel <= th.period_rtol)
-    if not friction:  # with contact the impact takes MuJoCo a few steps: no instantaneous q+ to compare
-        check("hybrid invariance: post-impact velocity off the constraint (sin)", angle, f"<= {th.invariance}",
-              angle <= th.invariance)
-        check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
-        check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {th.impact_map}", imp_err <= th.impact_map)
+    check("hybrid invariance: post-impact velocity off the constraint (sin)", angle, f"<= {th.invariance}",
+          angle <= th.invariance)
+    check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
+    lim = th.impact_map_friction if friction else th.impact_map
+    check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {lim}", imp_err <= lim)
     check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
           result.mass_matrix_error <= th.mass_matrix)
     contact = {"mode": result.contact, "mu": result.mu, "max_slip": 0.0, "max_stance_lift": 0.0,
