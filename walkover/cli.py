@@ -210,10 +210,10 @@ def _physics_setup(a):
         raise UsageError(f"--steps {a.steps} must be >= 1")
     from .runner import DEFAULT_STEPPING
 
-    default_h, default_integrator = DEFAULT_STEPPING[getattr(a, "contact", "pin")]
+    default_h, default_integrator = DEFAULT_STEPPING[a.contact]
     a.timestep = default_h if a.timestep is None else a.timestep
     a.integrator = a.integrator or default_integrator
-    if not getattr(a, "mu", 1.0) > 0:
+    if not a.mu > 0:
         raise UsageError(f"--mu {a.mu:g} must be > 0 (a friction coefficient)")
     if not (a.kp > 0 and a.kd > 0):
         raise UsageError("--kp and --kd must be > 0")
@@ -257,7 +257,7 @@ def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
         return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
                             initial_theta_dot=initial_theta_dot, progress=_step_progress(a.steps, gait.theta_dot_b),
                             kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
-                            integrator=a.integrator, contact=getattr(a, "contact", "pin"), mu=getattr(a, "mu", 0.6))
+                            integrator=a.integrator, contact=a.contact, mu=a.mu)
     except (KeyboardInterrupt, SystemExit):
         print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
               file=sys.stderr)
@@ -356,6 +356,10 @@ def cmd_disturb(a) -> int:
 def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("gait", help="gait file written by 'walkover synth'")
     p.add_argument("--steps", type=int, default=steps, help=f"impacts to simulate (default {steps})")
+    p.add_argument("--contact", choices=["pin", "friction"], default="pin",
+                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: no pin, "
+                        "0.2 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see the README)")
+    p.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     p.add_argument("--robot-params", default=None,
                    help="simulate a robot with other parameters than the gait's (model mismatch), e.g. m=0.33")
     p.add_argument("--kp", type=finite_float, default=1e4, help="controller gain Kp (default 1e4)")
@@ -612,15 +616,11 @@ def build_parser() -> argparse.ArgumentParser:
     rd.set_defaults(func=cmd_render)
 
     v = sub.add_parser("validate", help="execute a gait in MuJoCo and compare with the theory",
-                       description="Walk the gait on the pinned-foot acrobot in MuJoCo under the VHC controller and "
+                       description="Walk the gait in MuJoCo (pinned foot, or frictional contact) under the VHC controller and "
                                    "check the fixed point, eigenvalue, period, hybrid invariance, impact map, mass "
                                    "matrix and ground reaction forces against the predictions. Exit 0: walked all "
                                    "steps and every check passed; 1: a check failed or it fell; 2: bad input.")
     _physics_args(v, 20)
-    v.add_argument("--contact", choices=["pin", "friction"], default="pin",
-                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: no pin, "
-                        "1 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see the README)")
-    v.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     v.add_argument("--perturb", type=finite_float, default=0.15,
                    help="start with theta_dot this fraction off the limit cycle, to measure the eigenvalue (default 0.15)")
     v.set_defaults(func=cmd_validate)
