@@ -49,6 +49,28 @@ def test_joint_coordinates_equal_geometric_reading(p, stance):
 
 
 @pytest.mark.parametrize("p", ROBOTS)
+def test_swapping_legs_keeps_the_physical_state(p):
+    """Frictional contact renames the legs at touchdown: every point, velocity and the energy stay put."""
+    w = Walker.create(p, contact="friction")
+    for _ in range(4):
+        w.place(rng.uniform([0.3, -2.5], [2.8, 2.5]), rng.normal(size=2), 1, foot_x=rng.uniform(-3, 3))
+        d = w.data
+        d.qvel[[w.jnt["x"], w.jnt["z"]]] = rng.normal(size=2)  # a moving root too
+        mujoco.mj_forward(w.model, d)
+        pos = {n: w.point(n) for n in ("foot1", "foot2", "hip")}
+        vel = {leg: w.foot_jacobian(leg) @ d.qvel for leg in (1, 2)}
+        energy = 0.5 * d.qvel @ w.mass_matrix() @ d.qvel
+        w.swap_legs()
+        assert np.allclose(w.point("foot1"), pos["foot2"], atol=1e-12)
+        assert np.allclose(w.point("foot2"), pos["foot1"], atol=1e-12)
+        assert np.allclose(w.point("hip"), pos["hip"], atol=1e-12)
+        assert np.allclose(w.foot_jacobian(1) @ d.qvel, vel[2], atol=1e-12)
+        assert np.allclose(w.foot_jacobian(2) @ d.qvel, vel[1], atol=1e-12)
+        assert math.isclose(0.5 * d.qvel @ w.mass_matrix() @ d.qvel, energy, rel_tol=1e-12)
+        assert w.foot_contact(1) and not w.foot_contact(2)
+
+
+@pytest.mark.parametrize("p", ROBOTS)
 @pytest.mark.parametrize("stance", [1, 2])
 def test_mujoco_impact_equals_analytic_delta(p, stance):
     a, w = Acrobot(p), Walker.create(p)
