@@ -48,6 +48,36 @@ def test_joint_coordinates_equal_geometric_reading(p, stance):
         assert np.allclose(w.joint_coordinates(), [*q, *qd], atol=1e-12)
 
 
+def test_contact_at_the_end_of_the_chain_creeps_at_jdot_qd_over_b():
+    """Why Walker.swap_legs exists: MuJoCo's contact acceleration leaves dJ/dt qd out.
+
+    After a step in contact, the foot's normal velocity is (dJ/dt qd)_n / b with b = 2/(d * 2h):
+    zero for the root foot, whose position is the slide joints, not zero for the other foot.
+    """
+    h = 2.5e-4
+    b = 2 / (0.9999 * 2 * h)
+    for stance in (1, 2):
+        w = Walker.create(Params(), timestep=h, contact="friction", integrator="euler")
+        w.place([1.45, 0.4], [-0.3, -2.5], stance=stance)
+        w.set_foot_contact(stance, True)
+        w.set_foot_contact(3 - stance, False)
+        m, d = w.model, w.data
+        mujoco.mj_Euler(m, d)
+        mujoco.mj_forward(m, d)
+        J0, qv, qp = w.foot_jacobian(stance), d.qvel.copy(), d.qpos.copy()
+        mujoco.mj_integratePos(m, d.qpos, qv, 1e-7)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jdot_n = (w.R.T @ ((w.foot_jacobian(stance) - J0) / 1e-7 @ qv))[1]
+        d.qpos[:] = qp
+        mujoco.mj_forward(m, d)
+        vz = (w.R.T @ (w.foot_jacobian(stance) @ d.qvel))[1]
+        if stance == 1:
+            assert abs(jdot_n) < 1e-9 and abs(vz) < 1e-5  # the soft contact's own residual only
+        else:
+            assert jdot_n / b > 1e-3 and abs(vz / (jdot_n / b) - 1) < 0.01
+
+
 @pytest.mark.parametrize("p", ROBOTS)
 def test_swapping_legs_keeps_the_physical_state(p):
     """Frictional contact renames the legs at touchdown: every point, velocity and the energy stay put."""

@@ -212,10 +212,11 @@ class Walker:
     def swap_legs(self) -> None:
         """Make the swing leg MuJoCo's leg 1, the root of the chain, with the same physical state.
 
-        Frictional contact only: MuJoCo's constraint acceleration leaves out dJ/dt qd, exact for the
+        Frictional contact only: MuJoCo's contact acceleration leaves out dJ/dt qd, exact for the
         root foot (its position is the slide joints) but not for the foot at the end of the chain,
-        which then crept up ~1 mm/s under load and lost contact on 12 % of the physics steps (leg 2
-        stance, pin-free gait). The legs are identical, so renaming them changes no physics.
+        which crept up at (dJ/dt qd)_n / b (~1 mm/s) under load and lost contact on 12 % of the
+        physics steps (leg 2 stance, pin-free gait). The legs are identical: renaming them changes
+        no physics.
         """
         d, j = self.data, self.jnt
         a1, r, w1, wr = (float(d.qpos[j["q1"]]), float(d.qpos[j["q2"]]), float(d.qvel[j["q1"]]),
