@@ -60,7 +60,7 @@ class Push:
 class Impact:
     step: int
     time: float
-    stance_before: int  # MuJoCo leg pinned before the impact
+    stance_before: int  # MuJoCo leg standing before the impact (always 1 on frictional contact)
     q_minus: np.ndarray
     qd_minus: np.ndarray
     q_plus: np.ndarray
@@ -71,7 +71,7 @@ class Impact:
     hdot_plus: float
     trailing_foot_vz: float  # old stance foot's normal velocity just after impact (> 0: it lifts)
     predicted_qd_plus: np.ndarray  # the analytic physical Delta applied to (q-, qd-)
-    foot_drift: float  # how far the pinned stance foot moved during the step (m)
+    foot_drift: float  # pinned: how far the stance foot moved in the step; frictional: its slip (m)
     grf_min_normal: float  # over the step that ended here
     grf_max_ratio: float  # max |Ft|/Fn over the step (inf if Fn <= 0)
     max_abs_h: float  # peak constraint error over the step
@@ -225,11 +225,8 @@ def run(
             # touchdown: a genuine downward crossing ahead of the stance foot, late in the step
             if prev_height is not None and sw[1] <= 0.0 < prev_height and sw[0] > st[0] and theta > 0.5 * theta_b:
                 _locate_touchdown(walker, prev_state)
-                if friction:  # the landing leg becomes the root; its contact holds it from now on
-                    imp = _touchdown(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
-                                     stance_lift, lost / max(k - k_step, 1), mu)
-                else:
-                    imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max)
+                imp = _impact(walker, ctrl, analytic, len(impacts) + 1, foot_start, fn_min, ratio_max, h_max,
+                              stance_lift, lost / max(k - k_step, 1), mu)
                 impacts.append(imp)
                 for obs in observers:
                     obs.impact(imp)
@@ -370,35 +367,6 @@ def _locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
         m.opt.timestep = h0
 
 
-def _touchdown(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift, lost, mu) -> Impact:
-    """Frictional contact, at the located touchdown: the rigid plastic impact if its impulse is in the cone.
-
-    MuJoCo's soft contact spreads the impact over one physics step, during which the controller
-    sees half pre-, half post-impact velocities (26 N m for 0.25 ms); the transient that followed
-    needed mu = 0.8 where the gait needs 0.6. An impulse outside the cone is left to MuJoCo's
-    contact, which then slides. The trailing foot's contact is switched off until it clears
-    SWING_CONTACT_CLEARANCE: MuJoCo's convex contact model pushes a foot that leaves the ground
-    while sliding (70 N measured), where rigid contact gives none.
-    """
-    m, d = walker.model, walker.data
-    mujoco.mj_forward(m, d)
-    q_minus, qd_minus = walker.coordinates()
-    thd_minus = ctrl(q_minus, qd_minus).theta_dot
-    old = walker.stance
-    slip = stance_slip(walker, foot_start)
-    walker.swap_legs()  # the landing leg becomes MuJoCo's leg 1; the trailing foot's contact waits
-    qvel, impulse = walker.plastic_impact(1)
-    vz = float((walker.R.T @ (walker.foot_jacobian(2) @ qvel))[1])
-    if impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]:
-        d.qvel[:] = qvel
-        mujoco.mj_forward(m, d)
-    q_plus, qd_plus = walker.coordinates()
-    hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
-    _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
-    return Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, impulse, thd_minus, hp, hdp, vz,
-                  predicted, slip, fn_min, ratio_max, h_max, float(lift), float(lost))
-
-
 def _foot_mark(walker: Walker) -> np.ndarray:
     """Where the stance foot is and the stance leg's angle: the start of a step, for drift and slip."""
     return np.r_[walker.stance_foot(), walker.joint_coordinates()[0]]
@@ -420,23 +388,42 @@ def _foot_failure(st: np.ndarray, slip: float, t: float) -> tuple[bool, str]:
     return False, ""
 
 
-def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max) -> Impact:
-    """Exact plastic impact at the swing foot; swap the pins; the old stance foot is released."""
+def _impact(walker, ctrl, analytic, step, foot_start, fn_min, ratio_max, h_max, lift, lost, mu) -> Impact:
+    """The exact plastic impact at the landing foot, from MuJoCo's own M and foot Jacobian.
+
+    Pinned: the pins swap. Frictional contact: the landing leg becomes MuJoCo's leg 1 (see
+    Walker.swap_legs) and the impact is applied if its impulse lies in the cone, else left to
+    MuJoCo's contact, which then slides. MuJoCo's own soft impact would spread it over one physics
+    step, during which the controller sees half pre-, half post-impact velocities (26 N m for
+    0.25 ms); the transient that followed needed mu = 0.8 where the gait needs 0.6. The trailing
+    foot's contact waits until it clears SWING_CONTACT_CLEARANCE: MuJoCo's convex contact pushes a
+    foot that leaves the ground while sliding (70 N measured), where rigid contact gives none.
+    """
     m, d = walker.model, walker.data
     mujoco.mj_forward(m, d)
     q_minus, qd_minus = walker.coordinates()
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
-    drift = float(np.linalg.norm(walker.stance_foot() - foot_start[:2]))
-    new, old = walker.swing, walker.stance
-    qvel, impulse = walker.plastic_impact(new)
-    d.qvel[:] = qvel
-    d.eq_active[walker.eq[old]] = 0
-    walker.set_anchor(new)
-    d.eq_active[walker.eq[new]] = 1
+    old = walker.stance
+    friction = walker.contact == "friction"
+    if friction:
+        moved = stance_slip(walker, foot_start)
+        walker.swap_legs()
+        landing, trailing = 1, 2
+    else:
+        moved = float(np.linalg.norm(walker.stance_foot() - foot_start[:2]))
+        landing, trailing = walker.swing, old
+        lift = lost = 0.0  # frictional quantities
+    qvel, impulse = walker.plastic_impact(landing)
+    trailing_vz = float((walker.R.T @ (walker.foot_jacobian(trailing) @ qvel))[1])
+    if not friction:
+        d.eq_active[walker.eq[old]] = 0
+        walker.set_anchor(landing)
+        d.eq_active[walker.eq[landing]] = 1
+    if not friction or (impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]):
+        d.qvel[:] = qvel
     mujoco.mj_forward(m, d)
     q_plus, qd_plus = walker.coordinates()
-    trailing_vz = float((walker.R.T @ (walker.foot_jacobian(old) @ d.qvel))[1])
     hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
     _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
     return Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, impulse, thd_minus, hp, hdp,
-                  trailing_vz, predicted, drift, fn_min, ratio_max, h_max)
+                  trailing_vz, predicted, moved, fn_min, ratio_max, h_max, float(lift), float(lost))
