@@ -298,7 +298,7 @@ def synthesize(
     over = budget_violations(gait.budgets, budgets)
     if over:
         raise SynthesisError(4, "the smoothed gait exceeds its budgets: " + "; ".join(over) + ". Try more --nodes.",
-                             {"binding": over[0]})
+                             {"binding": over[0], "after_smoothing": True})
     report = check_gait(gait)
     if not report.passed:
         bad = "; ".join(f"{i.name} = {i.value:.3g} (needs {i.limit})" for i in report.failures())
@@ -371,9 +371,6 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     return gait
 
 
-__all__ = ["Margins", "Budgets", "NO_BUDGETS", "SynthesisError", "synthesize", "synthesize_pin_free",
-           "budget_violations", "gait_problem", "transcription", "COSTS"]
-
 
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                               nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
@@ -400,10 +397,13 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                 first = first or e
                 if progress:
                     progress(f"  attempt {n} (epsilon {m.epsilon:g}, {k} intervals): {e}")
-                if "smoothed gait exceeds" not in str(e):
+                if not e.details.get("after_smoothing"):
                     break  # more nodes only help a smoothed curve that overshot its budget
                 continue
             gait.solver["unbudgeted"] = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
             return gait
     raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {budgets.to_dict()} either; "
                             "pass looser budgets, or --no-budgets for the paper's unconstrained gait.", first.details)
+
+__all__ = ["Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS", "SynthesisError", "synthesize", "synthesize_pin_free",
+           "synthesize_within_budgets", "budget_violations", "gait_problem", "transcription", "COSTS"]
