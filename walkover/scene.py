@@ -78,6 +78,15 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
 _EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
 
 
+def _other_leg(a: float, r: float, w: float, wr: float) -> tuple[float, float, float, float]:
+    """(angle, relative angle, rates) with one leg as the chain's root -> the same with the other leg as root.
+
+    The leg relabelling q -> (q1 + q2 + pi, -q2) and its Jacobian P of FIELD-NOTES section 1, on
+    MuJoCo's joints; it is its own inverse (mod 2 pi).
+    """
+    return a + r + math.pi, -r, w + wr, -wr
+
+
 def _wrap(x: float, low: float) -> float:
     """x shifted by multiples of 2 pi into [low, low + 2 pi)."""
     return (x - low) % (2 * math.pi) + low
@@ -168,7 +177,7 @@ class Walker:
         if (self.stance_leg == 1) if self.contact == "friction" else d.eq_active[self.eq[1]]:
             q1, q2, v1, v2 = a1, r, w1, wr
         else:  # leg 2 stance: its foot-to-hip direction is leg 2's angle + pi; leg 1 swings
-            q1, q2, v1, v2 = a1 + r + math.pi, -r, w1 + wr, -wr
+            q1, q2, v1, v2 = _other_leg(a1, r, w1, wr)
         return _wrap(q1, -math.pi / 2), _wrap(q2, -math.pi), v1, v2
 
     def hip_torque_sign(self) -> float:
@@ -186,7 +195,7 @@ class Walker:
             w1, w12 = qd[0], qd[1]
             root = np.array([foot_x, 0.0])
             vroot = np.zeros(2)
-        else:
+        else:  # what _other_leg computes, through the absolute angles (the numbers of earlier runs)
             a1 = q[0] + q[1] + math.pi  # leg 1 from its foot to the hip
             a2 = q[0] + math.pi  # leg 2 from the hip to its (pinned) foot
             w1, w12 = qd[0] + qd[1], -qd[1]
@@ -202,7 +211,7 @@ class Walker:
         d.eq_active[self.eq[stance]] = 1 if pinned else 0
         d.eq_active[self.eq[3 - stance]] = 0
         self.stance_leg = stance
-        if not pinned:  # the trailing foot leaves the ground; see runner._touchdown for why its contact waits
+        if not pinned:  # the trailing foot leaves the ground; see runner._impact for why its contact waits
             self.set_foot_contact(stance, True)
             self.set_foot_contact(3 - stance, False)
         mujoco.mj_kinematics(self.model, d)
@@ -223,8 +232,9 @@ class Walker:
                          float(d.qvel[j["q2"]]))
         foot = self.point("foot2")
         v = self.R.T @ (self.foot_jacobian(2) @ d.qvel)
-        d.qpos[[j["x"], j["z"], j["q1"], j["q2"]]] = [foot[0], foot[1], _wrap(a1 + r + math.pi, -math.pi), -r]
-        d.qvel[[j["x"], j["z"], j["q1"], j["q2"]]] = [v[0], v[1], w1 + wr, -wr]
+        a, r, w, wr = _other_leg(a1, r, w1, wr)
+        d.qpos[[j["x"], j["z"], j["q1"], j["q2"]]] = [foot[0], foot[1], _wrap(a, -math.pi), r]
+        d.qvel[[j["x"], j["z"], j["q1"], j["q2"]]] = [v[0], v[1], w, wr]
         self.set_foot_contact(1, True)
         self.set_foot_contact(2, False)
         mujoco.mj_forward(self.model, d)
