@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 PYTHON ?= python3
 
-.PHONY: demo test test-all lint bench install clean
+.PHONY: demo test test-all test-min lint bench install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,8 +27,20 @@ test: lint
 test-all: lint
 	$(PY) -m pytest -q
 
+# Every declared dependency at its floor (uv's lowest-direct resolution), installed as a wheel (not editable)
+# in its own environment, then a quick subset of the tests against that install.
+MINENV ?= .venv-min
+test-min:
+	rm -rf $(MINENV)
+	$(PYTHON) -m venv $(MINENV)
+	$(MINENV)/bin/python -m pip install --quiet uv
+	$(MINENV)/bin/uv pip install --quiet --python $(MINENV)/bin/python --resolution lowest-direct .
+	$(MINENV)/bin/uv pip install --quiet --python $(MINENV)/bin/python pytest
+	$(MINENV)/bin/python -m pytest -q -p no:cacheprovider -m "not slow" tests/test_model.py tests/test_vcg.py \
+		tests/test_reduced.py tests/test_synthesis.py tests/test_gait_file.py tests/test_layers.py
+
 bench: $(STAMP)
 	$(PY) benchmarks/bench_synthesis.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) $(MINENV) build *.egg-info

@@ -10,11 +10,11 @@ import statistics
 import tempfile
 import time
 
-from walkover.params import Params
-from walkover.recording import Recorder
-from walkover.review import LiveReview, Review
-from walkover.runner import run
-from walkover.synthesis import synthesize
+from walkover.theory.params import Params
+from walkover.recording.mcap import Recorder
+from walkover.recording.review import LiveReview, Review
+from walkover.physics.runner import run
+from walkover.synthesis.synthesize import synthesize
 
 
 def once(gait, steps, mcap: bool, rrd: bool, folder: str) -> float:

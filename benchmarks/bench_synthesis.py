@@ -8,8 +8,9 @@ import argparse
 import statistics
 import time
 
-from walkover.params import Params
-from walkover.synthesis import Budgets, Margins, synthesize, synthesize_within_budgets, transcription
+from walkover.theory.params import Params
+from walkover.synthesis.problem import transcription
+from walkover.synthesis.synthesize import Budgets, Margins, synthesize, synthesize_within_budgets
 
 APERTURES = (30, 35, 40, 45, 50, 55)
 

@@ -1,8 +1,8 @@
 """Shared fixtures: gaits synthesized once per test session."""
 import pytest
 
-from walkover.params import Params
-from walkover.synthesis import synthesize
+from walkover.theory.params import Params
+from walkover.synthesis.synthesize import synthesize
 
 
 @pytest.fixture(scope="session")

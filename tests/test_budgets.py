@@ -6,11 +6,11 @@ import sys
 import numpy as np
 import pytest
 
-from walkover.checks import check_gait
-from walkover.params import Params
-from walkover.runner import run
-from walkover.synthesis import Budgets, Margins, synthesize, synthesize_pin_free
-from walkover.validation import evaluate
+from walkover.gait.checks import check_gait
+from walkover.theory.params import Params
+from walkover.physics.runner import run
+from walkover.synthesis.synthesize import Budgets, Margins, synthesize, synthesize_pin_free
+from walkover.validation.evaluate import evaluate
 
 KEYS = ("tau_peak", "grf_min_normal", "grf_max_friction_ratio", "impact_friction_ratio", "trailing_foot_lifts",
         "clearance_min")

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from walkover.gait import Gait, GaitFileError
+from walkover.gait.gait import Gait, GaitFileError
 
 
 def test_round_trip_is_exact(gait_j1, tmp_path):

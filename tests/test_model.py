@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from walkover.model import Acrobot, symbolic, velocity_relabel
-from walkover.params import Params, ParamsError
+from walkover.theory.model import Acrobot, symbolic, velocity_relabel
+from walkover.theory.params import Params, ParamsError
 
 PARAMS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04, l=0.9), Params(slope_deg=2.0)]
 rng = np.random.default_rng(0)

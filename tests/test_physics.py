@@ -5,11 +5,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from walkover.model import Acrobot, symbolic
-from walkover.params import Params
-from walkover.runner import Push, run
-from walkover.scene import Walker
-from walkover.validation import evaluate, paper_push, recovery
+from walkover.theory.model import Acrobot, symbolic
+from walkover.theory.params import Params
+from walkover.physics.runner import Push, run
+from walkover.physics.scene import Walker
+from walkover.validation.evaluate import evaluate, paper_push, recovery
 
 ROBOTS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04, l=0.9), Params(slope_deg=2.0)]
 rng = np.random.default_rng(7)
@@ -31,7 +31,7 @@ def test_mujoco_mass_matrix_and_bias_equal_analytic_model(p, stance):
         if stance == 2:
             eps = 1e-6
             Jf = lambda x, qd=qd: np.array(sym["swing_foot_jac"](x, p.vector())) @ qd  # noqa: E731
-            Tdot_qd[[w.jnt["x"], w.jnt["z"]]] = (Jf(q + eps * qd) - Jf(q - eps * qd)) / (2 * eps)
+            Tdot_qd[[w.qvel.address["x"], w.qvel.address["z"]]] = (Jf(q + eps * qd) - Jf(q - eps * qd)) / (2 * eps)
         lhs = T.T @ (w.data.qfrc_bias + w.mass_matrix() @ Tdot_qd)
         assert np.allclose(lhs, np.array(sym["bias_e"](q, qd, p.vector())).ravel(), atol=1e-7 if stance == 2 else 1e-9)
 
@@ -85,7 +85,7 @@ def test_swapping_legs_keeps_the_physical_state(p):
     for _ in range(4):
         w.place(rng.uniform([0.3, -2.5], [2.8, 2.5]), rng.normal(size=2), 1, foot_x=rng.uniform(-3, 3))
         d = w.data
-        d.qvel[[w.jnt["x"], w.jnt["z"]]] = rng.normal(size=2)  # a moving root too
+        d.qvel[[w.qvel.address["x"], w.qvel.address["z"]]] = rng.normal(size=2)  # a moving root too
         mujoco.mj_forward(w.model, d)
         pos = {n: w.point(n) for n in ("foot1", "foot2", "hip")}
         vel = {leg: w.foot_jacobian(leg) @ d.qvel for leg in (1, 2)}
@@ -125,10 +125,10 @@ def test_mujoco_impact_equals_analytic_delta(p, stance):
 def test_pin_force_is_newtons_law_on_the_centre_of_mass(p):
     w = Walker.create(p)
     sym = symbolic()
-    j = w.jnt
+    j = w.qvel.address
     for _ in range(3):
         q, qd = rng.uniform([0.3, -2.5], [2.8, 2.5]), rng.normal(size=2)
-        w.data.ctrl[0] = rng.normal() * 3
+        w.ctrl["hip"] = rng.normal() * 3
         w.place(q, qd, 1)
         d = w.data
         qed = d.qvel[[j["q1"], j["q2"], j["x"], j["z"]]]
@@ -168,7 +168,7 @@ def test_physics_identities_along_the_run(runs, name):
 
 
 def test_reduced_model_grf_and_torque_equal_mujoco_on_the_converged_cycle(runs):
-    from walkover.budgets import cycle_profile
+    from walkover.theory.cycle import cycle_profile
 
     g, res, _ = runs["J2"]
     prof = cycle_profile(g)
@@ -229,7 +229,7 @@ def test_model_mismatch_runs_and_reports(gait_j2):
 
 
 def test_native_callback_equals_python_callback(gait_j2):
-    from walkover.native import library
+    from walkover.physics.native import library
 
     if library() is None:
         pytest.skip("no C compiler: the Python callback is the only one")

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import rerun.chunk as rc
 
-from walkover.recording import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
-from walkover.review import LiveReview, Review
-from walkover.runner import run
-from walkover.validation import paper_push
+from walkover.recording.mcap import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
+from walkover.recording.review import LiveReview, Review
+from walkover.physics.runner import run
+from walkover.validation.evaluate import paper_push
 
 
 @pytest.fixture(scope="module")

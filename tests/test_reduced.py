@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 
-from walkover.reduced import simulate_reduced, terms, virtual_mass, virtual_potential
+from walkover.theory.reduced import simulate_reduced, terms, virtual_mass, virtual_potential
 
 
 @pytest.mark.parametrize("name", ["gait_j1", "gait_j2", "gait_uphill", "gait_lc"])

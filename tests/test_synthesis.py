@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from walkover.checks import check_gait
-from walkover.params import Params
-from walkover.synthesis import SynthesisError, synthesize
-from walkover.vcg import proposition1
+from walkover.gait.checks import check_gait
+from walkover.theory.params import Params
+from walkover.synthesis.synthesize import SynthesisError, synthesize
+from walkover.theory.vcg import proposition1
 
 GAITS = ["gait_j1", "gait_j2", "gait_uphill", "gait_lc", "gait_paper"]
 
@@ -64,7 +64,7 @@ def test_inadmissible_tangent_names_the_condition():
 
 
 def test_impossible_clearance_fails_with_solver_status():
-    from walkover.synthesis import Margins
+    from walkover.synthesis.synthesize import Margins
 
     with pytest.raises(SynthesisError) as e:
         synthesize(Params(), 45, "J1", margins=Margins(clearance=3.0))

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from walkover.model import Acrobot, symbolic, velocity_relabel
-from walkover.params import Params
-from walkover.vcg import F_ACR, Coordinates, admissible_tangents, endpoint_data, g_acr, proposition1
+from walkover.theory.model import Acrobot, symbolic, velocity_relabel
+from walkover.theory.params import Params
+from walkover.theory.vcg import F_ACR, Coordinates, admissible_tangents, endpoint_data, proposition1
 
 PARAMS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04), Params(slope_deg=2.0)]
 
@@ -26,7 +26,7 @@ def test_f_and_g_commute(p):
 def test_commuting_coordinates_straighten_the_vcg(p):
     c, a = Coordinates(p), Acrobot(p)
     for q in np.random.default_rng(2).uniform(-4, 4, size=(6, 2)):
-        g = g_acr(a, q)
+        g = np.linalg.solve(a.D(q), [0.0, 1.0])
         assert c.dt(q) @ F_ACR == pytest.approx(1.0, abs=1e-12)
         assert c.dt(q) @ g == pytest.approx(0.0, abs=1e-12)
         assert c.ds(q) @ F_ACR == pytest.approx(0.0, abs=1e-12)
@@ -44,7 +44,7 @@ def test_theta_b_equals_direct_integration_of_f_flow_to_g_orbit(beta_deg):
     pr = proposition1(p, math.radians(beta_deg))
     # the f-flow from q+ is the horizontal line q2 = q2+; follow the g-orbit through q- until it meets it
     def rhs(_, q):
-        return g_acr(a, q) * (1 if pr.q_plus[1] > pr.q_minus[1] else -1)
+        return np.linalg.solve(a.D(q), [0.0, 1.0]) * (1 if pr.q_plus[1] > pr.q_minus[1] else -1)
     hit = lambda _, q: q[1] - pr.q_plus[1]  # noqa: E731
     hit.terminal = True
     sol = solve_ivp(rhs, (0, 100), pr.q_minus, events=hit, rtol=1e-12, atol=1e-13)
@@ -89,8 +89,8 @@ def test_endpoint_controls_give_hybrid_invariance(relabel):
     phi = 0.5 * sum(A.intervals[0])
     e = endpoint_data(p, math.pi / 4, phi, relabel)
     assert e.admissible and e.delta > 0
-    assert np.allclose(e.dsigma_b, F_ACR + g_acr(a, pr.q_minus) * e.u_b, atol=1e-12)
-    assert np.allclose(e.dsigma_a, F_ACR + g_acr(a, pr.q_plus) * e.u_a, atol=1e-12)
+    assert np.allclose(e.dsigma_b, F_ACR + np.linalg.solve(a.D(pr.q_minus), [0.0, 1.0]) * e.u_b, atol=1e-12)
+    assert np.allclose(e.dsigma_a, F_ACR + np.linalg.solve(a.D(pr.q_plus), [0.0, 1.0]) * e.u_a, atol=1e-12)
     post = velocity_relabel(relabel) @ a.Omega(pr.q_minus) @ e.dsigma_b
     assert np.allclose(post, e.delta * e.dsigma_a, atol=1e-12)
 

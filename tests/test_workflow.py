@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from walkover import figures as F
-from walkover.params import Params
-from walkover.runner import run
-from walkover.sweep import points, run_sweep, sweep_point, write_tables
-from walkover.vcg import admissible_tangents
+from walkover.workflows import figures as F
+from walkover.theory.params import Params
+from walkover.physics.runner import run
+from walkover.workflows.sweep import points, run_sweep, sweep_point, write_tables
+from walkover.theory.vcg import admissible_tangents
 
 
 def cli(*args, env=None, timeout=600):
@@ -60,8 +60,8 @@ def test_grf_figure_plots_the_pin_force(short_run, gait_j1):
 
 
 def test_frictional_walk_figure_plots_the_contact_force():
-    from walkover.budgets import cycle_profile
-    from walkover.synthesis import synthesize_pin_free
+    from walkover.theory.cycle import cycle_profile
+    from walkover.synthesis.synthesize import synthesize_pin_free
 
     g = synthesize_pin_free(Params())
     res = run(g, steps=2, contact="friction", mu=0.6)
@@ -156,7 +156,7 @@ def test_sweep_point_validates():
 
 @pytest.fixture(scope="module")
 def mcap_file(tmp_path_factory, gait_j2):
-    from walkover.recording import Recorder
+    from walkover.recording.mcap import Recorder
 
     path = str(tmp_path_factory.mktemp("v") / "r.mcap")
     with Recorder(path, gait_j2, gait_j2.params) as rec:

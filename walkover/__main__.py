@@ -1,5 +1,6 @@
+"""`python -m walkover`: the command line."""
 import sys
 
-from .cli import main
+from walkover.cli.main import main
 
 sys.exit(main())

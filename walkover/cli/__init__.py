@@ -1,0 +1,1 @@
+"""The `walkover` command line: one small module per command group, one parser."""

@@ -1,0 +1,34 @@
+"""`walkover check`: G.A-G.C (and budgets) recomputed from a gait file's samples."""
+from __future__ import annotations
+
+import sys
+
+from walkover.cli.common import EXIT_CHECK, EXIT_OK, EXIT_USAGE, emit_json
+
+
+def cmd_check(a) -> int:
+    from walkover.gait.checks import check_gait
+    from walkover.gait.gait import Gait, GaitFileError
+
+    try:
+        gait = Gait.load(a.gait, verify=False)
+    except GaitFileError as e:
+        print(f"walkover check: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    report = check_gait(gait)
+    print(f"{a.gait}: beta={gait.beta_deg:g} deg, cost {gait.cost}, {gait.relabel} relabelling")
+    print(report.text())
+    print("all specifications hold" if report.passed else f"{len(report.failures())} check(s) FAILED")
+    if a.json:
+        emit_json(report.to_dict())
+    return EXIT_OK if report.passed else EXIT_CHECK
+
+
+def add_parser(sub) -> None:
+    c = sub.add_parser("check", help="re-check G.A-G.C of a gait file from its samples",
+                       description="Recompute endpoints and safe set (G.A), hybrid invariance and delta > 0 (G.B), "
+                                   "and conditions (19) (G.C) from the file's samples alone. Exit 0 only if all hold.")
+    c.add_argument("gait", help="gait file written by 'walkover synth'")
+    c.add_argument("--json", action="store_true", help="print the report as JSON on the last line")
+    c.set_defaults(func=cmd_check)
+

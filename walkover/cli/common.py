@@ -1,0 +1,46 @@
+"""What every command shares: exit codes, the usage error, argument types, JSON output and progress."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from walkover.common.values import json_safe
+
+EXIT_OK, EXIT_CHECK, EXIT_USAGE, EXIT_NO_GAIT, EXIT_SOLVER = 0, 1, 2, 3, 4
+
+
+class UsageError(Exception):
+    """Bad input: the message says what is wrong and what to do; the command exits 2 with nothing written."""
+
+
+def finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
+    return v
+
+
+def tangent_arg(text: str):
+    return "auto" if text == "auto" else finite_float(text)
+
+
+def emit_json(obj: dict) -> None:
+    print(json.dumps(json_safe(obj), allow_nan=False))
+
+
+def progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def load_gait(path: str):
+    from walkover.gait.gait import Gait, GaitFileError
+
+    try:
+        return Gait.load(path)
+    except GaitFileError as e:
+        raise UsageError(str(e)) from None

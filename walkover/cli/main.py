@@ -1,0 +1,43 @@
+"""The `walkover` command line: one parser, one module per command group.
+
+Exit codes: 0 success, 1 a check failed, 2 bad input, 3 no gait exists, 4 the solver failed.
+Human-readable text goes to stdout; with --json the last stdout line is one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from walkover._version import __version__
+from walkover.cli import check, physics, recordings, synth, workflow
+from walkover.cli.common import EXIT_USAGE, UsageError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="walkover",
+        description="Design stable walkover gaits for the walking acrobot (Kao-Vukovich & Maggiore), "
+                    "check them, and execute them in MuJoCo.",
+    )
+    p.add_argument("--version", action="version", version=f"walkover {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in (synth, check, workflow, physics, recordings):
+        module.add_parser(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    try:
+        return a.func(a)
+    except UsageError as e:
+        print(f"walkover {a.command}: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"walkover {a.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

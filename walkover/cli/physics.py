@@ -1,0 +1,230 @@
+"""`walkover validate` and `walkover disturb`: a gait walked in MuJoCo and compared with the theory."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from walkover.cli.common import EXIT_CHECK, EXIT_OK, UsageError, emit_json, finite_float, load_gait, progress
+from walkover.theory.params import ParamsError
+
+
+def _thresholds(text: str | None):
+    from dataclasses import fields, replace
+
+    from walkover.validation.evaluate import Thresholds
+
+    th = Thresholds()
+    if not text:
+        return th
+    known = {f.name for f in fields(th)}
+    changes = {}
+    for item in text.split(","):
+        k, _, v = item.partition("=")
+        k = k.strip()
+        if k not in known:
+            raise UsageError(f"unknown threshold '{k}'; known: {', '.join(sorted(known))}")
+        try:
+            changes[k] = finite_float(v)
+        except argparse.ArgumentTypeError as e:
+            raise UsageError(f"threshold {k}: {e}") from None
+    return replace(th, **changes)
+
+
+def _physics_setup(a):
+    gait = load_gait(a.gait)
+    if a.steps < 1:
+        raise UsageError(f"--steps {a.steps} must be >= 1")
+    from walkover.physics.runner import DEFAULT_STEPPING
+
+    default_h, default_integrator = DEFAULT_STEPPING[a.contact]
+    a.timestep = default_h if a.timestep is None else a.timestep
+    a.integrator = a.integrator or default_integrator
+    if not a.mu > 0:
+        raise UsageError(f"--mu {a.mu:g} must be > 0 (a friction coefficient)")
+    if not (a.kp > 0 and a.kd > 0):
+        raise UsageError("--kp and --kd must be > 0")
+    if not 0 < a.timestep <= 0.005:
+        raise UsageError(f"--timestep {a.timestep:g} must lie in (0, 0.005] s")
+    try:
+        robot = gait.params.with_overrides(a.robot_params)
+    except ParamsError as e:
+        raise UsageError(f"invalid --robot-params: {e}") from None
+    if a.torque_limit is not None and a.torque_limit <= 0:
+        raise UsageError("--torque-limit must be > 0")
+    if not math.isfinite(gait.theta_dot_b):
+        raise UsageError(f"{a.gait}: the gait has no limit cycle (conditions (19) fail); nothing to validate")
+    return gait, robot
+
+
+def _stepprogress(steps_total: int, predicted: float):
+    def report(n, total, imp):
+        print(f"  step {n:3d}/{total}: theta_dot at impact {imp.theta_dot_minus:8.4f} rad/s "
+              f"(predicted fixed point {predicted:.4f})", file=sys.stderr, flush=True)
+    return report
+
+
+def _print_checks(result: dict) -> None:
+    for c in result["checks"]:
+        mark = "ok  " if c["passed"] else "FAIL"
+        v = c["value"]
+        vs = f"{v:.4g}" if isinstance(v, float) else str(v)
+        print(f"  [{mark}] {c['name']:66s} {vs:>10s}  ({c['limit']})")
+
+
+def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
+    from walkover.workflows.experiments import recorded_run
+    from walkover.recording.review import SinkError, parse_sink
+
+    try:
+        parse_sink(a.rerun)
+    except SinkError as e:
+        raise UsageError(str(e)) from None
+    try:
+        return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
+                            initial_theta_dot=initial_theta_dot, progress=_stepprogress(a.steps, gait.theta_dot_b),
+                            kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
+                            integrator=a.integrator, contact=a.contact, mu=a.mu)
+    except (KeyboardInterrupt, SystemExit):
+        print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
+              file=sys.stderr)
+        raise
+
+
+def _finish_review(review, path) -> None:
+    print(f"recording: {path}  (open with: rerun {path}   or: walkover replay {path} --save OUT.rrd)")
+    if review.enabled:
+        if review.kind == "save":
+            print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
+        elif review.kind == "serve":
+            print("serving the review until Ctrl-C ...", file=sys.stderr, flush=True)
+            try:
+                while True:
+                    import time
+
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                pass
+
+
+def cmd_validate(a) -> int:
+    from walkover.validation.evaluate import evaluate
+
+    gait, robot = _physics_setup(a)
+    th = _thresholds(a.thresholds)
+    progress(f"validating {a.gait} in MuJoCo: {a.steps} steps, {a.integrator} at {a.timestep:g} s, "
+              f"kp={a.kp:g}, kd={a.kd:g}, start perturbed by {a.perturb:+.0%} in theta_dot")
+    wd0 = (1 + a.perturb) * gait.delta * gait.theta_dot_b
+    res, out, path, review = _recorded(a, gait, robot, lambda r: evaluate(gait, r, th, a.perturb != 0),
+                                       initial_theta_dot=wd0)
+    _report_physics(out, res)
+    _finish_review(review, path)
+    out["recording"] = path
+    if a.json:
+        emit_json(out)
+    return EXIT_OK if out["passed"] else EXIT_CHECK
+
+
+def _report_physics(out: dict, res) -> None:
+    p, m = out["predicted"], out["measured"]
+    print(f"{out['gait']}: {out['steps_completed']} steps" + (f", FELL: {out['fall_reason']}" if out["fell"] else ""))
+    print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
+    for k in ("theta_dot_b", "eigenvalue", "period"):
+        print(f"  {k:14s} {p[k]:12.5f} {m[k]:12.5f}")
+    g, c = out["grf"], out["contact"]
+    who = "contact" if c["mode"] == "friction" else "pin"
+    print(f"  stance-foot normal force ({who}): min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
+          f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}", end="")
+    if c["mode"] == "friction":
+        print(f"\n  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
+              f"taken out), lift <= {c['max_stance_lift'] * 1e6:.2f} um, contact force absent in "
+              f"<= {c['max_contact_lost']:.1%} of a step" + (f"; {c['failure']}" if "failure" in c else ""))
+    else:
+        print(f"; a real foot would {'lift' if g['real_foot_would_lift'] else 'stay down'}"
+              f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
+    print(f"  real-time factor {out['real_time_factor']:.1f}x ({res.physics_steps} physics steps in {res.wall_seconds:.1f} s)")
+    _print_checks(out)
+    print("all checks passed" if out["passed"] else "some checks FAILED")
+
+
+def cmd_disturb(a) -> int:
+    from walkover.physics.runner import Push
+    from walkover.validation.evaluate import evaluate, paper_push, recovery
+
+    gait, robot = _physics_setup(a)
+    if a.force is not None:
+        try:
+            fx, fz = (finite_float(x) for x in a.force.split(","))
+        except (ValueError, argparse.ArgumentTypeError):
+            raise UsageError(f"--force '{a.force}' must be FX,FZ in newtons (e.g. --force=-0.9,0)") from None
+        if a.start is None or a.duration is None:
+            raise UsageError("--force needs --start and --duration (seconds)")
+        try:
+            push = Push((fx, fz), a.start, a.duration, a.body)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+    else:
+        push = paper_push(gait)
+    progress(f"disturbing {a.gait}: force {push.force} N on the {push.body} from t = {push.start:.3f} s "
+              f"for {push.duration:.3f} s; {a.steps} steps")
+    th = _thresholds(a.thresholds)
+    res, out, path, review = _recorded(
+        a, gait, robot, lambda r: {**evaluate(gait, r, th, False), **recovery(gait, r, push)}, [push])
+    _report_physics(out, res)
+    _finish_review(review, path)
+    out["recording"] = path
+    print(f"  recovered: {out['recovered']} after {out['recovery_steps']} step(s); min theta_dot after the push "
+          f"{out['min_theta_dot_after_push']:.3f} rad/s; peak |h| {out['peak_constraint_error']:.3g}")
+    if a.json:
+        emit_json(out)
+    return EXIT_OK if out["recovered"] else EXIT_CHECK
+
+
+def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
+    p.add_argument("gait", help="gait file written by 'walkover synth'")
+    p.add_argument("--steps", type=int, default=steps, help=f"impacts to simulate (default {steps})")
+    p.add_argument("--contact", choices=["pin", "friction"], default="pin",
+                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: no pin, "
+                        "0.2 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see the README)")
+    p.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
+    p.add_argument("--robot-params", default=None,
+                   help="simulate a robot with other parameters than the gait's (model mismatch), e.g. m=0.33")
+    p.add_argument("--kp", type=finite_float, default=1e4, help="controller gain Kp (default 1e4)")
+    p.add_argument("--kd", type=finite_float, default=200.0, help="controller gain Kd (default 200)")
+    p.add_argument("--torque-limit", type=finite_float, default=None, help="saturate the hip torque (N m)")
+    p.add_argument("--timestep", type=finite_float, default=None,
+                   help="MuJoCo timestep in s (default 5e-4 pinned, 1e-4 with --contact friction)")
+    p.add_argument("--integrator", choices=["rk4", "euler"], default=None,
+                   help="rk4: controller inside every stage (default when pinned); euler: torque held over each step "
+                        "(default with --contact friction)")
+    p.add_argument("--thresholds", default=None, help="override check thresholds, e.g. fixed_point_rtol=0.01,mu=0.8")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+    p.add_argument("--record", default=None, help="MCAP recording path (default recordings/<gait>-<time>.mcap)")
+    p.add_argument("--rerun", default="none", help="also review in rerun: save:PATH.rrd | serve | connect:URL | none")
+
+
+def add_parser(sub) -> None:
+    v = sub.add_parser("validate", help="execute a gait in MuJoCo and compare with the theory",
+                       description="Walk the gait in MuJoCo (pinned foot, or frictional contact) under the VHC controller and "
+                                   "check the fixed point, eigenvalue, period, hybrid invariance, impact map, mass "
+                                   "matrix and ground reaction forces against the predictions. Exit 0: walked all "
+                                   "steps and every check passed; 1: a check failed or it fell; 2: bad input.")
+    _physics_args(v, 20)
+    v.add_argument("--perturb", type=finite_float, default=0.15,
+                   help="start with theta_dot this fraction off the limit cycle, to measure the eigenvalue (default 0.15)")
+    v.set_defaults(func=cmd_validate)
+
+    db = sub.add_parser("disturb", help="push the walking robot and measure its recovery (Fig. 10)",
+                        description="Walk the gait and apply a force window. The 'paper' preset pushes the hip "
+                                    "backwards with 0.15 x the robot's weight for 0.45 s, from 0.55 periods into step 6 "
+                                    "(close to a halt in step 7 for the beta = 45 deg J1 gait). Exit 0 if it recovered "
+                                    "(theta_dot at impact back within 1% of the fixed point), 1 if not or it fell.")
+    _physics_args(db, 16)
+    db.add_argument("--preset", choices=["paper"], default="paper", help="the push of Fig. 10 (default)")
+    db.add_argument("--force", default=None, help="FX,FZ in N (slope frame, +x = walking direction); replaces the "
+                    "preset. Write --force=-0.9,0 when FX is negative")
+    db.add_argument("--start", type=finite_float, default=None, help="push start time (s)")
+    db.add_argument("--duration", type=finite_float, default=None, help="push duration (s)")
+    db.add_argument("--body", choices=["hip", "stance", "swing"], default="hip", help="where the push acts")
+    db.set_defaults(func=cmd_disturb)
+

@@ -1,0 +1,88 @@
+"""`walkover info`, `replay` and `recover`: what a recording holds, its rerun review, and salvage."""
+from __future__ import annotations
+
+import sys
+
+from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, emit_json
+
+
+def cmd_info(a) -> int:
+    from walkover.recording.mcap import RecordingError, recording_info
+
+    try:
+        info = recording_info(a.file)
+    except RecordingError as e:
+        print(f"walkover info: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"{info['file']}: gait {info['gait']}, walkover {info['version']}, recorded {info['wall_clock_start']}")
+    print(f"  {info['steps']} steps, {info['duration_s']:.2f} s of simulation, {info['messages']} messages")
+    for topic, n in sorted(info["topics"].items()):
+        print(f"    {topic:22s} {n}")
+    print(f"  robot: {info['robot_params']}")
+    print(f"  attachments: {', '.join(info['attachments']) or 'none'}")
+    if info["finished_run"]:
+        print(f"  checks passed: {info['checks_passed']}")
+    else:
+        print("  no result record: the run did not finish (interrupted or killed)")
+    if a.json:
+        emit_json(info)
+    return EXIT_OK
+
+
+def cmd_replay(a) -> int:
+    from walkover.recording.mcap import RecordingError, read_recording
+    from walkover.recording.review import replay
+
+    if bool(a.save) == bool(a.serve):
+        raise UsageError("give exactly one of --save OUT.rrd or --serve")
+    if a.save and not a.save.endswith(".rrd"):
+        raise UsageError(f"--save {a.save}: the output must end in .rrd")
+    try:
+        rec = read_recording(a.file)
+    except RecordingError as e:
+        print(f"walkover replay: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    sink = f"save:{a.save}" if a.save else "serve"
+    review = replay(rec, sink)
+    if a.save:
+        print(f"wrote {a.save} ({len(rec.impacts)} steps, {len(rec.samples['t'])} samples); open with: rerun {a.save}")
+    else:
+        print(f"serving {a.file} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr)
+        try:
+            import time
+
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return EXIT_OK
+
+
+def cmd_recover(a) -> int:
+    from walkover.recording.mcap import RecordingError, recover
+
+    try:
+        out = recover(a.file, a.output)
+    except RecordingError as e:
+        print(f"walkover recover: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    state = "was already complete" if out["source_was_complete"] else "had a torn end"
+    print(f"wrote {a.output}: {out['messages']} messages on {out['channels']} channels, {out['metadata']} metadata "
+          f"records, {out['attachments']} attachments (the source {state})")
+    return EXIT_OK
+
+
+def add_parser(sub) -> None:
+    i = sub.add_parser("info", help="what is in a recording (from its summary, without reading it all)")
+    i.add_argument("file", help="an MCAP recording")
+    i.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
+    i.set_defaults(func=cmd_info)
+    r = sub.add_parser("replay", help="review a recording in rerun, from the MCAP alone")
+    r.add_argument("file", help="an MCAP recording")
+    r.add_argument("--save", default=None, help="write a .rrd file with the review layout")
+    r.add_argument("--serve", action="store_true", help="serve it to a rerun viewer (gRPC and web viewer) until Ctrl-C")
+    r.set_defaults(func=cmd_replay)
+    rc = sub.add_parser("recover", help="salvage a recording whose writer was killed (no footer)")
+    rc.add_argument("file", help="the broken MCAP file")
+    rc.add_argument("-o", "--output", required=True, help="the salvaged MCAP file to write")
+    rc.set_defaults(func=cmd_recover)

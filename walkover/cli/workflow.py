@@ -1,0 +1,145 @@
+"""`walkover demo`, `figures`, `sweep` and `render`: the researcher's workflows."""
+from __future__ import annotations
+
+import os
+import sys
+
+from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, finite_float, load_gait, progress
+
+
+def cmd_demo(a) -> int:
+    from walkover.workflows.demo import run_demo
+
+    return run_demo(a.out, quick=a.quick)
+
+
+def cmd_figures(a) -> int:
+    from walkover.workflows.demo import run_figures
+
+    return run_figures(a.out)
+
+
+def cmd_sweep(a) -> int:
+    from walkover.workflows.sweep import frange, points, run_sweep, sweep_figure, write_tables
+
+    try:
+        betas, slopes = frange(a.beta), frange(a.slope)
+        tangents = ["auto"] if a.tangent == "auto" else frange(a.tangent)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if any(not 0 < b < 180 for b in betas):
+        raise UsageError("every --beta must lie strictly between 0 and 180 degrees")
+    if any(abs(s) >= 30 for s in slopes):
+        raise UsageError("every --slope must satisfy |slope| < 30 degrees")
+    if a.workers < 1:
+        raise UsageError("--workers must be >= 1")
+    specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps)
+    progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
+    if a.executor == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
+    rows = run_sweep(specs, a.output, a.workers, a.executor)
+    csv_path, json_path = write_tables(rows, a.output)
+    fig = sweep_figure(rows, a.output)
+    ok = sum(r["status"] == "ok" for r in rows)
+    print(f"{ok}/{len(rows)} points have a gait; tables {csv_path}, {json_path}; figure {fig}")
+    return EXIT_OK
+
+
+def cmd_render(a) -> int:
+    from walkover.recording.video import RenderError, choose_backend
+
+    try:
+        backend = choose_backend()  # before mujoco makes a GL context
+    except RenderError as e:
+        print(f"walkover render: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    from walkover.recording.video import frames_from_samples, write_mp4
+
+    if not a.output.endswith(".mp4"):
+        raise UsageError(f"-o {a.output}: the output must end in .mp4")
+    if a.input.endswith(".mcap"):
+        from walkover.theory.params import Params
+        from walkover.recording.mcap import RecordingError, read_recording
+
+        try:
+            rec = read_recording(a.input)
+        except RecordingError as e:
+            print(f"walkover render: {e}", file=sys.stderr)
+            return EXIT_USAGE
+        params, samples = Params.from_dict(rec.metadata["robot_params"]), rec.samples
+    else:
+        from walkover.physics.runner import run
+
+        gait = load_gait(a.input)
+        progress(f"walking {a.input} for {a.steps} steps in MuJoCo ...")
+        res = run(gait, a.steps)
+        params = gait.params
+        samples = {"t": res.t, "q1": res.q[:, 0], "q2": res.q[:, 1], "stance": res.stance,
+                   "stance_x": _stance_x(res)}
+    progress(f"rendering with MUJOCO_GL={backend} at {a.fps:g} fps ...")
+    try:
+        n = write_mp4(frames_from_samples(params, samples, a.fps, a.width, a.height), a.output, a.fps)
+    except RenderError as e:
+        print(f"walkover render: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"wrote {a.output}: {n} frames, {n / a.fps:.1f} s")
+    return EXIT_OK
+
+
+def _stance_x(res):
+    """Stance-foot position along the ground per sample (the foot stays put between impacts)."""
+    import numpy as np
+
+    x = np.zeros(len(res.t))
+    bounds = [0.0] + [i.time for i in res.impacts]
+    feet = [0.0]
+    for k in range(1, len(bounds)):
+        sel = res.t >= bounds[k]
+        if sel.any():
+            feet.append(res.swing_foot[np.argmax(sel) - 1, 0] if np.argmax(sel) > 0 else feet[-1])
+    for k, b in enumerate(bounds):
+        x[res.t >= b] = feet[min(k, len(feet) - 1)]
+    return x
+
+
+def add_parser(sub) -> None:
+    d = sub.add_parser("demo", help="the paper's story end to end, checked in MuJoCo, with recordings and figures",
+                       description="Synthesize the beta = pi/4 gaits (J1, J2), validate both in MuJoCo, show what the "
+                                   "paper's relabelling does in physics, run the 'paper' push, walk 2 degrees uphill; "
+                                   "write recordings (MCAP and rerun) and figures; print a summary table.")
+    d.add_argument("--out", default="recordings", help="output folder (default recordings/)")
+    d.add_argument("--quick", action="store_true", help="fewer steps per run (for tests)")
+    d.set_defaults(func=cmd_demo)
+    fg = sub.add_parser("figures", help="regenerate the paper's figures from real runs (PNG)")
+    fg.add_argument("--out", default="recordings/figures", help="output folder (default recordings/figures)")
+    fg.set_defaults(func=cmd_figures)
+    sw = sub.add_parser("sweep", help="synthesize (and validate) a grid of apertures, slopes and tangents in parallel",
+                        description="Every point is synthesized in a worker process; finished points are kept in "
+                                    "OUT/points, so a rerun resumes. Writes OUT/sweep.csv, OUT/sweep.json and "
+                                    "OUT/sweep_map.png (feasibility, eigenvalue, and the Pareto view of min normal "
+                                    "force vs eigenvalue vs peak torque vs period).")
+    sw.add_argument("--beta", required=True, help="apertures: A:B:STEP (inclusive), a number or a comma list")
+    sw.add_argument("--slope", default="0", help="slopes in degrees, same syntax (default 0)")
+    sw.add_argument("--tangent", default="auto", help="'auto' or tangent angles in degrees, same syntax")
+    sw.add_argument("--cost", choices=["J1", "J2"], default="J1")
+    sw.add_argument("--validate", action="store_true", help="also validate every gait in MuJoCo")
+    sw.add_argument("--steps", type=int, default=12, help="steps per validation (default 12)")
+    sw.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
+    sw.add_argument("--executor", choices=["local", "ray"], default="local",
+                    help="local processes, or a Ray cluster (RAY_ADDRESS, else a local Ray instance)")
+    sw.add_argument("-o", "--output", required=True, help="output folder")
+    sw.set_defaults(func=cmd_sweep)
+    rd = sub.add_parser("render", help="headless MuJoCo video (mp4) of a gait or a recorded run",
+                        description="A gait file is walked in MuJoCo first; a .mcap recording is rendered from its "
+                                    "samples. Uses EGL, else OSMesa (MUJOCO_GL overrides).")
+    rd.add_argument("input", help="GAIT.json or RUN.mcap")
+    rd.add_argument("-o", "--output", required=True, help="the mp4 to write")
+    rd.add_argument("--steps", type=int, default=6, help="steps to walk for a gait file (default 6)")
+    rd.add_argument("--fps", type=finite_float, default=30.0)
+    rd.add_argument("--width", type=int, default=640)
+    rd.add_argument("--height", type=int, default=480)
+    rd.set_defaults(func=cmd_render)
+

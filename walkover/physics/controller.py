@@ -1,0 +1,119 @@
+"""The VHC controller: feedback linearisation of h(q) = 0 (tau* of Section IV-A) with gains Kp, Kd.
+
+Its model is the analytic one (model.py) with its own parameters, which may differ from the
+simulated robot's. The geometric part h, dh, d2h comes from gait.implicit_function, the dynamics
+from model.symbolic: the controller retypes neither.
+"""
+from __future__ import annotations
+
+import bisect
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+from walkover.physics.compiled import Compiled
+from walkover.gait.gait import Gait, implicit_function
+from walkover.theory.model import control_field, symbolic
+from walkover.theory.params import Params
+from walkover.theory.vcg import Coordinates
+
+
+@functools.cache
+def torque_function() -> ca.Function:
+    """(q, qd, [S, S', S''], [Kp, Kd], p, f_sign, t+) -> tau*, h, hdot, theta_dot."""
+    q, qd, S3 = ca.SX.sym("q", 2), ca.SX.sym("qd", 2), ca.SX.sym("S", 3)
+    K, p = ca.SX.sym("K", 2), ca.SX.sym("p", 6)
+    fs, tp = ca.SX.sym("f_sign"), ca.SX.sym("t_plus")
+    _, h, dh, d2h = implicit_function()(q, S3, p, fs, tp)
+    sym = symbolic()
+    D = sym["D"](q, p)
+    drift = ca.solve(D, -sym["coriolis"](q, qd, p) - sym["gradP"](q, p))
+    gain = control_field(D)
+    hdot = ca.dot(dh, qd)
+    Lf2 = ca.dot(dh, drift) + ca.mtimes([qd.T, d2h, qd])
+    LgLf = ca.dot(dh, gain)
+    tau = (-K[0] * h - K[1] * hdot - Lf2) / LgLf
+    theta, *_ = implicit_function()(q, S3, p, fs, tp)
+    dtheta = ca.jacobian(theta, q)
+    return ca.Function("tau_star", [q, qd, S3, K, p, fs, tp], [tau, h, hdot, ca.mtimes(dtheta, qd)])
+
+
+class _Cubic:
+    """Fast scalar evaluation of a scipy CubicSpline and its first two derivatives."""
+
+    def __init__(self, spline):
+        self.x = spline.x.tolist()
+        self.c = spline.c.T.tolist()  # per interval: c3, c2, c1, c0
+        self.n = len(self.x) - 2
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        i = min(max(bisect.bisect_right(self.x, t) - 1, 0), self.n)
+        c3, c2, c1, c0 = self.c[i]
+        dx = t - self.x[i]
+        return (((c3 * dx + c2) * dx + c1) * dx + c0, (3 * c3 * dx + 2 * c2) * dx + c1, 6 * c3 * dx + 2 * c2)
+
+
+@dataclass
+class ControllerOutput:
+    tau: float
+    h: float
+    hdot: float
+    theta: float
+    theta_dot: float
+
+
+@functools.cache
+def phase_function() -> ca.Function:
+    """(q, p, f_sign, t+) -> theta(q) = t(q) - t(q+)."""
+    q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 6)
+    fs, tp = ca.SX.sym("f_sign"), ca.SX.sym("t_plus")
+    theta = implicit_function()(q, ca.DM.zeros(3), p, fs, tp)[0]
+    return ca.Function("phase", [q, p, fs, tp], [theta])
+
+
+@functools.cache
+def _compiled() -> tuple[Compiled, Compiled]:
+    return Compiled(phase_function()), Compiled(torque_function())
+
+
+class VHCController:
+    """tau* for one gait; `params` is the controller's model (defaults to the gait's robot)."""
+
+    def __init__(self, gait: Gait, kp: float = 1e4, kd: float = 200.0, torque_limit: float | None = None,
+                 params: Params | None = None):
+        if not (math.isfinite(kp) and math.isfinite(kd) and kp > 0 and kd > 0):
+            raise ValueError(f"gains must be positive and finite (kp={kp}, kd={kd})")
+        if torque_limit is not None and not torque_limit > 0:
+            raise ValueError(f"torque limit must be > 0, got {torque_limit}")
+        self.gait, self.kp, self.kd, self.torque_limit = gait, kp, kd, torque_limit
+        self.params = params or gait.params
+        # the controller's own clock t(q) uses the controller's model; t+ follows from the gait's q+
+        coords = Coordinates(self.params, gait.f_sign)
+        t_plus = float(coords.t(gait.q[0])[0])
+        self._S = _Cubic(gait.curve.S)
+        self._phase, self._tau = _compiled()
+        tail = [*self.params.vector(), gait.f_sign, t_plus]
+        self._phase_tail = tail
+        self._tau_tail = [kp, kd, *tail]
+        self.native = self._phase.native and self._tau.native
+
+    def phase(self, q) -> float:
+        """theta(q) = t(q) - t(q+) in the controller's model."""
+        return self._phase([q[0], q[1], *self._phase_tail])[0]
+
+    def __call__(self, q, qd) -> ControllerOutput:
+        theta = self._phase([q[0], q[1], *self._phase_tail])[0]
+        S0, S1, S2 = self._S(theta)
+        tau, h, hdot, thd = self._tau([q[0], q[1], qd[0], qd[1], S0, S1, S2, *self._tau_tail])
+        lim = self.torque_limit
+        if lim is not None:
+            tau = -lim if tau < -lim else (lim if tau > lim else tau)
+        self.last = out = ControllerOutput(tau, h, hdot, theta, thd)
+        return out
+
+    def constraint_error(self, q, qd) -> tuple[float, float]:
+        """(h, hdot) at a state: zero on the constraint manifold Gamma."""
+        out = self(q, qd)
+        return out.h, out.hdot

@@ -1,0 +1,332 @@
+"""Executes a gait in MuJoCo under the VHC controller: touchdown location, exact impacts, GRF, falls.
+
+The controller runs inside MuJoCo's control callback, so RK4 (default) integrates the closed
+loop itself at fourth order; `euler` holds the torque over each step like a sampled controller.
+Per step: mj_forward (kinematics, controller, constraint forces of the current state), the guard,
+then the integrator. A touchdown is located inside the step by the Illinois method on the step
+length, then the exact plastic impact is applied from MuJoCo's own mass matrix and foot Jacobian.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from walkover.gait.gait import Gait
+from walkover.physics.controller import VHCController
+from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
+from walkover.physics.scene import FORCE, TORQUE, Walker
+from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample
+from walkover.theory.model import Acrobot, symbolic
+from walkover.theory.params import Params
+
+# (timestep, integrator) by contact. Pinned: RK4 with tau* in its stages. Frictional: MuJoCo's
+# contacts misbehave under RK4's stages (theta_dot at impact off by up to 12 %), so semi-implicit
+# Euler, whose held torque biases the pin-free gait by -0.2 % in theta_dot_b (+1.7 % in its very
+# sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
+DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (1e-4, "euler")}
+SWING_CONTACT_CLEARANCE = 1e-3  # m: the trailing foot's contact comes back once it is this high
+LIFT_FAILURE = 5e-3  # m: a stance foot this far up has lost the ground
+SLIP_FAILURE = 0.05  # m in one step
+
+__all__ = ["BODIES", "DEFAULT_STEPPING", "Impact", "Push", "RunResult", "Sample", "run", "controller_in_loop"]
+
+
+@contextlib.contextmanager
+def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True):
+    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
+
+    Yields a function returning the controller's latest output. Runs use the native callback
+    (walkover.native) when it can be built; the Python callback computes the same numbers.
+    """
+    loop = None
+    if native and (walker.contact == "pin" or walker.stance_leg == 1):
+        from walkover.physics.native import NativeLoop, library
+
+        so = library()
+        loop = NativeLoop(so, walker, ctrl) if so is not None else None
+    if loop is not None:
+        mujoco.set_mjcb_control(loop.callback)
+        last = lambda: loop.last  # noqa: E731
+    else:
+        def callback(_m, _d):
+            q1, q2, v1, v2 = walker.joint_coordinates()
+            tau = ctrl((q1, q2), (v1, v2)).tau
+            walker.ctrl["hip"] = tau if (walker.stance == 1) else -tau
+
+        mujoco.set_mjcb_control(callback)
+        last = lambda: ctrl.last  # noqa: E731
+    try:
+        yield last
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def _mass_matrix_error(walker: Walker, De) -> float:
+    """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
+    q, _ = walker.coordinates()
+    M = walker.mass_matrix()
+    T = walker.extended_velocity_map(q)
+    return float(np.abs(T.T @ M @ T - De(q)).max())
+
+
+def _mass_matrix_error(walker: Walker, De) -> float:
+    """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
+    q, _ = walker.coordinates()
+    M = walker.mass_matrix()
+    T = walker.extended_velocity_map(q)
+    return float(np.abs(T.T @ M @ T - De(q)).max())
+
+
+@dataclass
+class StepStats:
+    """What one step measures as it goes; reset at every impact."""
+
+    start_time: float
+    foot_start: np.ndarray  # stance foot position and stance-leg angle at the step's start
+    k_step: int  # physics-step count at the step's start
+    fn_min: float = math.inf
+    ratio_max: float = 0.0
+    h_max: float = 0.0
+    stance_lift: float = 0.0
+    lost: int = 0  # physics steps without stance contact force (frictional contact)
+    below: bool = False  # swing foot currently below the ground
+
+
+class Episode:
+    """One run's loop state: the walker, its controller and what the run has measured so far."""
+
+    def __init__(self, gait, walker, ctrl, steps, pushes, observers, progress, max_step_time, sample_every, mu):
+        self.gait, self.walker, self.ctrl, self.steps = gait, walker, ctrl, steps
+        self.pushes, self.observers, self.progress = pushes, observers, progress
+        self.max_step_time, self.sample_every, self.mu = max_step_time, sample_every, mu
+        self.friction = walker.contact == "friction"
+        self.analytic = Acrobot(gait.params)
+        p = walker.params.vector()
+        self.De = lambda q: np.array(symbolic()["De"](q, p))
+        m = walker.model
+        self.integrate = (mujoco.mj_Euler if m.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+                          else (lambda m_, d_: mujoco.mj_RungeKutta(m_, d_, 4)))
+        self.prev_state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+        self.impacts: list[Impact] = []
+        self.samples: list[Sample] = []
+        self.fell, self.reason = False, ""
+        self.penetrations, self.min_h, self.max_slip, self.max_lift = 0, math.inf, 0.0, 0.0
+        self.k, self.prev_height, self.mm_err = 0, None, 0.0
+        self.push_state = [False] * len(pushes)
+        self.stats = StepStats(walker.data.time, foot_mark(walker), 0)
+
+    def _state(self):
+        """Swing foot, stance foot, (q1, q2, qd1, qd2) and theta at the current state."""
+        w = self.walker
+        sw, st = w.swing_foot(), w.stance_foot()
+        q1, q2, v1, v2 = w.joint_coordinates()
+        return sw, st, (q1, q2, v1, v2), self.ctrl.phase((q1, q2))
+
+    def _touchdown_due(self, sw, st, theta) -> bool:
+        """A genuine downward crossing of the ground ahead of the stance foot, late in the step."""
+        return (self.prev_height is not None and sw[1] <= 0.0 < self.prev_height and sw[0] > st[0]
+                and theta > 0.5 * self.gait.theta_b)
+
+    def _land(self) -> None:
+        """Locate the touchdown, apply the impact, report it and start the next step's measurements."""
+        w, d, s = self.walker, self.walker.data, self.stats
+        locate_touchdown(w, self.prev_state)
+        imp = impact(w, self.ctrl, self.analytic, len(self.impacts) + 1, s, s.lost / max(self.k - s.k_step, 1), self.mu)
+        self.impacts.append(imp)
+        for obs in self.observers:
+            obs.impact(imp)
+        if self.progress:
+            self.progress(len(self.impacts), self.steps, imp)
+        self.mm_err = max(self.mm_err, _mass_matrix_error(w, self.De))
+        self.stats = StepStats(d.time, foot_mark(w), self.k)
+        _set_pushes(w, self.pushes, d.time)
+        mujoco.mj_forward(w.model, d)
+
+    def _check_fall(self, q1, hip, theta, st) -> bool:
+        w, d = self.walker, self.walker.data
+        self.fell, self.reason = _fall(q1, hip, theta, self.gait.theta_b, d, self.stats.start_time, self.max_step_time)
+        if self.friction:
+            slip = stance_slip(w, self.stats.foot_start, st, q1)
+            self.max_slip, self.max_lift = max(self.max_slip, slip), max(self.max_lift, float(st[1]))
+            if not self.fell:
+                self.fell, self.reason = _foot_failure(st, slip, d.time)
+        if self.fell:
+            for obs in self.observers:
+                obs.event(d.time, f"fell: {self.reason}", "error")
+        return self.fell
+
+    def _report_pushes(self) -> None:
+        t = self.walker.data.time
+        for n, p in enumerate(self.pushes):
+            if p.active(t) != self.push_state[n]:
+                self.push_state[n] = not self.push_state[n]
+                for obs in self.observers:
+                    obs.disturbance(p, self.push_state[n], t)
+
+    def _measure(self, out, grf, st, sw, theta) -> None:
+        """Per-step extremes of the ground force and constraint error, and swing-foot clearance."""
+        s = self.stats
+        s.stance_lift = max(s.stance_lift, st[1])
+        if self.k > s.k_step or not self.friction:  # a contact's force in its very first step is still building up
+            s.lost += grf[1] <= 0.0
+            s.fn_min = min(s.fn_min, grf[1])
+            s.ratio_max = max(s.ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
+        s.h_max = max(s.h_max, abs(out.h))
+        if 0.0 < theta < 0.98 * self.gait.theta_b:
+            self.min_h = min(self.min_h, sw[1])
+            if sw[1] < -1e-4 and not s.below:
+                self.penetrations += 1
+            s.below = sw[1] < -1e-4
+
+    def _sample(self, x, out, theta, grf, hip, sw, st) -> None:
+        fn = grf[1]
+        smp = Sample(self.walker.data.time, len(self.impacts), self.walker.stance, theta, out.theta_dot, x[0], x[1],
+                     x[2], x[3], out.tau, out.h, out.hdot, grf[0], fn, abs(grf[0]) / fn if fn > 0 else math.inf,
+                     hip[0], hip[1], sw[0], sw[1], st[0], st[1])
+        self.samples.append(smp)
+        for obs in self.observers:
+            obs.sample(smp)
+
+    def _advance(self, sw) -> None:
+        w, m, d = self.walker, self.walker.model, self.walker.data
+        mujoco.mj_getState(m, d, self.prev_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.prev_height = sw[1]
+        self.integrate(m, d)
+        self.k += 1
+        _set_pushes(w, self.pushes, d.time)
+        mujoco.mj_forward(m, d)
+
+    def loop(self, last_output) -> None:
+        """Physics steps until `steps` impacts or a fall; every quantity is read at the state the controller saw."""
+        w = self.walker
+        while len(self.impacts) < self.steps:
+            sw, st, x, theta = self._state()
+            if self._touchdown_due(sw, st, theta):
+                self._land()
+                sw, st, x, theta = self._state()
+            if self.friction and not w.foot_contact(w.swing) and sw[1] > SWING_CONTACT_CLEARANCE:
+                w.set_foot_contact(w.swing, True)
+            hip = w.point("hip")
+            if self._check_fall(x[0], hip, theta, st):
+                break
+            self._report_pushes()
+            out = last_output()  # evaluated by the control callback in mj_forward at this very state
+            grf = w.stance_force()
+            self._measure(out, grf, st, sw, theta)
+            if self.k % self.sample_every == 0:
+                self._sample(x, out, theta, grf, hip, sw, st)
+            self._advance(sw)
+
+    def result(self, wall: float, timestep: float, integrator: str) -> RunResult:
+        smp = self.samples
+        col = {k: np.array([getattr(s, k) for s in smp], dtype=float) for k in SAMPLE_FIELDS}
+
+        def pair(a, b):
+            return np.column_stack([col[a], col[b]]) if smp else np.zeros((0, 2))
+
+        return RunResult(
+            gait_name=self.gait.name, steps_requested=self.steps, steps_completed=len(self.impacts), fell=self.fell,
+            fall_reason=self.reason, timestep=timestep, integrator=integrator, impacts=self.impacts,
+            penetrations=self.penetrations, min_swing_height=float(self.min_h), mass_matrix_error=self.mm_err,
+            wall_seconds=wall, sim_seconds=float(self.walker.data.time), physics_steps=self.k, pushes=self.pushes,
+            contact=self.walker.contact, mu=self.mu if self.friction else math.nan, max_slip=self.max_slip,
+            max_stance_lift=self.max_lift, t=col["t"], q=pair("q1", "q2"), qd=pair("qd1", "qd2"), tau=col["tau"],
+            theta=col["theta"], theta_dot=col["theta_dot"], h=col["h"], hdot=col["hdot"],
+            grf=pair("grf_tangential", "grf_normal"), stance=col["stance"].astype(int), hip=pair("hip_x", "hip_z"),
+            swing_foot=pair("swing_x", "swing_z"), samples=smp,
+        )
+
+
+def run(
+    gait: Gait,
+    steps: int = 20,
+    robot: Params | None = None,
+    kp: float = 1e4,
+    kd: float = 200.0,
+    torque_limit: float | None = None,
+    timestep: float | None = None,
+    integrator: str | None = None,
+    pushes: list[Push] | None = None,
+    initial_theta_dot: float | None = None,
+    sample_every: int = 4,
+    max_step_time: float | None = None,
+    progress=None,
+    observers=(),
+    contact: str = "pin",
+    mu: float = 0.6,
+    native: bool = True,
+) -> RunResult:
+    """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
+
+    `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
+    model, so a different robot tests model mismatch. Observers (e.g. a `record.mcap.Recorder`) get
+    `sample(Sample)`, `impact(Impact)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
+    timestep and integrator default by contact (DEFAULT_STEPPING).
+    """
+    robot = robot or gait.params
+    timestep = timestep or DEFAULT_STEPPING[contact][0]
+    integrator = integrator or DEFAULT_STEPPING[contact][1]
+    walker = Walker.create(robot, timestep, integrator, contact, mu)
+    ctrl = VHCController(gait, kp, kd, torque_limit)
+    pushes = list(pushes or [])
+    wd0 = initial_theta_dot if initial_theta_dot is not None else gait.delta * gait.theta_dot_b
+    _, dq, _ = gait.curve.derivatives([0.0])
+    walker.place(gait.q[0], dq[0] * wd0, stance=1, foot_x=0.0)
+    max_step_time = max_step_time or (8.0 * gait.period if math.isfinite(gait.period) else 20.0)
+    ep = Episode(gait, walker, ctrl, steps, pushes, list(observers), progress, max_step_time, sample_every, mu)
+    wall0 = time.perf_counter()
+    with controller_in_loop(walker, ctrl, native) as last_output:
+        _set_pushes(walker, pushes, walker.data.time)
+        mujoco.mj_forward(walker.model, walker.data)
+        ep.mm_err = _mass_matrix_error(walker, ep.De)
+        ep.loop(last_output)
+    return ep.result(time.perf_counter() - wall0, timestep, integrator)
+
+
+def _fall(q1, hip, theta, theta_b, d, step_start, max_step_time) -> tuple[bool, str]:
+    """Falls are results, not exceptions."""
+    t = d.time
+    if not 0.0 <= q1 <= math.pi:
+        return True, f"stance leg left [0, pi] (q1 = {q1:.3f}) at t = {t:.3f} s"
+    if hip[1] < 0.0:
+        return True, f"hip below the ground at t = {t:.3f} s"
+    if theta < -0.05 * theta_b:
+        return True, f"rolled back onto S+ (theta = {theta:.3f}) at t = {t:.3f} s"
+    if t - step_start > max_step_time:
+        return True, f"no impact within {max_step_time:.2f} s (t = {t:.3f} s)"
+    if not np.all(np.isfinite(d.qvel)):
+        return True, f"simulation diverged at t = {t:.3f} s"
+    return False, ""
+
+
+def _set_pushes(walker: Walker, pushes: list[Push], t: float) -> None:
+    d = walker.data
+    d.xfrc_applied[:] = 0.0
+    for p in pushes:
+        if not p.active(t):
+            continue
+        fw = walker.R @ np.asarray(p.force, float)  # slope frame -> world (x, z)
+        force = np.array([fw[0], 0.0, fw[1]])
+        if p.body == "hip":
+            body, point = walker.body["leg1"], d.site_xpos[walker.site["hip"]]
+        else:
+            body = walker.body[f"leg{walker.stance if p.body == 'stance' else walker.swing}"]
+            point = d.xipos[body]
+        d.xfrc_applied[body, FORCE] += force
+        d.xfrc_applied[body, TORQUE] += np.cross(point - d.xipos[body], force)  # applied at the COM plus a moment
+
+
+def _foot_failure(st: np.ndarray, slip: float, t: float) -> tuple[bool, str]:
+    """Frictional contact: a stance foot that lifts or slides this far has lost its footing."""
+    if st[1] > LIFT_FAILURE:
+        return True, f"stance foot lifted {st[1] * 1e3:.1f} mm off the ground at t = {t:.3f} s"
+    if slip > SLIP_FAILURE:
+        return True, f"stance foot slid {slip * 1e3:.0f} mm at t = {t:.3f} s"
+    return False, ""
+
+

@@ -1,0 +1,316 @@
+"""The MuJoCo walker: mjcf/acrobot.xml specialised to Params, with named, semantic accessors.
+
+Legs keep their identity in MuJoCo (leg 1 carries the slides and the absolute hinge); which foot
+is pinned changes at impacts. The controller's (stance, swing) coordinates are read from the
+geometry of whichever leg is stance; the paper's relabelling formula is never used here.
+"""
+from __future__ import annotations
+
+import math
+from importlib import resources
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from walkover.theory.model import other_leg, symbolic, velocity_relabel
+from walkover.theory.params import Params
+
+XML = str(resources.files("walkover.mjcf") / "acrobot.xml")
+
+
+JOINTS = ("x", "z", "q1", "q2")
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+
+
+# Frictional contact (measured on the pin-free gait, see the README): 0.2 mm foot spheres (a rolling
+# 1 mm foot cost theta_dot_b 0.15 %)
+# A near-hard (d = 0.9999), overdamped contact stops a landing foot without a bounce; the
+# floor overlaps a foot placed at z = 0 by 0.1 um so that its contact exists from the first step.
+FOOT_RADIUS = 2e-4
+CONTACT_SOLIMP = [0.9999, 0.9999, 0.001, 0.5, 2]
+CONTACT_DAMPRATIO = 5.0
+CONTACT_OVERLAP = 1e-7
+
+
+def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
+                mu: float = 0.6) -> mujoco.MjModel:
+    """Compile the walker with masses, lengths, inertias, gravity and slope taken from params.
+
+    contact="pin": welds pin the stance foot, no contacts. contact="friction": no welds; small foot
+    spheres touch the floor through MuJoCo's frictional contact (friction cone mu, stiff contact).
+    """
+    spec = mujoco.MjSpec.from_file(XML)
+    l, lc, m, Iz = params.l, params.lc, params.m, params.Iz
+    spec.option.timestep = timestep
+    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.gravity = [0.0, 0.0, -params.g]
+    a = params.slope  # positive uphill: the ground's x axis rises by a
+    spec.body("ground").quat = [math.cos(a / 2), 0.0, -math.sin(a / 2), 0.0]
+    for leg, com in (("leg1", lc), ("leg2", l - lc)):  # each COM at lc from its own foot
+        b = spec.body(leg)
+        b.mass, b.ipos, b.inertia = m, [com, 0.0, 0.0], [Iz, Iz, Iz]
+        spec.geom(leg).fromto = [0.0, 0.0, 0.0, l, 0.0, 0.0]
+    spec.body("leg2").pos = [l, 0.0, 0.0]
+    spec.site("hip").pos = [l, 0.0, 0.0]
+    spec.site("foot2").pos = [l, 0.0, 0.0]
+    spec.equality("pin1").solref = [2 * timestep, 1.0]
+    spec.equality("pin2").solref = [2 * timestep, 1.0]
+    if contact == "friction":
+        spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        # the floor sits in the static "ground" body, leg 1's parent: parent-child filtering would drop its contacts
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        solref = [2 * timestep, CONTACT_DAMPRATIO]
+        floor = spec.geom("floor")
+        floor.contype, floor.conaffinity, floor.pos = 1, 1, [0.0, 0.0, -FOOT_RADIUS + CONTACT_OVERLAP]
+        floor.friction = [mu, 0.0, 0.0]
+        # MuJoCo mixes the two geoms' solref/solimp: a default floor made the impact take ~30 ms
+        floor.solref, floor.solimp = solref, CONTACT_SOLIMP
+        for leg, x in (("leg1", 0.0), ("leg2", l)):
+            spec.body(leg).add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FOOT_RADIUS, 0, 0],
+                                    pos=[x, 0.0, 0.0], contype=1, conaffinity=1, condim=3, friction=[mu, 0.0, 0.0],
+                                    solref=solref, solimp=CONTACT_SOLIMP, mass=0.0)
+    elif contact != "pin":
+        raise ValueError(f"contact '{contact}' must be 'pin' or 'friction'")
+    return spec.compile()
+
+
+_EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
+WORLD_X, WORLD_Z = 0, 2  # the plane of motion's axes among MuJoCo's world x, y, z
+FORCE, TORQUE = slice(0, 3), slice(3, 6)  # the halves of a body's xfrc_applied row
+
+
+class Named:
+    """An MjData array read and written by name through each element's own address (dm_control-style)."""
+
+    def __init__(self, array: np.ndarray, address: dict[str, int]):
+        self._array, self.address = array, address
+
+    def _index(self, key):
+        return self.address[key] if isinstance(key, str) else [self.address[k] for k in key]
+
+    def __getitem__(self, key):
+        return self._array[self._index(key)]
+
+    def __setitem__(self, key, value) -> None:
+        self._array[self._index(key)] = value
+
+
+def _wrap(x: float, low: float) -> float:
+    """x shifted by multiples of 2 pi into [low, low + 2 pi)."""
+    return (x - low) % (2 * math.pi) + low
+
+
+@dataclass
+class Walker:
+    """A compiled walker and its data, seen through (stance, swing) coordinates."""
+
+    params: Params
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+    contact: str = "pin"
+    stance_leg: int = 1  # in frictional contact, which leg the controller treats as stance
+
+    @classmethod
+    def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
+               mu: float = 0.6) -> Walker:
+        m = build_model(params, timestep, integrator, contact, mu)
+        w = cls(params, m, mujoco.MjData(m), contact)
+        w._ids()
+        return w
+
+    def _ids(self):
+        m = self.model
+        self.site = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in ("foot1", "foot2", "hip")}
+        self.eq = {1: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "pin1"),
+                   2: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "pin2")}
+        self.mocap = {1: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor1")],
+                      2: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor2")]}
+        self.body = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("leg1", "leg2", "ground")}
+        joints = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINTS}
+        self.qpos = Named(self.data.qpos, {n: int(m.jnt_qposadr[i]) for n, i in joints.items()})
+        self.qvel = Named(self.data.qvel, {n: int(m.jnt_dofadr[i]) for n, i in joints.items()})
+        self.ctrl = Named(self.data.ctrl, {"hip": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "hip")})
+        self._foot_geom = {leg: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"leg{leg}_foot") for leg in (1, 2)}
+        a = self.params.slope
+        self.R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])  # slope frame -> world (x, z)
+        self._cs = (math.cos(a), math.sin(a))
+
+    # --- geometry in the slope frame (x along the ground, z normal to it) ---
+    def to_slope(self, world_xyz) -> np.ndarray:
+        x, z = world_xyz[WORLD_X], world_xyz[WORLD_Z]
+        c, s = self._cs
+        return np.array([c * x + s * z, -s * x + c * z])
+
+    def point(self, name: str) -> np.ndarray:
+        """Slope-frame (x, z) of a site: 'foot1', 'foot2' or 'hip'."""
+        return self.to_slope(self.data.site_xpos[self.site[name]])
+
+    @property
+    def stance(self) -> int:
+        if self.contact == "friction":
+            return self.stance_leg
+        return 1 if self.data.eq_active[self.eq[1]] else 2
+
+    @property
+    def swing(self) -> int:
+        return 3 - self.stance
+
+    def stance_foot(self) -> np.ndarray:
+        return self.point(f"foot{self.stance}")
+
+    def swing_foot(self) -> np.ndarray:
+        return self.point(f"foot{self.swing}")
+
+    def leg_angles(self) -> tuple[float, float]:
+        """Absolute angles of leg 1 and leg 2 (from foot towards hip for leg 1, hip towards foot for leg 2)."""
+        q1 = self.qpos["q1"]
+        return q1, q1 + self.qpos["q2"]
+
+    def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) of the pinned model: q1 stance angle from the ground, q2 swing relative to stance."""
+        w1, w2 = self.qvel["q1"], self.qvel["q1"] + self.qvel["q2"]
+        hip = self.point("hip")
+        st, sw = self.stance_foot(), self.swing_foot()
+        a_st = math.atan2(hip[1] - st[1], hip[0] - st[0])
+        a_sw = math.atan2(sw[1] - hip[1], sw[0] - hip[0])
+        q1 = _wrap(a_st, -math.pi / 2)
+        q2 = _wrap(a_sw - q1, -math.pi)
+        ws, ww = (w1, w2) if self.stance == 1 else (w2, w1)
+        return np.array([q1, q2]), np.array([ws, ww - ws])
+
+    def joint_coordinates(self) -> tuple[float, float, float, float]:
+        """The same (q1, q2, qd1, qd2) as `coordinates`, from the legs' absolute angles (fast path)."""
+        a1, r, w1, wr = self.qpos["q1"], self.qpos["q2"], self.qvel["q1"], self.qvel["q2"]
+        if (self.stance_leg == 1) if self.contact == "friction" else self.data.eq_active[self.eq[1]]:
+            q1, q2, v1, v2 = a1, r, w1, wr
+        else:  # leg 2 stance: its foot-to-hip direction is leg 2's angle + pi; leg 1 swings
+            q1, q2, v1, v2 = other_leg(a1, r, w1, wr)
+        return _wrap(q1, -math.pi / 2), _wrap(q2, -math.pi), v1, v2
+
+    def hip_torque_sign(self) -> float:
+        """The controller's torque acts on q2 = swing relative to stance; MuJoCo's motor on leg 2 vs leg 1."""
+        return 1.0 if self.stance == 1 else -1.0
+
+    # --- setting the state ---
+    def place(self, q, qd, stance: int = 1, foot_x: float = 0.0) -> None:
+        """Pin foot `stance` at slope-frame (foot_x, 0) with the robot at (q, qd) in (stance, swing) coordinates."""
+        q = np.asarray(q, float)
+        qd = np.asarray(qd, float)
+        foot = np.array([foot_x, 0.0])
+        if stance == 1:
+            # the hip angle through the legs' absolute angles, (q1 + q2) - q1: runs are reproducible to the
+            # bit from this start (the converged cycle's +-4e-4 jitter amplifies a 1e-16 change of it)
+            a1, r, w1, wr = q[0], (q[0] + q[1]) - q[0], qd[0], qd[1]
+            root, vroot = foot, np.zeros(2)
+        else:  # leg 1 swings: its joints are the relabelled (stance, swing) coordinates, its foot is the root
+            a1, r, w1, wr = other_leg(q[0], q[1], qd[0], qd[1])
+            p = self.params.vector()
+            root = foot + np.array(symbolic()["swing_foot"](q, p)).reshape(-1)
+            vroot = np.array(symbolic()["swing_foot_jac"](q, p)) @ qd
+        self.qpos[JOINTS] = [root[0], root[1], a1, r]
+        self.qvel[JOINTS] = [vroot[0], vroot[1], w1, wr]
+        pinned = self.contact == "pin"
+        d = self.data
+        d.eq_active[self.eq[stance]] = 1 if pinned else 0
+        d.eq_active[self.eq[3 - stance]] = 0
+        self.stance_leg = stance
+        if not pinned:  # the trailing foot leaves the ground; see physics.impact for why its contact waits
+            self.set_foot_contact(stance, True)
+            self.set_foot_contact(3 - stance, False)
+        mujoco.mj_kinematics(self.model, d)
+        self.set_anchor(stance)
+        mujoco.mj_forward(self.model, d)
+
+    def swap_legs(self) -> None:
+        """Make the swing leg MuJoCo's leg 1, the root of the chain, with the same physical state.
+
+        Frictional contact only: MuJoCo's contact acceleration leaves out dJ/dt qd, exact for the
+        root foot (its position is the slide joints) but not for the foot at the end of the chain,
+        which crept up at (dJ/dt qd)_n / b (~1 mm/s) under load and lost contact on 12 % of the
+        physics steps (leg 2 stance, pin-free gait). The legs are identical: renaming them changes
+        no physics.
+        """
+        a1, r, w1, wr = (float(x) for x in (self.qpos["q1"], self.qpos["q2"], self.qvel["q1"], self.qvel["q2"]))
+        foot = self.point("foot2")
+        v = self.R.T @ (self.foot_jacobian(2) @ self.data.qvel)
+        a, r, w, wr = other_leg(a1, r, w1, wr)
+        self.qpos[JOINTS] = [foot[0], foot[1], _wrap(a, -math.pi), r]
+        self.qvel[JOINTS] = [v[0], v[1], w, wr]
+        self.set_foot_contact(1, True)
+        self.set_foot_contact(2, False)
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_anchor(self, leg: int) -> None:
+        """Put leg's mocap anchor where its foot is now (an anchor left behind would snap the foot back)."""
+        self.data.mocap_pos[self.mocap[leg]] = self.data.site_xpos[self.site[f"foot{leg}"]]
+
+    def extended_velocity_map(self, q) -> np.ndarray:
+        """T: analytic extended velocities (qd1, qd2, stance-foot vx, vz) -> MuJoCo's (x, z, q1, q2) velocities."""
+        v = self.qvel.address
+        T = np.zeros((self.model.nv, 4))
+        if self.stance == 1:
+            T[[v["q1"], v["q2"]], 0:2] = np.eye(2)
+        else:  # leg 1 swings: its joint rates are P (qd1, qd2), its foot rides on the swing foot
+            T[[v["q1"], v["q2"]], 0:2] = velocity_relabel("physical")
+            T[[v["x"], v["z"]], 0:2] = np.array(symbolic()["swing_foot_jac"](q, self.params.vector()))
+        T[[v["x"], v["z"]], 2:4] = np.eye(2)
+        return T
+
+    # --- dynamics quantities from MuJoCo ---
+    def mass_matrix(self) -> np.ndarray:
+        M = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, M)  # mujoco >= 4 signature (d.qM is gone)
+        return M
+
+    def foot_jacobian(self, leg: int) -> np.ndarray:
+        """World x, z rows of the foot site's translational Jacobian."""
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.site[f"foot{leg}"])
+        return jacp[[WORLD_X, WORLD_Z]]
+
+    def contact_force(self, leg: int) -> np.ndarray:
+        """Frictional contact force of the floor on foot `leg`, slope frame (tangential, normal), N."""
+        m, d = self.model, self.data
+        gid = self._foot_geom[leg]
+        total = np.zeros(3)
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if gid not in (c.geom1, c.geom2):
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            world = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2 by geom1; the floor is geom1 or geom2
+            total += world if c.geom2 == gid else -world
+        return self.to_slope(total)
+
+    def foot_contact(self, leg: int) -> bool:
+        return bool(self.model.geom_contype[self._foot_geom[leg]])
+
+    def set_foot_contact(self, leg: int, on: bool) -> None:
+        g = self._foot_geom[leg]
+        self.model.geom_contype[g] = self.model.geom_conaffinity[g] = 1 if on else 0
+
+    def stance_force(self) -> np.ndarray:
+        """Ground force on the stance foot: the pin's, or the frictional contact's."""
+        return self.contact_force(self.stance) if self.contact == "friction" else self.pin_force()
+
+    def pin_force(self) -> np.ndarray:
+        """Force of the active pin on the stance foot, slope frame (tangential, normal), N."""
+        d = self.data
+        rows = np.flatnonzero((d.efc_type == _EQUALITY) & (d.efc_id == self.eq[self.stance]))
+        if rows.size < 3:
+            return np.zeros(2)
+        return self.to_slope(d.efc_force[rows[:3]])
+
+    def plastic_impact(self, leg: int) -> tuple[np.ndarray, np.ndarray]:
+        """Exact plastic impact at foot `leg` from MuJoCo's own M and foot Jacobian; returns (qvel+, impulse)."""
+        M = self.mass_matrix()
+        J = self.foot_jacobian(leg)
+        v = self.data.qvel.copy()
+        MiJt = np.linalg.solve(M, J.T)
+        lam = -np.linalg.solve(J @ MiJt, J @ v)
+        return v + MiJt @ lam, self.R.T @ lam

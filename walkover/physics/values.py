@@ -1,0 +1,137 @@
+"""The values a run produces and takes: pushes, samples, impacts and the run's result."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from walkover.common.values import choice, real
+
+BODIES = ("hip", "stance", "swing")
+
+
+@dataclass
+class Push:
+    """A force window: (fx, fz) in N, slope frame (+x = walking direction), on a body, from start for duration."""
+
+    force: tuple[float, float]
+    start: float
+    duration: float
+    body: str = "hip"  # hip (at the hip point) | stance | swing (at the leg's COM)
+
+    def __post_init__(self):
+        choice("body", self.body, BODIES)
+        if not isinstance(self.force, (tuple, list, np.ndarray)) or len(self.force) != 2:
+            raise TypeError(f"force must be a pair (fx, fz) in N, got {self.force!r}")
+        self.force = (real("force[0]", self.force[0]), real("force[1]", self.force[1]))
+        self.start = real("start", self.start, low=0.0, strict=False)
+        self.duration = real("duration", self.duration, low=0.0)
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.start + self.duration
+
+    @property
+    def impulse(self) -> np.ndarray:
+        return np.asarray(self.force, float) * self.duration
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One physics sample in the controller's (stance, swing) coordinates; positions in the slope frame (m).
+
+    The one list of what a run reports per sample: the runner's arrays, the MCAP schema
+    (`walkover.Sample`) and the rerun review are all made from these fields.
+    """
+
+    t: float  # simulation time (s); the recording's log time, not a message field
+    step: int  # impacts so far
+    stance: int  # MuJoCo leg that stands (1 or 2)
+    theta: float  # phase theta(q) = t(q) - t(q+)
+    theta_dot: float  # (rad/s)
+    q1: float
+    q2: float
+    qd1: float
+    qd2: float
+    tau: float  # hip torque (N m)
+    h: float  # constraint error h(q)
+    hdot: float
+    grf_tangential: float  # ground force on the stance foot (N)
+    grf_normal: float
+    friction_ratio: float  # |Ft|/Fn, inf where Fn <= 0
+    hip_x: float
+    hip_z: float
+    swing_x: float
+    swing_z: float
+    stance_x: float
+    stance_z: float
+
+
+SAMPLE_FIELDS = tuple(f.name for f in fields(Sample))
+
+
+@dataclass
+class Impact:
+    """One touchdown: the state on both sides, the impulse, and what the step that ended here measured."""
+
+    step: int
+    time: float
+    stance_before: int  # MuJoCo leg standing before the impact (always 1 on frictional contact)
+    q_minus: np.ndarray
+    qd_minus: np.ndarray
+    q_plus: np.ndarray
+    qd_plus: np.ndarray
+    impulse: np.ndarray  # on the landing foot, slope frame (tangential, normal), N s
+    theta_dot_minus: float
+    h_plus: float
+    hdot_plus: float
+    trailing_foot_vz: float  # old stance foot's normal velocity just after impact (> 0: it lifts)
+    predicted_qd_plus: np.ndarray  # the analytic physical Delta applied to (q-, qd-)
+    foot_drift: float  # pinned: how far the stance foot moved in the step; frictional: its slip (m)
+    grf_min_normal: float  # over the step that ended here
+    grf_max_ratio: float  # max |Ft|/Fn over the step (inf if Fn <= 0)
+    max_abs_h: float  # peak constraint error over the step
+    stance_lift: float = 0.0  # frictional contact: highest the stance foot rose above the ground over the step (m)
+    contact_lost: float = 0.0  # frictional contact: fraction of the step's physics steps without stance contact force
+
+
+@dataclass
+class RunResult:
+    """Everything a run measured. Arrays are sampled every `sample_every` physics steps."""
+
+    gait_name: str
+    steps_requested: int
+    steps_completed: int
+    fell: bool
+    fall_reason: str
+    timestep: float
+    integrator: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    h: np.ndarray
+    hdot: np.ndarray
+    grf: np.ndarray  # (tangential, normal) force on the stance foot, slope frame, N
+    stance: np.ndarray
+    hip: np.ndarray  # hip position, slope frame
+    swing_foot: np.ndarray
+    impacts: list[Impact] = field(default_factory=list)
+    penetrations: int = 0  # times the swing foot went below the ground between impacts
+    min_swing_height: float = math.inf
+    mass_matrix_error: float = 0.0
+    wall_seconds: float = 0.0
+    sim_seconds: float = 0.0
+    physics_steps: int = 0
+    pushes: list[Push] = field(default_factory=list)
+    contact: str = "pin"
+    mu: float = math.nan
+    max_slip: float = 0.0  # frictional contact, whole run (m): stance-foot sliding within a step, rolling taken out
+    max_stance_lift: float = 0.0  # frictional contact, whole run (m)
+    samples: list[Sample] = field(default_factory=list)  # the arrays above, as the run reported them
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else math.nan

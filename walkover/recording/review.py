@@ -1,0 +1,230 @@
+"""rerun review of a run, live or replayed from its MCAP: the robot, plots, phase portrait, events.
+
+One logger serves both: `Review.samples()` takes arrays (a whole recording, or a step's worth of
+samples while a run goes) and sends them in bulk with `send_columns`. Sinks: save:PATH.rrd,
+serve (gRPC + web viewer on localhost), connect:URL, none.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from walkover.physics.values import SAMPLE_FIELDS
+
+SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
+PLOTS = {
+    "plots/q": ("q1", "q2"),
+    "plots/theta_dot": ("theta_dot",),
+    "plots/h": ("h",),
+    "plots/grf": ("grf_normal", "grf_tangential", "zero"),
+    "plots/friction_ratio": ("friction_ratio",),
+    "plots/tau": ("tau",),
+}
+
+
+class SinkError(ValueError):
+    pass
+
+
+def parse_sink(text: str | None) -> tuple[str, str]:
+    text = text or "none"
+    if text in ("none", "serve"):
+        return text, ""
+    kind, _, arg = text.partition(":")
+    if kind == "save" and arg.endswith(".rrd"):
+        return kind, arg
+    if kind == "connect" and arg:
+        return kind, text[len("connect:"):]
+    raise SinkError(f"--rerun '{text}' must be one of {SINK_HELP} (save needs a .rrd path)")
+
+
+def blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="robot (hip and swing-foot paths)", origin="robot"),
+                rrb.Spatial3DView(name="phase portrait (theta across, theta_dot up; grey: impact jumps)", origin="phase"),
+                rrb.TextLogView(name="events", origin="events"),
+                row_shares=[3, 2, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="q1, q2 (rad)", origin="plots/q"),
+                rrb.TimeSeriesView(name="theta_dot (rad/s)", origin="plots/theta_dot"),
+                rrb.TimeSeriesView(name="constraint error h", origin="plots/h"),
+                rrb.TimeSeriesView(name="stance-foot force (N), zero line", origin="plots/grf"),
+                rrb.TimeSeriesView(name="|Ft|/Fn", origin="plots/friction_ratio"),
+                rrb.TimeSeriesView(name="hip torque (N m) and pushes (N)", origin="plots/tau"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class Review:
+    """A rerun recording stream for one run."""
+
+    def __init__(self, sink: str, name: str, params, recording_id: str | None = None):
+        self.kind, self.arg = parse_sink(sink)
+        self.enabled = self.kind != "none"
+        self.params = params
+        a = params.slope
+        self._c, self._s = math.cos(a), math.sin(a)
+        self.rec = rr.RecordingStream("walkover", recording_id=recording_id) if self.enabled else None
+        self.url = None
+        self._last_theta = None
+        if not self.enabled:
+            return
+        if self.kind == "save":
+            self.rec.save(self.arg, default_blueprint=blueprint())
+        elif self.kind == "connect":
+            self.rec.connect_grpc(self.arg, default_blueprint=blueprint())
+        elif self.kind == "serve":
+            self.url = self.rec.serve_grpc(default_blueprint=blueprint())
+            rr.serve_web_viewer(open_browser=False, connect_to=self.url)
+            print(f"rerun: gRPC server at {self.url}; web viewer at http://localhost:9090 "
+                  f"(or run: rerun --connect {self.url})", file=sys.stderr, flush=True)
+        self.rec.send_recording_name(name)
+        self._static()
+
+    # --- geometry ---
+    def _world(self, x, z):
+        return self._c * x - self._s * z, self._s * x + self._c * z
+
+    def _static(self):
+        x0, x1 = -2.0, 25.0
+        (ax, az), (bx, bz) = self._world(x0, 0.0), self._world(x1, 0.0)
+        self.rec.log("robot/ground", rr.LineStrips3D([[[ax, 0, az], [bx, 0, bz]]], colors=[[120, 120, 120]]), static=True)
+        self.rec.log("robot/legs", rr.LineStrips3D.from_fields(colors=[[40, 90, 205], [25, 25, 25]], radii=[0.02]),
+                     static=True)
+        self.rec.log("robot/hip", rr.Points3D.from_fields(radii=[0.04]), static=True)
+        for name in ("plots/grf/zero",):
+            self.rec.log(name, rr.SeriesLines(colors=[[150, 150, 150]], names=["0"]), static=True)
+
+    # --- data ---
+    def samples(self, s: dict) -> None:
+        """Arrays keyed like the MCAP Sample message plus 't' (seconds)."""
+        if not self.enabled or len(s["t"]) == 0:
+            return
+        t = np.asarray(s["t"], float)
+        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=np.asarray(s["step"], int))]
+        cols = dict(s)
+        cols["zero"] = np.zeros_like(t)
+        for entity, names in PLOTS.items():
+            for n in names:
+                v = np.asarray(cols[n], float)
+                v = np.where(np.isfinite(v), v, np.nan)
+                self.rec.send_columns(f"{entity}/{n}", indexes=idx, columns=rr.Scalars.columns(scalars=v))
+        if "push_fx" in cols:
+            self.rec.send_columns("plots/tau/push_fx", indexes=idx,
+                                  columns=rr.Scalars.columns(scalars=np.asarray(cols["push_fx"], float)))
+        self._robot(s, t)
+
+    def _robot(self, s, t):
+        """Leg segments at ~60 Hz (stance foot, hip, swing foot) in the world frame with the real slope."""
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        sel = slice(None, None, max(1, int(round((1 / 60) / max(dt, 1e-9)))))
+        zero = np.zeros_like(np.asarray(s["hip_x"])[sel])
+
+        def world(x, z):
+            x, z = np.asarray(x)[sel], np.asarray(z)[sel]
+            return np.column_stack([self._c * x - self._s * z, zero, self._s * x + self._c * z])
+
+        ground = np.zeros_like(np.asarray(s["stance_x"], float))
+        foot, hip, swing = world(s["stance_x"], ground), world(s["hip_x"], s["hip_z"]), world(s["swing_x"], s["swing_z"])
+        strips = np.stack([np.stack([foot, hip], 1), np.stack([hip, swing], 1)], 1).reshape(-1, 2, 3)
+        idx = [rr.TimeColumn("sim_time", duration=t[sel]), rr.TimeColumn("step", sequence=np.asarray(s["step"], int)[sel])]
+        self.rec.send_columns("robot/legs", indexes=idx,
+                              columns=rr.LineStrips3D.columns(strips=list(strips)).partition([2] * len(hip)))
+        self.rec.send_columns("robot/hip", indexes=idx, columns=rr.Points3D.columns(positions=hip))
+
+    def step(self, k: int, t_end: float, s: dict) -> None:
+        """A finished step: its hip and swing-foot paths and its phase-portrait branch."""
+        if not self.enabled or len(s["t"]) == 0:
+            return
+        self.rec.set_time("sim_time", duration=float(t_end))
+        self.rec.set_time("step", sequence=int(k))
+        hip = [[*self._xz(x, z)] for x, z in zip(s["hip_x"], s["hip_z"])]
+        foot = [[*self._xz(x, z)] for x, z in zip(s["swing_x"], s["swing_z"])]
+        self.rec.log(f"robot/paths/step{k:03d}", rr.LineStrips3D([hip, foot], colors=[[220, 60, 60], [230, 150, 40]],
+                                                                radii=0.006))
+        branch = np.column_stack([s["theta"], np.zeros(len(s["t"])), s["theta_dot"]])
+        self.rec.log(f"phase/steps/step{k:03d}", rr.LineStrips3D([branch], colors=[[40, 90, 205]], radii=0.01))
+        if self._last_theta is not None:
+            a, b = self._last_theta, branch[0]
+            self.rec.log(f"phase/jumps/step{k:03d}", rr.LineStrips3D([[a, b]], colors=[[160, 160, 160]], radii=0.005))
+        self._last_theta = branch[-1]
+
+    def _xz(self, x, z):
+        wx, wz = self._world(x, z)
+        return wx, 0.0, wz
+
+    def event(self, t: float, text: str, level: str = "INFO") -> None:
+        if not self.enabled:
+            return
+        self.rec.set_time("sim_time", duration=float(t))
+        self.rec.log("events", rr.TextLog(text, level=level))
+
+    def close(self) -> None:
+        if self.enabled:
+            self.rec.flush()
+            if self.kind != "serve":
+                self.rec.disconnect()
+
+
+class LiveReview:
+    """Runner observer that streams to a `Review` one step at a time."""
+
+    FIELDS = (*SAMPLE_FIELDS, "push_fx")
+
+    def __init__(self, review: Review, pushes=()):
+        self.review, self.pushes = review, list(pushes)
+        self._step = 0
+        self._buf = {k: [] for k in self.FIELDS}
+
+    def sample(self, smp):
+        for k in SAMPLE_FIELDS:
+            self._buf[k].append(getattr(smp, k))
+        self._buf["push_fx"].append(sum(p.force[0] for p in self.pushes if p.active(smp.t)))
+
+    def flush(self, t_end: float | None = None) -> None:
+        b = {k: np.asarray(v, float) for k, v in self._buf.items()}
+        self.review.samples(b)
+        self.review.step(self._step + 1, t_end if t_end is not None else (b["t"][-1] if len(b["t"]) else 0.0), b)
+        self._buf = {k: [] for k in self.FIELDS}
+
+    def impact(self, imp):
+        self.flush(imp.time)
+        self._step = imp.step
+        self.review.event(imp.time, f"impact {imp.step}: theta_dot- = {imp.theta_dot_minus:.4f} rad/s")
+
+    def disturbance(self, push, active, t):
+        self.review.event(t, f"push {'starts' if active else 'ends'}: {tuple(push.force)} N on the {push.body}", "WARN")
+
+    def event(self, t, text, level="info"):
+        self.review.event(t, text, {"info": "INFO", "warning": "WARN", "error": "ERROR"}[level])
+
+
+def replay(recording, sink: str) -> Review:
+    """The same review from an MCAP recording alone."""
+    from walkover.theory.params import Params
+
+    params = Params.from_dict(recording.metadata["robot_params"])
+    review = Review(sink, recording.metadata.get("walkover", {}).get("gait", "replay"), params)
+    s = dict(recording.samples)
+    s["push_fx"] = np.zeros_like(s["t"])
+    for _t, d in recording.disturbances:
+        if d.active:
+            s["push_fx"][(s["t"] >= d.start) & (s["t"] < d.start + d.duration)] += d.fx
+    review.samples(s)
+    for k, imp in enumerate(recording.impacts):
+        sel = s["step"] == k
+        review.step(k + 1, imp.time, {key: v[sel] for key, v in s.items()})
+    for t, level, text in recording.logs:
+        review.event(t, text, {1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}.get(level, "INFO"))
+    review.close()
+    return review

@@ -1,0 +1,56 @@
+"""Protobuf messages of a walkover recording, made from the physics layer's dataclasses at runtime (no protoc).
+
+`walkover.Sample` and `walkover.Impact` have one field per dataclass field (arrays become repeated
+doubles), so the runner's values, the file and the review cannot drift apart. Foxglove's own
+schemas carry the frame transforms and the event log.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+from walkover.physics.values import Impact, Sample
+
+_D = descriptor_pb2.FieldDescriptorProto
+_TYPES = {"int": (_D.TYPE_INT32, False), "float": (_D.TYPE_DOUBLE, False), "np.ndarray": (_D.TYPE_DOUBLE, True),
+          "str": (_D.TYPE_STRING, False), "bool": (_D.TYPE_BOOL, False)}
+# log time carries a sample's t
+SKIP = {"Sample": {"t"}, "Impact": set()}
+DATACLASSES = {"Sample": Sample, "Impact": Impact}
+DISTURBANCE = [("fx", "float"), ("fz", "float"), ("start", "float"), ("duration", "float"), ("body", "str"),
+               ("active", "bool")]
+
+
+def message_fields(name: str) -> list[tuple[str, str]]:
+    """(field, type name) of a message, in field-number order."""
+    if name == "Disturbance":
+        return DISTURBANCE
+    cls = DATACLASSES[name]
+    return [(f.name, f.type) for f in dataclasses.fields(cls) if f.name not in SKIP[name]]
+
+
+@functools.cache
+def message_classes() -> dict:
+    fdp = descriptor_pb2.FileDescriptorProto(name="walkover.proto", package="walkover", syntax="proto3")
+    for name in ("Sample", "Impact", "Disturbance"):
+        msg = fdp.message_type.add(name=name)
+        for number, (fname, tname) in enumerate(message_fields(name), 1):
+            ftype, repeated = _TYPES[tname]
+            msg.field.add(name=fname, number=number, type=ftype,
+                          label=_D.LABEL_REPEATED if repeated else _D.LABEL_OPTIONAL)
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(fdp)
+    names = ("Sample", "Impact", "Disturbance")
+    return {n: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"walkover.{n}")) for n in names}
+
+
+def to_message(name: str, value):
+    """A Sample or Impact dataclass as its protobuf message."""
+    kw = {}
+    for fname, tname in message_fields(name):
+        v = getattr(value, fname)
+        kw[fname] = [float(x) for x in np.asarray(v).reshape(-1)] if tname == "np.ndarray" else v
+    return message_classes()[name](**kw)

@@ -1,0 +1,304 @@
+"""Gait synthesis, steps 1-7 of Section IX: feasibility, the solve of `problem.gait_problem`, smoothing.
+
+The optimizer's solution is smoothed per footnote 8 (a clamped spline in the commuting
+coordinates) and every specification is re-checked on the smoothed curve.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from walkover.common.values import choice, integer, real
+from walkover.gait.checks import check_gait
+from walkover.gait.gait import Gait
+from walkover.gait.specs import DEFAULT_BUDGETS, NO_BUDGETS, Budgets, Margins, budget_violations
+from walkover.synthesis.ocp import SCHEMES
+from walkover.synthesis.problem import GRF_PARAMETERS, transcription
+from walkover.theory.cycle import demands
+from walkover.theory.model import RELABELS
+from walkover.theory.params import Params
+from walkover.theory.reduced import limit_cycle, virtual_mass, virtual_potential
+from walkover.theory.vcg import Coordinates, admissible_tangents, endpoint_data, proposition1, violated_conditions
+
+COSTS = ("J1", "J2", "margin", "effort")
+NO_LIMIT = 1e6  # stands for "no budget" inside the NLP
+TIGHTEN = 0.98
+MIN_NODES = 10
+MAX_NODES = 400  # a 400-interval NLP already takes minutes to build; more is a typo, not a finer gait
+N_SAMPLES = 801
+
+
+class SynthesisError(Exception):
+    """Synthesis refused or failed; `code` is the CLI exit code (3: no gait exists, 4: no convergence)."""
+
+    def __init__(self, code: int, message: str, details: dict | None = None):
+        super().__init__(message)
+        self.code, self.details = code, details or {}
+
+
+def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float):
+    """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates."""
+    c = Coordinates(params, f_sign)
+    t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
+    S = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
+
+    def state(tau):
+        th = np.asarray(tau) * theta_b
+        q = c.q_of_ts(t0 + th, S(th))
+        V = virtual_potential(params, th, q, f_sign) if len(th) > 2 else np.zeros_like(th)
+        return np.column_stack([q, S(th, 1), V])
+
+    return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
+
+
+def _angle_deg(phi: float) -> float:
+    return math.degrees(phi) % 360.0
+
+
+def _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme):
+    """The public boundary's argument checks (shared with the command line, which reports them as exit 2)."""
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a walkover Params, got {type(params).__name__}")
+    real("beta_deg", beta_deg, low=0.0, high=180.0)
+    choice("cost", cost, COSTS)
+    if tangent != "auto":
+        real("tangent", tangent)
+    integer("nodes", nodes, low=MIN_NODES, high=MAX_NODES)
+    choice("relabel", relabel, RELABELS)
+    choice("scheme", scheme, SCHEMES)
+    if not isinstance(margins, Margins):
+        raise TypeError(f"margins must be a walkover Margins, got {type(margins).__name__}")
+    if not isinstance(budgets, Budgets):
+        raise TypeError(f"budgets must be a walkover Budgets, got {type(budgets).__name__}")
+
+
+def _feasibility(params, beta_deg, relabel):
+    """Propositions 1 and 2 at this aperture, or SynthesisError(3) saying which fails."""
+    beta = math.radians(beta_deg)
+    pr = proposition1(params, beta)
+    if not pr.feasible:
+        raise SynthesisError(3, f"no gait exists for beta={beta_deg:g}: {pr.reason}")
+    adm = admissible_tangents(params, beta, relabel)
+    if adm.empty:
+        raise SynthesisError(3, f"no gait exists for beta={beta_deg:g} ({relabel} relabelling): the admissible "
+                                "tangent set of Proposition 2, conditions (23)-(24), is empty")
+    return pr, adm
+
+
+def _fixed_tangent(params, beta, tangent, relabel, adm, margins):
+    """A given tangent must satisfy Proposition 2, the transversality margin and (35) before any solve."""
+    phi = math.radians(float(tangent))
+    ep = endpoint_data(params, beta, phi, relabel)
+    if not ep.admissible:
+        bad = violated_conditions(ep.conditions)
+        raise SynthesisError(3, f"tangent {float(tangent):g} deg violates Proposition 2 condition(s) "
+                                f"{', '.join('(' + b + ')' for b in bad)}; admissible tangents (deg): "
+                                + ", ".join(f"[{a:.1f}, {b:.1f}]" for a, b in adm.degrees()))
+    thin = [k for k in ("24a", "24b") if ep.conditions[k] < margins.transversality]
+    if thin:
+        raise SynthesisError(3, f"tangent {float(tangent):g} deg meets (24) with less than the transversality margin "
+                                f"{margins.transversality} at {', '.join('(' + k + ')' for k in thin)}: the swing foot "
+                                "would graze the ground at impact or the trailing foot barely lift; pick another tangent")
+    eig = ep.delta**2
+    if not margins.epsilon1 < eig < 1 - margins.epsilon2:
+        raise SynthesisError(3, f"tangent {float(tangent):g} deg gives eigenvalue delta^2 = {eig:.3g}, outside "
+                                f"(35) ({margins.epsilon1}, {1 - margins.epsilon2}); pick another tangent or --tangent auto")
+    return phi
+
+
+def _parameters(params, beta, pr, margins, cost, phi0, budgets) -> dict:
+    """The gait problem's named parameters for one solve."""
+    w_j1, w_j2 = {"J1": (1.0, 0.0), "J2": (0.0, 1.0)}.get(cost, (0.0, 0.0))
+    values = {"beta": beta, "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
+              "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
+              "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0, "transversality": margins.transversality}
+    if budgets.active or cost in ("margin", "effort"):
+        def lim(x):  # 2 % inside the budget, so the smoothed curve still honours it
+            return NO_LIMIT if x is None else TIGHTEN * float(x)
+
+        weight = 2 * params.m * params.g
+        f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + (1 - TIGHTEN) * weight
+        values.update(zip(GRF_PARAMETERS, [f_min, lim(budgets.friction), lim(budgets.max_torque),
+                                           lim(budgets.impact_cone), 1.0 if cost == "margin" else 0.0,
+                                           1e-3 if cost == "effort" else 0.0]))
+    return values
+
+
+def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf):
+    """IPOPT from each starting tangent in turn until one converges; returns (solution, attempts)."""
+    attempts, sol = [], None
+    for phi0 in starts:
+        ep0 = endpoint_data(params, beta, phi0, relabel)
+        x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
+        start = {"theta_b": pr.theta_b, "V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])}
+        bounds = {"theta_b": (0.5 * pr.theta_b, 2.0 * pr.theta_b)}
+        if bounds_phi is not None:
+            start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
+        if grf:
+            start["margin"], bounds["margin"] = 0.0, (0.0, np.inf if cost == "margin" else 0.0)
+        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets), start, x_g, v_g, bounds)
+        attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
+                         "solve_seconds": sol.solve_seconds})
+        if sol.success:
+            break
+    return sol, attempts
+
+
+def synthesize(
+    params: Params,
+    beta_deg: float,
+    cost: str = "J1",
+    tangent: float | str = "auto",
+    nodes: int = 40,
+    relabel: str = "physical",
+    margins: Margins = Margins(),
+    budgets: Budgets = NO_BUDGETS,
+    scheme: str = "legendre",
+    degree: int = 3,
+) -> Gait:
+    """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks.
+
+    `budgets` bound the hip torque and stance-foot forces on the limit cycle (Section X); the
+    default is the paper's problem without them. `scheme` and `degree` choose the collocation.
+    """
+    _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
+    beta = math.radians(beta_deg)
+    pr, adm = _feasibility(params, beta_deg, relabel)
+    tangent_free = tangent == "auto"
+    # the transversality margin cannot exceed what Proposition 2's set offers at this aperture
+    both = np.minimum(adm.conditions[2], adm.conditions[3])[adm.admissible]
+    margins = replace(margins, transversality=min(margins.transversality, 0.5 * float(both.max())))
+    if tangent_free:
+        lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
+        pad = min(math.radians(2.0), 0.25 * (hi - lo))
+        bounds_phi = (lo + pad, hi - pad) if hi - lo > 1e-9 else (lo, hi)
+        starts = [bounds_phi[0] + f * (bounds_phi[1] - bounds_phi[0]) for f in (0.5, 0.25, 0.75)]
+    else:
+        starts, bounds_phi = [_fixed_tangent(params, beta, tangent, relabel, adm, margins)], None
+    grf = budgets.active or cost in ("margin", "effort")
+    nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme)
+    sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf)
+    if not sol.success:
+        worst = max(sol.violations.items(), key=lambda kv: kv[1])
+        hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
+                if grf and worst[0] in ("normal-force budget", "friction cone", "torque budget", "impact friction cone")
+                else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
+        raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; binding constraint: "
+                                f"{worst[0]} (violated by {worst[1]:.3g}); {hint}.",
+                             {"attempts": attempts, "binding": worst[0]})
+    phi_opt = sol.z["phi_free"] if tangent_free else starts[0]
+    gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins)
+    gait.solver = {
+        "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
+        "solve_seconds": sum(a["solve_seconds"] for a in attempts), "attempts": attempts, "nodes": nodes,
+        "degree": degree, "transcription": f"{scheme} collocation", "theta_b_optimizer": sol.z["theta_b"],
+        "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
+    }
+    return _rechecked(gait, budgets)
+
+
+def _rechecked(gait: Gait, budgets: Budgets) -> Gait:
+    """The smoothed gait's budgets and G.A-G.C, measured again; SynthesisError(4) if they fail."""
+    gait.limits = budgets.to_dict()
+    gait.budgets = demands(gait)
+    over = budget_violations(gait.budgets, budgets)
+    if over:
+        raise SynthesisError(4, "the smoothed gait exceeds its budgets: " + "; ".join(over) + ". Try more --nodes.",
+                             {"binding": over[0], "after_smoothing": True})
+    report = check_gait(gait)
+    if not report.passed:
+        bad = "; ".join(f"{i.name} = {i.value:.3g} (needs {i.limit})" for i in report.failures())
+        raise SynthesisError(4, f"the smoothed gait fails re-checks: {bad}. Try more --nodes.")
+    return gait
+
+
+PIN_FREE_SEARCH = [(b, e) for b in (30.0, 25.0, 35.0, 20.0, 40.0) for e in (0.1, 0.3)]
+
+
+def synthesize_pin_free(params: Params, friction: float = 0.6, progress=None, **kw) -> Gait:
+    """Section X's open question: search aperture and energy margin (the tangent is a decision variable)
+    for a walkover with Fn > 0, |Ft| <= mu Fn through the step and the impulse inside the cone."""
+    tried = []
+    for beta, eps in PIN_FREE_SEARCH:
+        if progress:
+            progress(f"  trying beta = {beta:g} deg, epsilon = {eps:g} ...")
+        try:
+            g = synthesize(params, beta, "margin", "auto", margins=Margins(epsilon=eps),
+                           budgets=Budgets(min_normal=0.0, friction=friction, impact_cone=friction), **kw)
+        except SynthesisError as e:
+            tried.append(f"beta={beta:g}, eps={eps:g}: {e}")
+            continue
+        if g.budgets["grf_min_normal"] > 0 and g.budgets["trailing_foot_lifts"]:
+            g.solver["pin_free_search"] = tried + [f"beta={beta:g}, eps={eps:g}: found"]
+            return g
+        tried.append(f"beta={beta:g}, eps={eps:g}: normal force not positive")
+    raise SynthesisError(4, f"no pin-free walkover found for mu = {friction:g}; tried: " + " | ".join(tried),
+                         {"tried": tried})
+
+
+def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Gait:
+    """Footnote 8: clamped spline through the collocation states, reparametrized by the exact clock t."""
+    beta = math.radians(beta_deg)
+    ep = endpoint_data(params, beta, phi, relabel)
+    c = Coordinates(params, pr.f_sign)
+    q = sol.x[:, :2]
+    t = c.t(q) - c.t(pr.q_plus)[0]
+    s = c.s(q)
+    t[0], t[-1] = 0.0, pr.theta_b
+    s[0], s[-1] = c.s(pr.q_plus)[0], c.s(pr.q_minus)[0]
+    S = CubicSpline(t, s, bc_type=((1, ep.u_a), (1, ep.u_b)))
+    theta = np.linspace(0.0, pr.theta_b, N_SAMPLES)
+    qs = c.q_of_ts(c.t(pr.q_plus)[0] + theta, S(theta))
+    qs[0], qs[-1] = pr.q_plus, pr.q_minus
+    us = S(theta, 1)
+    gait = Gait(params=params, beta_deg=float(beta_deg), cost=cost, tangent_deg=_angle_deg(phi), relabel=relabel,
+                theta=theta, q=qs, u=us, delta=ep.delta, eigenvalue=math.nan, theta_dot_b=math.nan,
+                period=math.nan, theta_b=pr.theta_b, f_sign=pr.f_sign, margins=margins.to_dict())
+    fine = np.linspace(0.0, pr.theta_b, 4001)
+    qf = gait.curve.sigma(fine)
+    lc = limit_cycle(fine, virtual_mass(params, qf[:, 1], pr.q_plus[1]), virtual_potential(params, fine, qf, pr.f_sign), ep.delta)
+    gait.eigenvalue, gait.theta_dot_b, gait.period = lc.eigenvalue, lc.theta_dot_b, lc.period
+    gait.name = (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
+                 + ("-paper-relabel" if relabel == "paper" else ""))
+    return gait
+
+
+
+def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
+                              nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
+                              budgets: Budgets = DEFAULT_BUDGETS, progress=None) -> Gait:
+    """synthesize() under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
+
+    The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
+    raised at once; if it succeeds, its demands are kept in `solver["unbudgeted"]` for comparison.
+    A smaller epsilon in (34) lets the step slow down, which lower torques need (beta = 50 failed at
+    epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its spline
+    overshot (beta = 20). The gait's own `margins` and `solver` say which attempt succeeded.
+    """
+    plain = synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, NO_BUDGETS)
+    eased = replace(margins, epsilon=min(margins.epsilon, 0.3))
+    first, n = None, 0
+    for m in dict.fromkeys([margins, eased]):
+        for k in dict.fromkeys([nodes, max(nodes, 60)]):
+            n += 1
+            try:
+                gait = synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets)
+            except SynthesisError as e:
+                if e.code != 4:
+                    raise
+                first = first or e
+                if progress:
+                    progress(f"  attempt {n} (epsilon {m.epsilon:g}, {k} intervals): {e}")
+                if not e.details.get("after_smoothing"):
+                    break  # more nodes only help a smoothed curve that overshot its budget
+                continue
+            gait.solver["unbudgeted"] = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
+            return gait
+    raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {budgets.to_dict()} either; "
+                            "pass looser budgets, or --no-budgets for the paper's unconstrained gait.", first.details)
+
+__all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "COSTS",
+           "Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS"]

@@ -1,0 +1,203 @@
+"""Does MuJoCo agree with the theory? Metrics and pass/fail checks of a run against its gait.
+
+Every threshold is an option with a default; a failing check says by how much.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from walkover.theory.cycle import cycle_profile
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    fixed_point_rtol: float = 0.005
+    eigenvalue_atol: float = 0.02
+    period_rtol: float = 0.01
+    invariance: float = 0.01  # sin(angle) of post-impact velocity off the curve's tangent
+    h_plus: float = 1e-3  # |h| right after impact
+    impact_map: float = 1e-3  # |qd+ measured - P Omega qd-| (rad/s)
+    # on frictional contact the 0.2 mm foot rolls at r * omega before impact, which the pinned Delta
+    # leaves out: 7.6e-4 rad/s on the pin-free cycle, 1.5e-3 right after a 15 % perturbation
+    impact_map_friction: float = 3e-3
+    mass_matrix: float = 1e-9
+    grf_rtol: float = 0.02  # measured vs predicted min normal force, relative to max(|pred|, weight)
+    pin_drift: float = 1e-6  # m per step
+    mu: float = 0.6  # friction coefficient of a real foot, for the lift/slip report
+    slip: float = 1e-3  # frictional contact: stance-foot sliding per step, rolling taken out (m)
+    lift: float = 1e-4  # frictional contact: how high the stance foot may rise (m)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def measured_cycle(result, skip: int = 0) -> dict:
+    """Fixed point, eigenvalue (ratio of successive deviations of theta_dot^2 at impact) and period."""
+    w = np.array([i.theta_dot_minus for i in result.impacts[skip:]])
+    times = np.array([i.time for i in result.impacts[skip:]])
+    out = {"theta_dot_b": math.nan, "eigenvalue": math.nan, "period": math.nan}
+    if len(w) < 3:
+        return out
+    tail = max(3, len(w) // 4)
+    wb = float(np.mean(w[-tail:]))
+    out["theta_dot_b"] = wb
+    out["period"] = float(np.mean(np.diff(times)[-tail:]))
+    dev = w**2 - wb**2
+    noise = max(np.abs(dev[-tail:]).max(), 1e-12)
+    use = np.flatnonzero(np.abs(dev[:-1]) > 20 * noise)  # pairs well above the converged noise
+    if use.size:
+        a, b = dev[use], dev[use + 1]
+        out["eigenvalue"] = float(a @ b / (a @ a))
+    return out
+
+
+def _invariance(result, gait, controller_params=None) -> tuple[float, float]:
+    """Largest |h+| and sin(angle) between qd+ and the constraint's tangent line after each impact."""
+    from walkover.physics.controller import VHCController
+
+    ctrl = VHCController(gait, params=controller_params)
+    worst_angle, worst_h = 0.0, 0.0
+    for imp in result.impacts:
+        out = ctrl(imp.q_plus, imp.qd_plus)
+        _, dh, _ = gait.curve.h(imp.q_plus)
+        n = np.linalg.norm(dh) * np.linalg.norm(imp.qd_plus)
+        worst_angle = max(worst_angle, abs(float(dh @ imp.qd_plus)) / n if n > 0 else 0.0)
+        worst_h = max(worst_h, abs(out.h))
+    return worst_angle, worst_h
+
+
+def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: bool = True) -> dict:
+    """The metrics and checks of `walkover validate` as one JSON-ready dict."""
+    th = thresholds
+    predicted = {"theta_dot_b": gait.theta_dot_b, "eigenvalue": gait.eigenvalue, "period": gait.period}
+    measured = measured_cycle(result)
+    profile = cycle_profile(gait)
+    fn_pred = float(profile.grf[:, 1].min())
+    # GRF over converged steps: theta_dot at their impact within 0.2 % of the measured fixed point
+    wb = measured["theta_dot_b"]
+    settled = [i for i in result.impacts if math.isfinite(wb) and abs(i.theta_dot_minus / wb - 1) < 2e-3][1:]
+    settled = settled or result.impacts[-3:]
+    fn_min = min((i.grf_min_normal for i in settled), default=math.nan)
+    ratio = max((i.grf_max_ratio for i in settled), default=math.nan)
+    friction = result.contact == "friction"
+    imp_err = max((float(np.abs(i.qd_plus - i.predicted_qd_plus).max()) for i in result.impacts), default=math.nan)
+    drift = max((i.foot_drift for i in result.impacts), default=math.nan)
+    angle, hplus = _invariance(result, gait) if result.impacts else (math.nan, math.nan)
+    trailing = [i.trailing_foot_vz for i in result.impacts]
+    weight = gait.model.weight
+    checks = []
+
+    def check(name, value, limit, ok):
+        checks.append({"name": name, "value": value, "limit": limit, "passed": bool(ok)})
+
+    check("walked all steps", result.steps_completed, f"= {result.steps_requested}",
+          result.steps_completed == result.steps_requested and not result.fell)
+    rel = abs(measured["theta_dot_b"] / predicted["theta_dot_b"] - 1)
+    check("fixed point theta_dot_b: rel. error", rel, f"<= {th.fixed_point_rtol}", rel <= th.fixed_point_rtol)
+    if perturbed:
+        err = abs(measured["eigenvalue"] - predicted["eigenvalue"])
+        check("eigenvalue: abs. error", err, f"<= {th.eigenvalue_atol}", err <= th.eigenvalue_atol)
+    rel = abs(measured["period"] / predicted["period"] - 1)
+    check("period: rel. error", rel, f"<= {th.period_rtol}", rel <= th.period_rtol)
+    check("hybrid invariance: post-impact velocity off the constraint (sin)", angle, f"<= {th.invariance}",
+          angle <= th.invariance)
+    check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
+    lim = th.impact_map_friction if friction else th.impact_map
+    check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {lim}", imp_err <= lim)
+    check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
+          result.mass_matrix_error <= th.mass_matrix)
+    contact = {"mode": result.contact, "mu": result.mu, "max_slip": 0.0, "max_stance_lift": 0.0,
+               "max_contact_lost": 0.0}
+    if friction:
+        contact.update(max_slip=result.max_slip, max_stance_lift=result.max_stance_lift,
+                       max_contact_lost=max((i.contact_lost for i in result.impacts), default=0.0))
+        # a foot that lost its footing ends the run, so the failing step is measured too
+        if result.fell and result.fall_reason.startswith("stance foot"):
+            contact["failure"] = result.fall_reason
+        check("stance foot slip per step, rolling taken out (m)", contact["max_slip"], f"<= {th.slip}",
+              contact["max_slip"] <= th.slip and "slid" not in result.fall_reason)
+        check("stance foot lift (m)", contact["max_stance_lift"], f"<= {th.lift}",
+              contact["max_stance_lift"] <= th.lift and "lifted" not in result.fall_reason)
+        check("trailing foot leaves the ground at every impact (rigid impact law)", min(trailing, default=math.nan),
+              "> 0", bool(trailing) and min(trailing) > 0)
+    scale = max(abs(fn_pred), weight)
+    grf_err = abs(fn_min - fn_pred) / scale
+    check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}", grf_err <= th.grf_rtol)
+    if not friction:
+        check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
+    check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",
+          result.penetrations == 0)
+    return {
+        "gait": gait.name,
+        "contact": contact,
+        "steps_completed": result.steps_completed,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "predicted": predicted,
+        "measured": measured,
+        "impact_map_error": imp_err,
+        "mass_matrix_error": result.mass_matrix_error,
+        "hybrid_invariance": {"max_velocity_off_constraint": angle, "max_h_plus": hplus},
+        "grf": {
+            "min_normal": fn_min,
+            "max_friction_ratio": ratio,
+            "predicted_min_normal": fn_pred,
+            "predicted_max_friction_ratio": float(np.max(np.where(profile.grf[:, 1] > 0,
+                                                   np.abs(profile.grf[:, 0]) / np.maximum(profile.grf[:, 1], 1e-300),
+                                                   np.inf))),
+            "weight": weight,
+            "real_foot_would_lift": bool(fn_min < 0),
+            "real_foot_would_slip": bool(ratio > th.mu),
+            "mu": th.mu,
+            "trailing_foot_lifts_every_impact": bool(all(v > 0 for v in trailing)) if trailing else False,
+        },
+        "swing_foot_penetrations": result.penetrations,
+        "min_swing_height": result.min_swing_height,
+        "pin_drift_max": drift,
+        "real_time_factor": result.real_time_factor,
+        "sim_seconds": result.sim_seconds,
+        "wall_seconds": result.wall_seconds,
+        "integrator": result.integrator,
+        "timestep": result.timestep,
+        "checks": checks,
+        "passed": all(c["passed"] for c in checks),
+    }
+
+
+PAPER_PUSH_FRACTION = 0.15  # of the robot's weight: close to a halt in step 7 for the beta = 45 deg J1 gait
+PAPER_PUSH_DURATION = 0.45  # s, as in Fig. 10 (t = 5.9 s to 6.35 s)
+PAPER_PUSH_PHASE = 0.55  # start, as a fraction of the predicted period into step 6
+
+
+def paper_push(gait):
+    """Fig. 10: a push against the walking direction at the hip for 0.45 s during step 6."""
+    from walkover.physics.runner import Push
+
+    T = gait.period
+    return Push((-PAPER_PUSH_FRACTION * gait.model.weight, 0.0), start=(5 + PAPER_PUSH_PHASE) * T,
+                duration=PAPER_PUSH_DURATION, body="hip")
+
+
+def recovery(gait, result, push, tol: float = 0.01) -> dict:
+    """Steps after the push until theta_dot at impact is within tol of theta_dot_b*, and peak errors."""
+    end = push.start + push.duration
+    after = [i for i in result.impacts if i.time >= end]
+    steps, recovered = None, False
+    for n, imp in enumerate(after, 1):
+        if abs(imp.theta_dot_minus / gait.theta_dot_b - 1) <= tol:
+            steps, recovered = n, not result.fell
+            break
+    window = result.t >= push.start
+    return {
+        "recovered": bool(recovered and not result.fell),
+        "recovery_steps": steps,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "peak_constraint_error": float(np.abs(result.h[window]).max()) if window.any() else math.nan,
+        "min_theta_dot_after_push": float(result.theta_dot[window].min()) if window.any() else math.nan,
+        "push": {"force": list(push.force), "start": push.start, "duration": push.duration, "body": push.body,
+                 "impulse": push.impulse.tolist()},
+    }

@@ -1,0 +1,39 @@
+"""A run with its recording: MCAP always, rerun if asked, the verdict as the file's last record.
+
+Shared by the command line, the demo and the figures so every physics run is recorded the same way.
+"""
+from __future__ import annotations
+
+import sys
+
+from walkover.recording.mcap import Recorder, default_path
+from walkover.recording.review import LiveReview, Review
+from walkover.physics.runner import run
+
+
+def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = None, rerun: str = "none",
+                 pushes=(), initial_theta_dot=None, command: str = "", progress=None, **run_options):
+    """Run `gait`, streaming to an MCAP file (and rerun); `verdict(result) -> dict` is stored in the file.
+
+    Returns (result, verdict dict, MCAP path, Review). A failure, Ctrl-C or SIGTERM still leaves a
+    finished, readable file with everything recorded so far.
+    """
+    robot = robot or gait.params
+    review = Review(rerun, gait.name, robot)
+    path = record or default_path(gait.name)
+    settings = {"steps": steps, "initial_theta_dot": initial_theta_dot, **run_options,
+                "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
+                           for p in pushes]}
+    live = LiveReview(review, pushes) if review.enabled else None
+    try:
+        with Recorder(path, gait, robot, settings, command=command or " ".join(sys.argv)) as rec:
+            res = run(gait, steps, robot, pushes=list(pushes), initial_theta_dot=initial_theta_dot,
+                      progress=progress, observers=[rec] + ([live] if live else []), **run_options)
+            if live:
+                live.flush()
+            out = verdict(res)
+            rec.result(out)
+    finally:
+        if live and review.kind != "serve":
+            review.close()
+    return res, out, path, review

@@ -1,0 +1,213 @@
+"""The paper's figures, regenerated from real gaits and runs (PNG, headless).
+
+Every function takes the data it plots (gaits, RunResults) and returns the matplotlib Figure, so
+a test can check that the plotted arrays are the run's.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from walkover.theory.vcg import admissible_tangents  # noqa: E402
+
+PI = math.pi
+
+
+def _config_plane(ax, model=None):
+    """S+, S-, the safe set W and (if a model is given) where the swing foot is below the ground."""
+    q1 = np.linspace(0, PI, 200)
+    ax.fill_between(q1, -2 * q1, 2 * PI - 2 * q1, color="#e8f0e8", label="safe set W (4)")
+    ax.plot(q1[q1 <= PI / 2], -2 * q1[q1 <= PI / 2], color="#c0392b", lw=2, label="S- (1)")
+    ax.plot(q1[q1 >= PI / 2], 2 * PI - 2 * q1[q1 >= PI / 2], color="#27ae60", lw=2, label="S+ (2)")
+    if model is not None:
+        g1, g2 = np.meshgrid(np.linspace(0, PI, 121), np.linspace(-2 * PI, 2 * PI, 241))
+        inside = (g2 >= -2 * g1) & (g2 <= 2 * PI - 2 * g1)
+        below = (np.sin(g1) + np.sin(g1 + g2) < 0) & inside
+        ax.contourf(g1, g2, below.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
+        ax.plot([], [], color="grey", lw=0, marker="s", markerfacecolor="none", label="swing foot below ground (in W)")
+    ax.set_xlim(0, PI)
+    ax.set_ylim(-2 * PI, 2 * PI)
+    ax.set_xlabel("q1 (rad)")
+    ax.set_ylabel("q2 (rad)")
+
+
+def vhc_curves(gaits: dict, title: str):
+    """Figs. 6, 11, 12: VHC curves sigma(theta) with S+, S- and W."""
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    first = next(iter(gaits.values()))
+    _config_plane(ax, first.model)
+    for label, g in gaits.items():
+        th = np.linspace(0, g.theta_b, 600)
+        q = g.curve.sigma(th)
+        ax.plot(q[:, 0], q[:, 1], lw=2, label=label)
+        ax.plot(*g.q[0], "o", color="k", ms=4)
+        ax.plot(*g.q[-1], "s", color="k", ms=4)
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+def strobe(gait, n: int = 13):
+    """Fig. 8: configurations along the VHC; stance leg blue, swing leg black, hip and foot paths red."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    model = gait.model
+    th = np.linspace(0, gait.theta_b, 400)
+    q = gait.curve.sigma(th)
+    hips = np.array([model.hip(x) for x in q])
+    feet = np.array([model.swing_foot(x) for x in q])
+    ax.plot(hips[:, 0], hips[:, 1], color="#c0392b", lw=1.5, label="hip path")
+    ax.plot(feet[:, 0], feet[:, 1], color="#e67e22", lw=1.5, label="swing-foot path")
+    for x in gait.curve.sigma(np.linspace(0, gait.theta_b, n)):
+        h, f = model.hip(x), model.swing_foot(x)
+        ax.plot([0, h[0]], [0, h[1]], color="#2c5fb8", lw=1.2)
+        ax.plot([h[0], f[0]], [h[1], f[1]], color="k", lw=1.0, alpha=0.8)
+    ax.axhline(0, color="grey", lw=1)
+    ax.set_aspect("equal")
+    ax.set_title(f"Fig. 8: configurations along the VHC ({gait.name})")
+    ax.set_xlabel("x along the ground (m)")
+    ax.set_ylabel("height (m)")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.hips, fig.feet = hips, feet
+    return fig
+
+
+def phase_portrait(result, gait, title="Fig. 9: phase portrait of the reduced dynamics, measured in MuJoCo"):
+    """Fig. 9: (theta, theta_dot) per step from a run, impacts as dashed jumps."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    bounds = [0.0] + [i.time for i in result.impacts] + [np.inf]
+    prev = None
+    for k in range(len(bounds) - 1):
+        sel = (result.t >= bounds[k]) & (result.t < bounds[k + 1])
+        if not sel.any():
+            continue
+        th, w = result.theta[sel], result.theta_dot[sel]
+        ax.plot(th, w, lw=1.2, color=plt.cm.viridis(k / max(1, len(bounds) - 2)))
+        if prev is not None:
+            ax.plot([prev[0], th[0]], [prev[1], w[0]], "--", color="grey", lw=0.8)
+        prev = (th[-1], w[-1])
+    ax.axhline(gait.theta_dot_b, color="#c0392b", lw=0.8, ls=":", label="predicted theta_dot_b*")
+    ax.set_xlabel("theta")
+    ax.set_ylabel("theta_dot (rad/s)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def ground_force(result, gait, profile=None):
+    """Fig. 7: normal force on the stance foot over the steps; below zero a real foot lifts."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    ax.plot(result.t, result.grf[:, 1], lw=1, label="MuJoCo pin force, normal")
+    if profile is not None and result.impacts:
+        t0 = result.impacts[-2].time if len(result.impacts) > 1 else 0.0
+        ax.plot(t0 + profile.time, profile.grf[:, 1], "--", color="#c0392b", lw=1, label="reduced model on the cycle")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.axhline(gait.model.weight, color="grey", lw=0.8, ls=":", label="robot weight")
+    for i in result.impacts:
+        ax.axvline(i.time, color="grey", lw=0.4, alpha=0.5)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("normal force (N)")
+    ax.set_title("Fig. 7: vertical ground reaction force (negative: the foot would lift)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def frictional_walk(result, gait, profile, mu: float):
+    """Walking on MuJoCo's frictional contact, no pin: normal force and |Ft|/Fn against the reduced model."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.2), sharex=True)
+    fn = result.grf[:, 1]
+    ratio = np.where(fn > 0, np.abs(result.grf[:, 0]) / np.maximum(fn, 1e-12), np.nan)
+    a1.plot(result.t, fn, lw=1, label="MuJoCo contact force, normal")
+    a2.plot(result.t, ratio, lw=1, label="MuJoCo contact |Ft|/Fn")
+    if result.impacts:
+        t0 = result.impacts[-2].time if len(result.impacts) > 1 else 0.0
+        pr = profile.grf
+        a1.plot(t0 + profile.time, pr[:, 1], "--", color="#c0392b", lw=1, label="reduced model on the cycle")
+        a2.plot(t0 + profile.time, np.abs(pr[:, 0]) / pr[:, 1], "--", color="#c0392b", lw=1,
+                label="reduced model on the cycle")
+    a1.axhline(0, color="k", lw=0.8)
+    a1.axhline(gait.model.weight, color="grey", lw=0.8, ls=":", label="robot weight")
+    a2.axhline(mu, color="k", lw=0.8, ls=":", label=f"friction coefficient mu = {mu:g}")
+    for a in (a1, a2):
+        for i in result.impacts:
+            a.axvline(i.time, color="grey", lw=0.4, alpha=0.5)
+        a.legend(fontsize=7, loc="upper right")
+    top = 3 * gait.model.weight
+    if np.nanmax(fn) > top:  # a slipping foot's transient would flatten the walk into a line
+        a1.set_ylim(min(-1.0, float(np.nanmin(fn)) - 1.0), top)
+        a1.text(0.01, 0.95, f"clipped at {top:.1f} N (peak {np.nanmax(fn):.1f} N)", transform=a1.transAxes, fontsize=7,
+                va="top")
+    a1.set_ylabel("normal force (N)")
+    a2.set_ylabel("|Ft| / Fn")
+    a2.set_ylim(0, 1.2 * mu)
+    a2.set_xlabel("t (s)")
+    slip = max((i.foot_drift for i in result.impacts), default=float("nan"))
+    a1.set_title(f"{gait.name} on frictional contact, no pin: {result.steps_completed} steps, stance-foot slip "
+                 f"<= {slip * 1e3:.2f} mm/step", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def disturbance(result, push):
+    """Fig. 10: state on the constraint manifold before/after the push, and the VHC error h(t)."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.0))
+    before, after = result.t < push.start, result.t >= push.start + push.duration
+    during = ~before & ~after
+    for sel, c, lab, ms in ((after, "#2c5fb8", "after the push", 1.0), (before, "#c0392b", "before the push", 1.5),
+                            (during, "#e67e22", "during", 2.5)):
+        a1.plot(result.theta[sel], result.theta_dot[sel], ".", ms=ms, color=c, label=lab)
+    if after.any():
+        i = np.flatnonzero(after)[np.argmin(result.theta_dot[after])]
+        a1.plot(result.theta[i], result.theta_dot[i], "*", ms=12, color="k",
+                label=f"near halt: theta_dot = {result.theta_dot[i]:.2f}")
+    a1.set_xlabel("theta")
+    a1.set_ylabel("theta_dot (rad/s)")
+    a1.legend(fontsize=7, markerscale=6)
+    a1.set_title(f"Fig. 10: push {push.force[0]:.2f} N for {push.duration:.2f} s at t = {push.start:.2f} s", fontsize=9)
+    a2.plot(result.t, result.h, lw=1)
+    a2.axvspan(push.start, push.start + push.duration, color="#e67e22", alpha=0.2)
+    a2.set_xlabel("t (s)")
+    a2.set_ylabel("h(q)")
+    fig.tight_layout()
+    return fig
+
+
+def admissible_map(params, betas_deg=None):
+    """Proposition 2 over beta: admissible tangent angles, coloured by the eigenvalue delta^2."""
+    betas_deg = np.arange(5, 176, 5) if betas_deg is None else np.asarray(betas_deg)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    data = {}
+    for ax, relabel in zip(axes, ("physical", "paper")):
+        xs, ys, cs = [], [], []
+        for b in betas_deg:
+            A = admissible_tangents(params, math.radians(b), relabel, n=720)
+            phi = np.degrees(A.phi[A.admissible])
+            xs += [b] * len(phi)
+            ys += list(phi)
+            cs += list(A.delta[A.admissible] ** 2)
+        cs_arr = np.array(cs)
+        sc = ax.scatter(xs, ys, c=np.clip(cs_arr, 0, 1.5), s=4, cmap="viridis", vmin=0, vmax=1.5)
+        ax.set_title(f"{relabel} relabelling: admissible t(theta_b)", fontsize=9)
+        ax.set_xlabel("aperture beta (deg)")
+        data[relabel] = (np.array(xs), np.array(ys), cs_arr)
+    axes[0].set_ylabel("tangent angle (deg from +q1)")
+    fig.colorbar(sc, ax=axes, label="eigenvalue delta^2 (clipped at 1.5; stable below 1)")
+    fig.data = data
+    return fig
+
+
+def save(fig, folder: str, name: str) -> str:
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, name)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
