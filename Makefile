@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(VENV)/bin/walkover demo
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check walkover tests benchmarks
+	$(VENV)/bin/ruff check walkover tests benchmarks examples tools
 
 test: lint
 	$(PY) -m pytest -q -m "not slow"

@@ -10,11 +10,11 @@ import statistics
 import tempfile
 import time
 
-from walkover.theory.params import Params
+from walkover.physics.runner import run
 from walkover.recording.mcap import Recorder
 from walkover.recording.review import LiveReview, Review
-from walkover.physics.runner import run
 from walkover.synthesis.synthesize import synthesize
+from walkover.theory.params import Params
 
 
 def once(gait, steps, mcap: bool, rrd: bool, folder: str) -> float:

@@ -8,9 +8,9 @@ import argparse
 import statistics
 import time
 
-from walkover.theory.params import Params
 from walkover.synthesis.problem import transcription
 from walkover.synthesis.synthesize import Budgets, Margins, synthesize, synthesize_within_budgets
+from walkover.theory.params import Params
 
 APERTURES = (30, 35, 40, 45, 50, 55)
 

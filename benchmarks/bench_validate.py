@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import statistics
 
-from walkover.theory.params import Params
 from walkover.physics.runner import run
 from walkover.synthesis.synthesize import synthesize, synthesize_pin_free
+from walkover.theory.params import Params
 
 
 def main() -> None:

@@ -8,8 +8,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from walkover.theory.params import Params
 from walkover.synthesis.synthesize import DEFAULT_BUDGETS, Budgets, SynthesisError, synthesize_within_budgets
+from walkover.theory.params import Params
 
 
 def main() -> None:

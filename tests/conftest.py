@@ -1,8 +1,8 @@
 """Shared fixtures: gaits synthesized once per test session."""
 import pytest
 
-from walkover.theory.params import Params
 from walkover.synthesis.synthesize import synthesize
+from walkover.theory.params import Params
 
 
 @pytest.fixture(scope="session")

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from walkover.gait.checks import check_gait
-from walkover.theory.params import Params
 from walkover.physics.runner import run
 from walkover.synthesis.synthesize import Budgets, Margins, synthesize, synthesize_pin_free
+from walkover.theory.params import Params
 from walkover.validation.evaluate import evaluate
 
 KEYS = ("tau_peak", "grf_min_normal", "grf_max_friction_ratio", "impact_friction_ratio", "trailing_foot_lifts",

@@ -70,3 +70,12 @@ def test_the_walk_sees_imports_inside_functions():
     """The test above must not be blind: a function-level import is among the edges it reads."""
     path = ROOT / "cli" / "synth.py"
     assert "walkover.synthesis.synthesize" in set(_imports(path, "walkover.cli.synth"))
+
+
+def test_the_wheel_lists_every_subpackage():
+    """pyproject's explicit package list (needed to map mjcf/ into the wheel) must name every folder."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {".".join(["walkover", *f.parent.relative_to(ROOT).parts]) for f in ROOT.rglob("__init__.py")}
+    assert folders - listed == set(), "subpackages missing from pyproject's packages"

@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from walkover.theory.model import Acrobot, symbolic
-from walkover.theory.params import Params
 from walkover.physics.runner import Push, run
 from walkover.physics.scene import Walker
+from walkover.theory.model import Acrobot, symbolic
+from walkover.theory.params import Params
 from walkover.validation.evaluate import evaluate, paper_push, recovery
 
 ROBOTS = [Params(), Params(lc=0.35, m=0.5, Iz=0.04, l=0.9), Params(slope_deg=2.0)]
@@ -225,7 +225,9 @@ def test_far_larger_push_is_reported_as_fall(gait_j1):
 def test_model_mismatch_runs_and_reports(gait_j2):
     res = run(gait_j2, steps=8, robot=Params(m=0.33))
     ev = evaluate(gait_j2, res, perturbed=False)
-    assert ev["steps_completed"] >= 1 and isinstance(ev["passed"], bool)
+    # the simulated robot is the heavier one (MuJoCo's mass matrix is checked against its model), it walks
+    assert ev["steps_completed"] == 8 and not ev["fell"] and ev["mass_matrix_error"] < 1e-9
+    assert res.impacts[-1].theta_dot_minus != pytest.approx(run(gait_j2, steps=8).impacts[-1].theta_dot_minus, rel=1e-9)
 
 
 def test_native_callback_equals_python_callback(gait_j2):

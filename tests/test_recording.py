@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import rerun.chunk as rc
 
+from walkover.physics.runner import run
 from walkover.recording.mcap import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
 from walkover.recording.review import LiveReview, Review
-from walkover.physics.runner import run
 from walkover.validation.evaluate import paper_push
 
 
@@ -143,6 +143,7 @@ def test_sigkill_loses_only_the_open_chunk_and_recover_salvages_the_rest(tmp_pat
     assert rec.gait().name and "result" not in rec.metadata
 
 
+@pytest.mark.slow
 def test_sigterm_finishes_the_file(tmp_path):
     proc, out = _start_writer(tmp_path)
     proc.send_signal(signal.SIGTERM)

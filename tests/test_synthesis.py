@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from walkover.gait.checks import check_gait
-from walkover.theory.params import Params
 from walkover.synthesis.synthesize import SynthesisError, synthesize
-from walkover.theory.vcg import proposition1
+from walkover.theory.params import Params
+from walkover.theory.vcg import endpoint_data, proposition1
 
 GAITS = ["gait_j1", "gait_j2", "gait_uphill", "gait_lc", "gait_paper"]
 
@@ -60,7 +60,10 @@ def test_no_gait_when_proposition2_set_is_empty():
 def test_inadmissible_tangent_names_the_condition():
     with pytest.raises(SynthesisError) as e:
         synthesize(Params(), 45, "J1", tangent=250.0)
-    assert e.value.code == 3 and "(23" in str(e.value) or "(24" in str(e.value)
+    ep = endpoint_data(Params(), math.radians(45), math.radians(250.0))
+    failing = [k for k, v in ep.conditions.items() if (v <= 0 if k.startswith("23") else v < 0)]
+    assert e.value.code == 3 and failing
+    assert all(f"({k})" in str(e.value) for k in failing)
 
 
 def test_impossible_clearance_fails_with_solver_status():
@@ -77,3 +80,13 @@ def test_bad_arguments(kw, match):
     args = {"params": Params(), "beta_deg": 45, **kw}
     with pytest.raises(ValueError, match=match):
         synthesize(**args)
+
+
+def test_legendre_and_radau_transcriptions_give_the_same_gait(gait_j1):
+    """The transcription is a choice, not part of the problem: two schemes converge to one gait."""
+    radau = synthesize(Params(), 45.0, "J1", scheme="radau")
+    assert radau.solver["transcription"] == "radau collocation"
+    assert abs(radau.tangent_deg - gait_j1.tangent_deg) < 0.05
+    assert abs(radau.theta_dot_b / gait_j1.theta_dot_b - 1) < 1e-3
+    assert abs(radau.eigenvalue - gait_j1.eigenvalue) < 1e-3
+    assert np.abs(radau.curve.sigma(gait_j1.theta) - gait_j1.q).max() < 5e-3

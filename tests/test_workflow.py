@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from walkover.workflows import figures as F
-from walkover.theory.params import Params
 from walkover.physics.runner import run
-from walkover.workflows.sweep import points, run_sweep, sweep_point, write_tables
+from walkover.theory.params import Params
 from walkover.theory.vcg import admissible_tangents
+from walkover.workflows import figures as F
+from walkover.workflows.sweep import points, run_sweep, sweep_point, write_tables
 
 
 def cli(*args, env=None, timeout=600):
@@ -60,8 +60,8 @@ def test_grf_figure_plots_the_pin_force(short_run, gait_j1):
 
 
 def test_frictional_walk_figure_plots_the_contact_force():
-    from walkover.theory.cycle import cycle_profile
     from walkover.synthesis.synthesize import synthesize_pin_free
+    from walkover.theory.cycle import cycle_profile
 
     g = synthesize_pin_free(Params())
     res = run(g, steps=2, contact="friction", mu=0.6)
@@ -134,6 +134,7 @@ def test_interrupted_sweep_resumes(serial_rows, tmp_path):
     del first
 
 
+@pytest.mark.slow
 def test_ray_executor_matches_local(serial_rows, tmp_path):
     pytest.importorskip("ray")
     _same(serial_rows, run_sweep(SPECS, str(tmp_path), workers=2, executor="ray", progress=False))

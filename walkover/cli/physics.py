@@ -73,8 +73,8 @@ def _print_checks(result: dict) -> None:
 
 
 def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
-    from walkover.workflows.experiments import recorded_run
     from walkover.recording.review import SinkError, parse_sink
+    from walkover.workflows.experiments import recorded_run
 
     try:
         parse_sink(a.rerun)

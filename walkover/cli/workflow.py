@@ -61,8 +61,8 @@ def cmd_render(a) -> int:
     if not a.output.endswith(".mp4"):
         raise UsageError(f"-o {a.output}: the output must end in .mp4")
     if a.input.endswith(".mcap"):
-        from walkover.theory.params import Params
         from walkover.recording.mcap import RecordingError, read_recording
+        from walkover.theory.params import Params
 
         try:
             rec = read_recording(a.input)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from walkover.physics.compiled import Compiled
 from walkover.gait.gait import Gait, implicit_function
+from walkover.physics.compiled import Compiled
 from walkover.theory.model import control_field, symbolic
 from walkover.theory.params import Params
 from walkover.theory.vcg import Coordinates

@@ -7,8 +7,8 @@ geometry of whichever leg is stance; the paper's relabelling formula is never us
 from __future__ import annotations
 
 import math
-from importlib import resources
 from dataclasses import dataclass
+from importlib import resources
 
 import mujoco
 import numpy as np

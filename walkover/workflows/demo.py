@@ -12,14 +12,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from walkover.workflows import figures as F
-from walkover.theory.cycle import cycle_profile
 from walkover.gait.checks import check_gait
-from walkover.workflows.experiments import recorded_run
 from walkover.gait.gait import Gait
-from walkover.theory.params import Params
 from walkover.synthesis.synthesize import synthesize, synthesize_pin_free
+from walkover.theory.cycle import cycle_profile
+from walkover.theory.params import Params
 from walkover.validation.evaluate import evaluate, paper_push, recovery
+from walkover.workflows import figures as F
+from walkover.workflows.experiments import recorded_run
 
 FIG11_APERTURES = (30, 40, 50, 60)
 MU = 0.6  # the friction coefficient the pin-free gait is designed for, and walks on

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import sys
 
+from walkover.physics.runner import run
 from walkover.recording.mcap import Recorder, default_path
 from walkover.recording.review import LiveReview, Review
-from walkover.physics.runner import run
 
 
 def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = None, rerun: str = "none",

@@ -52,10 +52,10 @@ def points(betas, slopes, tangents, cost: str, validate: bool, steps: int) -> li
 
 def sweep_point(spec: dict) -> dict:
     """One point: synthesize, measure budgets, optionally validate. Never raises for a failed point."""
-    from walkover.theory.cycle import demands
-    from walkover.theory.params import Params
     from walkover.physics.runner import run
     from walkover.synthesis.synthesize import SynthesisError, synthesize
+    from walkover.theory.cycle import demands
+    from walkover.theory.params import Params
     from walkover.validation.evaluate import evaluate
 
     row = {c: None for c in COLUMNS}
