@@ -81,3 +81,12 @@ def test_bad_arguments(kw, match):
     with pytest.raises(ValueError, match=match):
         synthesize(**args)
 
+
+def test_legendre_and_radau_transcriptions_give_the_same_gait(gait_j1):
+    """The transcription is a choice, not part of the problem: two schemes converge to one gait."""
+    radau = synthesize(Params(), 45.0, "J1", scheme="radau")
+    assert radau.solver["transcription"] == "radau collocation"
+    assert abs(radau.tangent_deg - gait_j1.tangent_deg) < 0.05
+    assert abs(radau.theta_dot_b / gait_j1.theta_dot_b - 1) < 1e-3
+    assert abs(radau.eigenvalue - gait_j1.eigenvalue) < 1e-3
+    assert np.abs(radau.curve.sigma(gait_j1.theta) - gait_j1.q).max() < 5e-3

@@ -10,25 +10,16 @@ from walkover.theory.params import ParamsError
 
 
 def _thresholds(text: str | None):
-    from dataclasses import fields, replace
+    """--thresholds name=value,...: the same parser and checks as the library's Thresholds."""
+    from dataclasses import fields
 
+    from walkover.common.values import parse_assignments
     from walkover.validation.evaluate import Thresholds
 
-    th = Thresholds()
-    if not text:
-        return th
-    known = {f.name for f in fields(th)}
-    changes = {}
-    for item in text.split(","):
-        k, _, v = item.partition("=")
-        k = k.strip()
-        if k not in known:
-            raise UsageError(f"unknown threshold '{k}'; known: {', '.join(sorted(known))}")
-        try:
-            changes[k] = finite_float(v)
-        except argparse.ArgumentTypeError as e:
-            raise UsageError(f"threshold {k}: {e}") from None
-    return replace(th, **changes)
+    try:
+        return Thresholds(**parse_assignments(text, {f.name for f in fields(Thresholds)}, "threshold"))
+    except (TypeError, ValueError) as e:
+        raise UsageError(f"--thresholds: {e}") from None
 
 
 def _physics_setup(a):

@@ -48,7 +48,9 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
     def state(tau):
         th = np.asarray(tau) * theta_b
         q = c.q_of_ts(t0 + th, S(th))
-        V = virtual_potential(params, th, q, f_sign) if len(th) > 2 else np.zeros_like(th)
+        # the potential is a running integral, so each phase enters it once (Radau repeats the nodes)
+        ths, first, back = np.unique(th, return_index=True, return_inverse=True)
+        V = virtual_potential(params, ths, q[first], f_sign)[back] if len(ths) > 2 else np.zeros_like(th)
         return np.column_stack([q, S(th, 1), V])
 
     return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
@@ -246,6 +248,9 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     c = Coordinates(params, pr.f_sign)
     q = sol.x[:, :2]
     t = c.t(q) - c.t(pr.q_plus)[0]
+    # Radau's last collocation point is the next node: a spline needs each abscissa once
+    once = np.r_[np.diff(t) > 1e-12 * pr.theta_b, True]
+    q, t = q[once], t[once]
     s = c.s(q)
     t[0], t[-1] = 0.0, pr.theta_b
     s[0], s[-1] = c.s(pr.q_plus)[0], c.s(pr.q_minus)[0]

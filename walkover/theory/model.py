@@ -58,6 +58,35 @@ def relabel_position(q) -> np.ndarray:
     return np.array([math.pi - q[0], -q[1]])
 
 
+def _unit(a):
+    return ca.vertcat(ca.cos(a), ca.sin(a))
+
+
+def _cross(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def _christoffel(D, q, qd):
+    """The Christoffel form of C in (6), for comparison with the paper's printed matrix."""
+    C = ca.SX.zeros(2, 2)
+    for k in range(2):
+        for j in range(2):
+            C[k, j] = sum(
+                0.5 * (ca.jacobian(D[k, j], q)[i] + ca.jacobian(D[k, i], q)[j] - ca.jacobian(D[i, j], q)[k]) * qd[i]
+                for i in range(2)
+            )
+    return C
+
+
+def _impact(De, E, qd, pin):
+    """(9): post-impact extended velocity and impulse when the swing foot, E = d(foot2)/d(qe), is pinned."""
+    Dinv_Et = ca.solve(De, E.T)
+    Lam_gain = -ca.inv(ca.mtimes(E, Dinv_Et))  # impulse = Lam_gain E qed-
+    qed_minus = ca.vertcat(qd, ca.DM.zeros(2))
+    impulse = pin(ca.mtimes(Lam_gain, ca.mtimes(E, qed_minus)))
+    return qed_minus + pin(ca.mtimes(Dinv_Et, impulse)), impulse
+
+
 @functools.cache
 def symbolic() -> dict[str, ca.Function]:
     """CasADi functions of the model; each takes the parameter vector p = Params.vector() last."""
@@ -70,9 +99,7 @@ def symbolic() -> dict[str, ca.Function]:
     m, l, lc, Iz, g, slope = (p[i] for i in range(6))
     q1, q2 = q[0], q[1]
 
-    def e(a):
-        return ca.vertcat(ca.cos(a), ca.sin(a))
-
+    e = _unit
     qe, qed = ca.vertcat(q, pf), ca.vertcat(qd, pfd)
     hip = pf + l * e(q1)
     com1 = pf + lc * e(q1)
@@ -100,14 +127,7 @@ def symbolic() -> dict[str, ca.Function]:
     D = pin(De[:2, :2])
     gradP = pin(ca.gradient(P, q))
     coriolis = pin(bias_e[:2]) - gradP  # C(q, qd) qd
-    # Christoffel form of C (6), for comparison with the paper's printed matrix
-    C = ca.SX.zeros(2, 2)
-    for k in range(2):
-        for j in range(2):
-            C[k, j] = sum(
-                0.5 * (ca.jacobian(D[k, j], q)[i] + ca.jacobian(D[k, i], q)[j] - ca.jacobian(D[i, j], q)[k]) * qd[i]
-                for i in range(2)
-            )
+    C = _christoffel(D, q, qd)
     B = ca.DM([0.0, 1.0])
     tau = ca.SX.sym("tau")
     qdd_fwd = ca.solve(D, B * tau - coriolis - gradP)
@@ -115,20 +135,12 @@ def symbolic() -> dict[str, ca.Function]:
     grf = pin(ca.mtimes(De[2:, :2], qdd) + bias_e[2:])
     # impact (9): swing foot becomes pinned; E = d(foot2)/d(qe)
     E = ca.jacobian(foot2, qe)
-    Dinv_Et = ca.solve(De, E.T)
-    Lam_gain = -ca.inv(ca.mtimes(E, Dinv_Et))  # impulse = Lam_gain E qed-
-    qed_minus = ca.vertcat(qd, ca.DM.zeros(2))
-    impulse = pin(ca.mtimes(Lam_gain, ca.mtimes(E, qed_minus)))
-    qed_plus = qed_minus + pin(ca.mtimes(Dinv_Et, impulse))
+    qed_plus, impulse = _impact(De, E, qd, pin)
     Omega = ca.jacobian(qed_plus[:2], qd)
     Ee = pin(E)
     # angular momentum of the whole robot about a world point r (slope frame), unpinned velocities
     r = ca.SX.sym("r", 2)
-
-    def cross(a, b):
-        return a[0] * b[1] - a[1] * b[0]
-
-    Lr = m * (cross(com1 - r, vel(com1)) + cross(com2 - r, vel(com2))) + Iz * (2 * qd[0] + qd[1])
+    Lr = m * (_cross(com1 - r, vel(com1)) + _cross(com2 - r, vel(com2))) + Iz * (2 * qd[0] + qd[1])
     foot2p, hipp = pin(foot2), pin(hip)
     # Newton on the centre of mass: the ground force sum m a_com - (total weight), unpinned accelerations
     qedd = ca.SX.sym("qedd", 4)

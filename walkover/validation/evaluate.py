@@ -5,10 +5,11 @@ Every threshold is an option with a default; a failing check says by how much.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from walkover.common.values import real
 from walkover.theory.cycle import cycle_profile
 
 
@@ -29,6 +30,10 @@ class Thresholds:
     mu: float = 0.6  # friction coefficient of a real foot, for the lift/slip report
     slip: float = 1e-3  # frictional contact: stance-foot sliding per step, rolling taken out (m)
     lift: float = 1e-4  # frictional contact: how high the stance foot may rise (m)
+
+    def __post_init__(self):
+        for f in fields(self):
+            real(f.name, getattr(self, f.name), low=0.0)  # a zero or negative tolerance can never pass
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -69,6 +74,41 @@ def _invariance(result, gait, controller_params=None) -> tuple[float, float]:
     return worst_angle, worst_h
 
 
+def _settled_grf(result) -> tuple[float, float]:
+    """Min normal force and max friction ratio over converged steps (theta_dot at impact within 0.2 %)."""
+    wb = measured_cycle(result)["theta_dot_b"]
+    settled = [i for i in result.impacts if math.isfinite(wb) and abs(i.theta_dot_minus / wb - 1) < 2e-3][1:]
+    settled = settled or result.impacts[-3:]
+    return (min((i.grf_min_normal for i in settled), default=math.nan),
+            max((i.grf_max_ratio for i in settled), default=math.nan))
+
+
+def _contact(result, th: Thresholds, check) -> dict:
+    """Frictional contact only: slip, lift and the trailing foot's take-off, checked; the summary either way."""
+    contact = {"mode": result.contact, "mu": result.mu, "max_slip": 0.0, "max_stance_lift": 0.0,
+               "max_contact_lost": 0.0}
+    if result.contact != "friction":
+        return contact
+    contact.update(max_slip=result.max_slip, max_stance_lift=result.max_stance_lift,
+                   max_contact_lost=max((i.contact_lost for i in result.impacts), default=0.0))
+    # a foot that lost its footing ends the run, so the failing step is measured too
+    if result.fell and result.fall_reason.startswith("stance foot"):
+        contact["failure"] = result.fall_reason
+    check("stance foot slip per step, rolling taken out (m)", contact["max_slip"], f"<= {th.slip}",
+          contact["max_slip"] <= th.slip and "slid" not in result.fall_reason)
+    check("stance foot lift (m)", contact["max_stance_lift"], f"<= {th.lift}",
+          contact["max_stance_lift"] <= th.lift and "lifted" not in result.fall_reason)
+    trailing = [i.trailing_foot_vz for i in result.impacts]
+    check("trailing foot leaves the ground at every impact (rigid impact law)", min(trailing, default=math.nan),
+          "> 0", bool(trailing) and min(trailing) > 0)
+    return contact
+
+
+def _predicted_friction_ratio(grf: np.ndarray) -> float:
+    """max |Ft| / Fn along the reduced-model cycle (infinite where Fn <= 0)."""
+    return float(np.max(np.where(grf[:, 1] > 0, np.abs(grf[:, 0]) / np.maximum(grf[:, 1], 1e-300), np.inf)))
+
+
 def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: bool = True) -> dict:
     """The metrics and checks of `walkover validate` as one JSON-ready dict."""
     th = thresholds
@@ -76,18 +116,12 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     measured = measured_cycle(result)
     profile = cycle_profile(gait)
     fn_pred = float(profile.grf[:, 1].min())
-    # GRF over converged steps: theta_dot at their impact within 0.2 % of the measured fixed point
-    wb = measured["theta_dot_b"]
-    settled = [i for i in result.impacts if math.isfinite(wb) and abs(i.theta_dot_minus / wb - 1) < 2e-3][1:]
-    settled = settled or result.impacts[-3:]
-    fn_min = min((i.grf_min_normal for i in settled), default=math.nan)
-    ratio = max((i.grf_max_ratio for i in settled), default=math.nan)
+    fn_min, ratio = _settled_grf(result)
     friction = result.contact == "friction"
     imp_err = max((float(np.abs(i.qd_plus - i.predicted_qd_plus).max()) for i in result.impacts), default=math.nan)
     drift = max((i.foot_drift for i in result.impacts), default=math.nan)
     angle, hplus = _invariance(result, gait) if result.impacts else (math.nan, math.nan)
     trailing = [i.trailing_foot_vz for i in result.impacts]
-    weight = gait.model.weight
     checks = []
 
     def check(name, value, limit, ok):
@@ -109,61 +143,28 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {lim}", imp_err <= lim)
     check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
           result.mass_matrix_error <= th.mass_matrix)
-    contact = {"mode": result.contact, "mu": result.mu, "max_slip": 0.0, "max_stance_lift": 0.0,
-               "max_contact_lost": 0.0}
-    if friction:
-        contact.update(max_slip=result.max_slip, max_stance_lift=result.max_stance_lift,
-                       max_contact_lost=max((i.contact_lost for i in result.impacts), default=0.0))
-        # a foot that lost its footing ends the run, so the failing step is measured too
-        if result.fell and result.fall_reason.startswith("stance foot"):
-            contact["failure"] = result.fall_reason
-        check("stance foot slip per step, rolling taken out (m)", contact["max_slip"], f"<= {th.slip}",
-              contact["max_slip"] <= th.slip and "slid" not in result.fall_reason)
-        check("stance foot lift (m)", contact["max_stance_lift"], f"<= {th.lift}",
-              contact["max_stance_lift"] <= th.lift and "lifted" not in result.fall_reason)
-        check("trailing foot leaves the ground at every impact (rigid impact law)", min(trailing, default=math.nan),
-              "> 0", bool(trailing) and min(trailing) > 0)
-    scale = max(abs(fn_pred), weight)
-    grf_err = abs(fn_min - fn_pred) / scale
+    contact = _contact(result, th, check)
+    grf_err = abs(fn_min - fn_pred) / max(abs(fn_pred), gait.model.weight)
     check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}", grf_err <= th.grf_rtol)
     if not friction:
         check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
     check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",
           result.penetrations == 0)
     return {
-        "gait": gait.name,
-        "contact": contact,
-        "steps_completed": result.steps_completed,
-        "fell": result.fell,
-        "fall_reason": result.fall_reason,
-        "predicted": predicted,
-        "measured": measured,
-        "impact_map_error": imp_err,
-        "mass_matrix_error": result.mass_matrix_error,
+        "gait": gait.name, "contact": contact, "steps_completed": result.steps_completed, "fell": result.fell,
+        "fall_reason": result.fall_reason, "predicted": predicted, "measured": measured,
+        "impact_map_error": imp_err, "mass_matrix_error": result.mass_matrix_error,
         "hybrid_invariance": {"max_velocity_off_constraint": angle, "max_h_plus": hplus},
         "grf": {
-            "min_normal": fn_min,
-            "max_friction_ratio": ratio,
-            "predicted_min_normal": fn_pred,
-            "predicted_max_friction_ratio": float(np.max(np.where(profile.grf[:, 1] > 0,
-                                                   np.abs(profile.grf[:, 0]) / np.maximum(profile.grf[:, 1], 1e-300),
-                                                   np.inf))),
-            "weight": weight,
-            "real_foot_would_lift": bool(fn_min < 0),
-            "real_foot_would_slip": bool(ratio > th.mu),
-            "mu": th.mu,
+            "min_normal": fn_min, "max_friction_ratio": ratio, "predicted_min_normal": fn_pred,
+            "predicted_max_friction_ratio": _predicted_friction_ratio(profile.grf), "weight": gait.model.weight,
+            "real_foot_would_lift": bool(fn_min < 0), "real_foot_would_slip": bool(ratio > th.mu), "mu": th.mu,
             "trailing_foot_lifts_every_impact": bool(all(v > 0 for v in trailing)) if trailing else False,
         },
-        "swing_foot_penetrations": result.penetrations,
-        "min_swing_height": result.min_swing_height,
-        "pin_drift_max": drift,
-        "real_time_factor": result.real_time_factor,
-        "sim_seconds": result.sim_seconds,
-        "wall_seconds": result.wall_seconds,
-        "integrator": result.integrator,
-        "timestep": result.timestep,
-        "checks": checks,
-        "passed": all(c["passed"] for c in checks),
+        "swing_foot_penetrations": result.penetrations, "min_swing_height": result.min_swing_height,
+        "pin_drift_max": drift, "real_time_factor": result.real_time_factor, "sim_seconds": result.sim_seconds,
+        "wall_seconds": result.wall_seconds, "integrator": result.integrator, "timestep": result.timestep,
+        "checks": checks, "passed": all(c["passed"] for c in checks),
     }
 
 
