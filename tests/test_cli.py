@@ -32,11 +32,11 @@ def test_synth_writes_file_and_json(tmp_path):
     (["--beta", "45", "--tangent", "250"], 3, "Proposition 2 condition"),
     (["--beta", "45", "--clearance", "3"], 4, "did not converge"),
     (["--beta", "nan"], 2, "not a finite number"),
-    (["--beta", "200"], 2, "between 0 and 180"),
+    (["--beta", "200"], 2, "must lie in [5, 170]"),
     (["--beta", "45", "--params", "m=-1"], 2, "m=-1"),
     (["--beta", "45", "--params", "lc=abc"], 2, "not a number"),
     (["--beta", "45", "--cost", "J3"], 2, "invalid choice"),
-    (["--beta", "45", "--nodes", "3"], 2, "too few"),
+    (["--beta", "45", "--nodes", "3"], 2, "nodes=3 must be >= 10"),
     (["--beta", "45", "--slope", "45"], 2, "slope"),
 ])
 def test_synth_failures(tmp_path, args, code, match):
@@ -93,18 +93,18 @@ def test_disturb_json_contract(gait_file):
 
 
 def test_disturb_reports_fall_with_exit_1(gait_file):
-    r = run("disturb", str(gait_file), "--force=-60,0", "--start", "1.0", "--duration", "0.5", "--json")
+    r = run("disturb", str(gait_file), "--push=-60,0", "--start", "1.0", "--duration", "0.5", "--json")
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 1 and out["fell"] and out["fall_reason"] and "Traceback" not in r.stderr
 
 
 @pytest.mark.parametrize("args,match", [
-    (["--steps", "0"], "--steps"),
-    (["--kp", "-1"], "--kp"),
+    (["--steps", "0"], "steps=0"),
+    (["--kp", "-1"], "kp=-1"),
     (["--robot-params", "m=-2"], "m=-2"),
     (["--thresholds", "speed=1"], "unknown threshold"),
-    (["--timestep", "0.1"], "--timestep"),
-    (["--contact", "friction", "--mu", "-1"], "--mu"),
+    (["--timestep", "0.1"], "timestep=0.1"),
+    (["--contact", "friction", "--mu", "-1"], "mu=-1"),
     (["--contact", "glue"], "invalid choice"),
 ])
 def test_validate_bad_input(gait_file, args, match):
@@ -123,7 +123,7 @@ def test_validate_bad_gait_file(tmp_path, content, match):
 
 
 def test_disturb_bad_force(gait_file):
-    r = run("disturb", str(gait_file), "--force", "abc")
+    r = run("disturb", str(gait_file), "--push", "abc")
     assert r.returncode == 2 and "FX,FZ" in r.stderr
-    r = run("disturb", str(gait_file), "--force", "1,0")
+    r = run("disturb", str(gait_file), "--push", "1,0")
     assert r.returncode == 2 and "--start" in r.stderr

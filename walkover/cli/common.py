@@ -6,12 +6,12 @@ import json
 import math
 import sys
 
-from walkover.common.values import json_safe
+from walkover.common.values import InvalidArgument, json_safe
 
 EXIT_OK, EXIT_CHECK, EXIT_USAGE, EXIT_NO_GAIT, EXIT_SOLVER = 0, 1, 2, 3, 4
 
 
-class UsageError(Exception):
+class UsageError(InvalidArgument):
     """Bad input: the message says what is wrong and what to do; the command exits 2 with nothing written."""
 
 

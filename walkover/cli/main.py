@@ -10,7 +10,8 @@ import sys
 
 from walkover._version import __version__
 from walkover.cli import check, physics, recordings, synth, workflow
-from walkover.cli.common import EXIT_USAGE, UsageError
+from walkover.cli.common import EXIT_USAGE, emit_json
+from walkover.common.values import InvalidArgument
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,8 +32,10 @@ def main(argv=None) -> int:
     a = parser.parse_args(argv)
     try:
         return a.func(a)
-    except UsageError as e:
+    except InvalidArgument as e:  # UsageError and every library argument check
         print(f"walkover {a.command}: {e}", file=sys.stderr)
+        if getattr(a, "json", False):
+            emit_json({"error": str(e), "exit_code": EXIT_USAGE})
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"walkover {a.command}: interrupted", file=sys.stderr)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from walkover.cli.common import EXIT_CHECK, EXIT_OK, UsageError, emit_json, finite_float, load_gait, progress
@@ -22,30 +21,36 @@ def _thresholds(text: str | None):
         raise UsageError(f"--thresholds: {e}") from None
 
 
-def _physics_setup(a):
-    gait = load_gait(a.gait)
-    if a.steps < 1:
-        raise UsageError(f"--steps {a.steps} must be >= 1")
-    from walkover.physics.runner import DEFAULT_STEPPING
+def _physics_setup(a, gait):
+    """The simulated robot and every run option, checked (with the outputs) before anything runs."""
+    from walkover.physics.runner import check_run_arguments
 
-    default_h, default_integrator = DEFAULT_STEPPING[a.contact]
-    a.timestep = default_h if a.timestep is None else a.timestep
-    a.integrator = a.integrator or default_integrator
-    if not a.mu > 0:
-        raise UsageError(f"--mu {a.mu:g} must be > 0 (a friction coefficient)")
-    if not (a.kp > 0 and a.kd > 0):
-        raise UsageError("--kp and --kd must be > 0")
-    if not 0 < a.timestep <= 0.005:
-        raise UsageError(f"--timestep {a.timestep:g} must lie in (0, 0.005] s")
     try:
         robot = gait.params.with_overrides(a.robot_params)
     except ParamsError as e:
         raise UsageError(f"invalid --robot-params: {e}") from None
-    if a.torque_limit is not None and a.torque_limit <= 0:
-        raise UsageError("--torque-limit must be > 0")
-    if not math.isfinite(gait.theta_dot_b):
-        raise UsageError(f"{a.gait}: the gait has no limit cycle (conditions (19) fail); nothing to validate")
-    return gait, robot
+    robot, a.timestep, a.integrator = check_run_arguments(
+        gait, a.steps, robot=robot, kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
+        integrator=a.integrator, contact=a.contact, mu=a.mu)
+    _plan_recording(a, gait)
+    return robot
+
+
+def _plan_recording(a, gait) -> None:
+    """--record and --rerun save: are checked against the gait file and each other before the run."""
+    import os
+
+    from walkover.common.outputs import Output, plan_outputs
+    from walkover.recording.mcap import default_path
+    from walkover.recording.review import parse_sink
+
+    kind, arg = parse_sink(a.rerun)
+    if a.record is None:
+        a.record = default_path(gait.name)
+        os.makedirs(os.path.dirname(a.record), exist_ok=True)
+    outputs = [Output("--record", a.record, "mcap"), Output("--rerun save:", arg, "rrd") if kind == "save" else None]
+    for note in plan_outputs(outputs, inputs=[a.gait], force=a.force):
+        progress(note)
 
 
 def _stepprogress(steps_total: int, predicted: float):
@@ -64,18 +69,13 @@ def _print_checks(result: dict) -> None:
 
 
 def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
-    from walkover.recording.review import SinkError, parse_sink
     from walkover.workflows.experiments import recorded_run
 
-    try:
-        parse_sink(a.rerun)
-    except SinkError as e:
-        raise UsageError(str(e)) from None
     try:
         return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
                             initial_theta_dot=initial_theta_dot, progress=_stepprogress(a.steps, gait.theta_dot_b),
                             kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
-                            integrator=a.integrator, contact=a.contact, mu=a.mu)
+                            integrator=a.integrator, contact=a.contact, mu=a.mu, bind=a.bind)
     except (KeyboardInterrupt, SystemExit):
         print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
               file=sys.stderr)
@@ -96,16 +96,19 @@ def _finish_review(review, path) -> None:
                     time.sleep(1.0)
             except KeyboardInterrupt:
                 pass
+            finally:
+                review.stop()
 
 
 def cmd_validate(a) -> int:
-    from walkover.validation.evaluate import evaluate
+    from walkover.validation.evaluate import evaluate, start_speed
 
-    gait, robot = _physics_setup(a)
     th = _thresholds(a.thresholds)
+    gait = load_gait(a.gait)
+    wd0 = start_speed(gait, a.perturb)
+    robot = _physics_setup(a, gait)
     progress(f"validating {a.gait} in MuJoCo: {a.steps} steps, {a.integrator} at {a.timestep:g} s, "
               f"kp={a.kp:g}, kd={a.kd:g}, start perturbed by {a.perturb:+.0%} in theta_dot")
-    wd0 = (1 + a.perturb) * gait.delta * gait.theta_dot_b
     res, out, path, review = _recorded(a, gait, robot, lambda r: evaluate(gait, r, th, a.perturb != 0),
                                        initial_theta_dot=wd0)
     _report_physics(out, res)
@@ -140,25 +143,24 @@ def _report_physics(out: dict, res) -> None:
 
 def cmd_disturb(a) -> int:
     from walkover.physics.runner import Push
-    from walkover.validation.evaluate import evaluate, paper_push, recovery
+    from walkover.validation.evaluate import check_push, evaluate, paper_push, recovery
 
-    gait, robot = _physics_setup(a)
-    if a.force is not None:
+    th = _thresholds(a.thresholds)
+    gait = load_gait(a.gait)
+    if a.push is not None:
         try:
-            fx, fz = (finite_float(x) for x in a.force.split(","))
+            fx, fz = (finite_float(x) for x in a.push.split(","))
         except (ValueError, argparse.ArgumentTypeError):
-            raise UsageError(f"--force '{a.force}' must be FX,FZ in newtons (e.g. --force=-0.9,0)") from None
+            raise UsageError(f"--push '{a.push}' must be FX,FZ in newtons (e.g. --push=-0.9,0)") from None
         if a.start is None or a.duration is None:
-            raise UsageError("--force needs --start and --duration (seconds)")
-        try:
-            push = Push((fx, fz), a.start, a.duration, a.body)
-        except ValueError as e:
-            raise UsageError(str(e)) from None
+            raise UsageError("--push needs --start and --duration (seconds)")
+        push = Push((fx, fz), a.start, a.duration, a.body)
     else:
         push = paper_push(gait)
+    check_push(gait, a.steps, push)
+    robot = _physics_setup(a, gait)
     progress(f"disturbing {a.gait}: force {push.force} N on the {push.body} from t = {push.start:.3f} s "
               f"for {push.duration:.3f} s; {a.steps} steps")
-    th = _thresholds(a.thresholds)
     res, out, path, review = _recorded(
         a, gait, robot, lambda r: {**evaluate(gait, r, th, False), **recovery(gait, r, push)}, [push])
     _report_physics(out, res)
@@ -192,6 +194,11 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
     p.add_argument("--record", default=None, help="MCAP recording path (default recordings/<gait>-<time>.mcap)")
     p.add_argument("--rerun", default="none", help="also review in rerun: save:PATH.rrd | serve | connect:URL | none")
+    p.add_argument("--bind", default="127.0.0.1",
+                   help="address --rerun serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 opens it to "
+                        "the network)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --record or --rerun save: file even if it is not a recording")
 
 
 def add_parser(sub) -> None:
@@ -212,8 +219,8 @@ def add_parser(sub) -> None:
                                     "(theta_dot at impact back within 1% of the fixed point), 1 if not or it fell.")
     _physics_args(db, 16)
     db.add_argument("--preset", choices=["paper"], default="paper", help="the push of Fig. 10 (default)")
-    db.add_argument("--force", default=None, help="FX,FZ in N (slope frame, +x = walking direction); replaces the "
-                    "preset. Write --force=-0.9,0 when FX is negative")
+    db.add_argument("--push", default=None, help="FX,FZ in N (slope frame, +x = walking direction); replaces the "
+                    "preset. Write --push=-0.9,0 when FX is negative")
     db.add_argument("--start", type=finite_float, default=None, help="push start time (s)")
     db.add_argument("--duration", type=finite_float, default=None, help="push duration (s)")
     db.add_argument("--body", choices=["hip", "stance", "swing"], default="hip", help="where the push acts")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 
 from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, emit_json
+from walkover.common.outputs import Output, plan_outputs
 
 
 def cmd_info(a) -> int:
@@ -37,13 +38,16 @@ def cmd_replay(a) -> int:
         raise UsageError("give exactly one of --save OUT.rrd or --serve")
     if a.save and not a.save.endswith(".rrd"):
         raise UsageError(f"--save {a.save}: the output must end in .rrd")
+    if a.save:
+        for note in plan_outputs([Output("--save", a.save, "rrd")], inputs=[a.file], force=a.force):
+            print(note, file=sys.stderr)
     try:
         rec = read_recording(a.file)
     except RecordingError as e:
         print(f"walkover replay: {e}", file=sys.stderr)
         return EXIT_USAGE
     sink = f"save:{a.save}" if a.save else "serve"
-    review = replay(rec, sink)
+    review = replay(rec, sink, bind=a.bind)
     if a.save:
         print(f"wrote {a.save} ({len(rec.impacts)} steps, {len(rec.samples['t'])} samples); open with: rerun {a.save}")
     else:
@@ -55,6 +59,8 @@ def cmd_replay(a) -> int:
                 time.sleep(1.0)
         except KeyboardInterrupt:
             pass
+        finally:
+            review.stop()
     return EXIT_OK
 
 
@@ -62,10 +68,12 @@ def cmd_recover(a) -> int:
     from walkover.recording.mcap import RecordingError, recover
 
     try:
-        out = recover(a.file, a.output)
+        out = recover(a.file, a.output, force=a.force)
     except RecordingError as e:
         print(f"walkover recover: {e}", file=sys.stderr)
         return EXIT_USAGE
+    for note in out["notes"]:
+        print(note, file=sys.stderr)
     state = "was already complete" if out["source_was_complete"] else "had a torn end"
     print(f"wrote {a.output}: {out['messages']} messages on {out['channels']} channels, {out['metadata']} metadata "
           f"records, {out['attachments']} attachments (the source {state})")
@@ -81,8 +89,13 @@ def add_parser(sub) -> None:
     r.add_argument("file", help="an MCAP recording")
     r.add_argument("--save", default=None, help="write a .rrd file with the review layout")
     r.add_argument("--serve", action="store_true", help="serve it to a rerun viewer (gRPC and web viewer) until Ctrl-C")
+    r.add_argument("--bind", default="127.0.0.1",
+                   help="address --serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 opens it to the "
+                        "network)")
+    r.add_argument("--force", action="store_true", help="replace an existing --save file even if it is not a .rrd")
     r.set_defaults(func=cmd_replay)
     rc = sub.add_parser("recover", help="salvage a recording whose writer was killed (no footer)")
     rc.add_argument("file", help="the broken MCAP file")
     rc.add_argument("-o", "--output", required=True, help="the salvaged MCAP file to write")
+    rc.add_argument("--force", action="store_true", help="replace an existing -o file even if it is not a recording")
     rc.set_defaults(func=cmd_recover)

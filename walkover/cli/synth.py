@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
+from walkover.common.outputs import Output, plan_outputs
 from walkover.theory.params import Params, ParamsError
 
 
@@ -13,6 +14,7 @@ def cmd_synth(a) -> int:
         Budgets,
         Margins,
         SynthesisError,
+        check_arguments,
         synthesize,
         synthesize_pin_free,
         synthesize_within_budgets,
@@ -21,28 +23,19 @@ def cmd_synth(a) -> int:
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
     a.beta = 30.0 if a.beta is None else a.beta
-    if not 0 < a.beta < 180:
-        raise UsageError(f"--beta {a.beta:g} must lie strictly between 0 and 180 degrees")
-    if a.nodes < 10:
-        raise UsageError(f"--nodes {a.nodes} is too few; use at least 10")
-    if a.clearance < 0:
-        raise UsageError(f"--clearance {a.clearance:g} must be >= 0 (m)")
-    if a.epsilon <= 0:
-        raise UsageError(f"--epsilon {a.epsilon:g} must be > 0")
+    check_arguments(a.beta, a.nodes)
     try:
         params = Params(slope_deg=a.slope).with_overrides(a.params)
     except ParamsError as e:
         raise UsageError(f"invalid parameters: {e}") from None
     margins = Margins(epsilon=a.epsilon, clearance=a.clearance, gamma=a.gamma)
-    for name in ("max_torque", "friction", "impact_cone"):
-        v = getattr(a, name)
-        if v is not None and v <= 0:
-            raise UsageError(f"--{name.replace('_', '-')} {v:g} must be > 0")
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
         raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
     defaults = not budgets.active and not a.no_budgets
+    for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
+        progress(note)
     budgets = DEFAULT_BUDGETS if defaults else budgets
     if a.no_pin:
         progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
@@ -61,7 +54,8 @@ def cmd_synth(a) -> int:
             gait = synthesize_within_budgets(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
                                              progress)
         else:
-            gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets)
+            gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
+                              progress=progress)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -110,7 +104,7 @@ def add_parser(sub) -> None:
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
                                    "aperture (Proposition 1 or 2 fails); 4: the solver did not converge.")
-    s.add_argument("--beta", type=finite_float, default=None, help="leg aperture at impact, degrees, in (0, 180)")
+    s.add_argument("--beta", type=finite_float, default=None, help="leg aperture at impact, degrees, in [5, 170]")
     s.add_argument("--slope", type=finite_float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
     s.add_argument("--cost", choices=["J1", "J2", "margin", "effort"], default="J1",
                    help="J1: path length; J2: Poincare eigenvalue delta^2/M(theta_b) (frees the tangent); margin: "
@@ -138,5 +132,6 @@ def add_parser(sub) -> None:
                    help="velocity relabelling at impact: physical (correct, default) or the paper's (11)")
     s.add_argument("-o", "--output", required=True, help="gait file to write (JSON, schema walkover.gait/1)")
     s.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+    s.add_argument("--force", action="store_true", help="replace an existing -o file even if it is not a gait file")
     s.set_defaults(func=cmd_synth)
 

@@ -5,17 +5,23 @@ import os
 import sys
 
 from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, finite_float, load_gait, progress
+from walkover.common.outputs import Output, plan_outputs, usable_folder
+from walkover.common.values import integer, real
+
+MAX_POINTS = 10_000  # a sweep grid; each point is a solve of about a second
 
 
 def cmd_demo(a) -> int:
     from walkover.workflows.demo import run_demo
 
+    usable_folder("--out", a.out)
     return run_demo(a.out, quick=a.quick)
 
 
 def cmd_figures(a) -> int:
     from walkover.workflows.demo import run_figures
 
+    usable_folder("--out", a.out)
     return run_figures(a.out)
 
 
@@ -27,12 +33,20 @@ def cmd_sweep(a) -> int:
         tangents = ["auto"] if a.tangent == "auto" else frange(a.tangent)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    if any(not 0 < b < 180 for b in betas):
-        raise UsageError("every --beta must lie strictly between 0 and 180 degrees")
-    if any(abs(s) >= 30 for s in slopes):
-        raise UsageError("every --slope must satisfy |slope| < 30 degrees")
-    if a.workers < 1:
-        raise UsageError("--workers must be >= 1")
+    from walkover.physics.runner import MAX_STEPS
+    from walkover.synthesis.synthesize import check_arguments
+    from walkover.theory.params import Params
+
+    for b in betas:
+        check_arguments(b)
+    for s in slopes:
+        Params(slope_deg=s)
+    integer("--workers", a.workers, low=1, high=256)
+    integer("--steps", a.steps, low=1, high=MAX_STEPS)
+    if len(betas) * len(slopes) * len(tangents) > MAX_POINTS:
+        raise UsageError(f"the grid has {len(betas) * len(slopes) * len(tangents)} points, more than {MAX_POINTS}; "
+                         "use coarser steps")
+    usable_folder("--output", a.output)
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
     if a.executor == "ray":
@@ -60,6 +74,12 @@ def cmd_render(a) -> int:
 
     if not a.output.endswith(".mp4"):
         raise UsageError(f"-o {a.output}: the output must end in .mp4")
+    integer("--steps", a.steps, low=1, high=1000)
+    integer("--width", a.width, low=16, high=4096)
+    integer("--height", a.height, low=16, high=4096)
+    real("--fps", a.fps, low=0.0, high=1000.0)
+    for note in plan_outputs([Output("-o", a.output, "mp4")], inputs=[a.input], force=a.force):
+        progress(note)
     if a.input.endswith(".mcap"):
         from walkover.recording.mcap import RecordingError, read_recording
         from walkover.theory.params import Params
@@ -137,6 +157,7 @@ def add_parser(sub) -> None:
                                     "samples. Uses EGL, else OSMesa (MUJOCO_GL overrides).")
     rd.add_argument("input", help="GAIT.json or RUN.mcap")
     rd.add_argument("-o", "--output", required=True, help="the mp4 to write")
+    rd.add_argument("--force", action="store_true", help="replace an existing -o file even if it is not a video")
     rd.add_argument("--steps", type=int, default=6, help="steps to walk for a gait file (default 6)")
     rd.add_argument("--fps", type=finite_float, default=30.0)
     rd.add_argument("--width", type=int, default=640)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 
 
@@ -26,6 +27,24 @@ def atomic_output(path: str | os.PathLike, suffix: str = ".part"):
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+
+
+def regular_file(path, error=OSError, max_bytes: int | None = None) -> None:
+    """`path` names a readable regular file (not a folder, pipe or device), at most max_bytes long; else `error`."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except OSError as e:
+        raise error(f"{path}: cannot read it ({e.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"{path}: is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"{path}: is not a regular file (a pipe, device or socket); give a file")
+    if max_bytes is not None and st.st_size > max_bytes:
+        raise error(f"{path}: is {st.st_size / 1e6:.1f} MB, more than the {max_bytes / 1e6:.0f} MB this reader accepts")
+    if not os.access(path, os.R_OK):
+        raise error(f"{path}: cannot read it (permission denied)")
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:

@@ -109,12 +109,9 @@ def check_gait(gait, claim_rtol: float = 2e-3) -> Report:
         over = budget_violations(got, lim)
         r.add("G.D", "budgets honoured on the limit cycle (" + ", ".join(f"{k}={v:g}" for k, v in gait.limits.items()
               if v is not None) + ")", len(over), "= 0 exceeded", not over)
-    for key in ("tau_peak", "grf_min_normal"):
-        if gait.budgets.get(key) is not None and lc.exists_and_stable:
-            got = r.recomputed.setdefault("budgets", demands(gait))
-            err = abs(gait.budgets[key] - got[key]) / max(abs(got[key]), 1.0)
-            r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {10 * claim_rtol}",
-                  err <= 10 * claim_rtol)
+    if gait.budgets and lc.exists_and_stable:
+        _budget_claims(r, gait, r.recomputed.setdefault("budgets", demands(gait)), claim_rtol)
+    _design_claims(r, gait, dq[-1], lc.eigenvalue)
     for key, got in (("delta", delta), ("eigenvalue", lc.eigenvalue), ("theta_b", th[-1]),
                      ("theta_dot_b", lc.theta_dot_b), ("period", lc.period)):
         claimed = getattr(gait, key)
@@ -126,3 +123,54 @@ def check_gait(gait, claim_rtol: float = 2e-3) -> Report:
             ok = err <= claim_rtol
         r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {claim_rtol}", ok)
     return r
+
+
+def _claimed_number(claimed, got) -> tuple[float, bool]:
+    """Relative error of a claimed number; null in a file stands for an infinite or undefined value."""
+    if claimed is None or isinstance(claimed, bool) or not isinstance(claimed, (int, float)):
+        return (0.0, True) if claimed is None and not math.isfinite(got) else (math.inf, False)
+    if not (math.isfinite(claimed) and math.isfinite(got)):
+        return (0.0, True) if claimed == got else (math.inf, False)
+    return abs(claimed - got) / max(abs(got), 1e-9), True
+
+
+def _budget_claims(r: Report, gait, got: dict, rtol: float) -> None:
+    """Every demand the file states (torque, forces, friction, impulse, lift, clearance), against the samples."""
+    for key, claimed in gait.budgets.items():
+        if key not in got:
+            r.add("claim", f"claimed {key}: not a quantity walkover computes", 1.0, "known field", False)
+        elif isinstance(got[key], bool):
+            r.add("claim", f"claimed {key} = {claimed} matches samples", 0.0 if claimed is got[key] else 1.0,
+                  f"= {got[key]}", claimed is got[key])
+        elif isinstance(got[key], list):
+            pairs = claimed if isinstance(claimed, list) and len(claimed) == len(got[key]) else [None] * len(got[key])
+            errs = [_claimed_number(c, g) for c, g in zip(pairs, got[key])]
+            err = max(e for e, _ in errs)
+            r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {rtol}", err <= rtol)
+        else:
+            err, _ = _claimed_number(claimed, got[key])
+            r.add("claim", f"claimed {key} matches samples: rel. error", err, f"<= {rtol}", err <= rtol)
+
+
+TANGENT_TOL_DEG = 0.1  # the quintic through the samples and the gait's own spline differ by ~0.01 deg
+
+
+def _design_claims(r: Report, gait, tangent, eigenvalue: float) -> None:
+    """The tangent angle at theta_b and the margins of (35) and the clearance, as the file states them."""
+    got = math.degrees(math.atan2(tangent[1], tangent[0])) % 360.0
+    err = abs((gait.tangent_deg - got + 180.0) % 360.0 - 180.0) if math.isfinite(gait.tangent_deg) else math.inf
+    r.add("claim", f"claimed tangent_deg matches sigma'(theta_b) ({got:.3f} deg): error (deg)", err,
+          f"<= {TANGENT_TOL_DEG}", err <= TANGENT_TOL_DEG)
+    m = gait.margins
+    if isinstance(m.get("epsilon1"), (int, float)) and isinstance(m.get("epsilon2"), (int, float)) \
+            and math.isfinite(eigenvalue):
+        lo, hi = m["epsilon1"], 1.0 - m["epsilon2"]
+        short = max(lo - eigenvalue, eigenvalue - hi, 0.0)
+        r.add("claim", f"eigenvalue inside the claimed margins ({lo:g}, {hi:g}) of (35): shortfall", short,
+              "<= 1e-3", short <= 1e-3)
+    if isinstance(m.get("clearance"), (int, float)):
+        th = np.linspace(0.0, gait.theta_b, 2001)
+        heights = np.array([gait.model.swing_foot_height(x) for x in gait.curve.sigma(th)])
+        short = float(np.max(m["clearance"] * np.sin(np.pi * th / gait.theta_b) ** 2 - heights))
+        r.add("claim", "swing foot above the claimed clearance c sin^2(pi theta/theta_b): shortfall (m)", short,
+              "<= 1e-4", short <= 1e-4)

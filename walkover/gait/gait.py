@@ -17,8 +17,8 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from walkover.common.files import write_atomic
-from walkover.common.values import json_safe
+from walkover.common.files import regular_file, write_atomic
+from walkover.common.values import BadValue, instance, json_safe
 from walkover.gait.checks import check_gait
 from walkover.theory.model import RELABELS, Acrobot
 from walkover.theory.params import Params, ParamsError
@@ -26,9 +26,11 @@ from walkover.theory.vcg import Coordinates, coordinate_functions, endpoints
 
 SCHEMA = "walkover.gait/1"
 MIN_SAMPLES = 200
+MAX_SAMPLES = 20_000  # synthesis writes 801; checks and the controller's spline grow with the count
+MAX_FILE_BYTES = 50_000_000
 
 
-class GaitFileError(ValueError):
+class GaitFileError(BadValue):
     """A gait file that cannot be used (the message says what is wrong)."""
 
 
@@ -181,21 +183,30 @@ class Gait:
 
     @classmethod
     def load(cls, path: str | os.PathLike, verify: bool = True) -> Gait:
+        instance("path", path, (str, os.PathLike))
+        regular_file(path, GaitFileError, MAX_FILE_BYTES)
         try:
             with open(path) as fh:
-                d = json.load(fh)
-        except FileNotFoundError:
-            raise GaitFileError(f"{path}: no such file") from None
+                d = json.load(fh, parse_constant=_no_constant)
         except (OSError, UnicodeDecodeError) as e:
             raise GaitFileError(f"{path}: cannot read ({e})") from None
         except json.JSONDecodeError as e:
             raise GaitFileError(
                 f"{path}: not JSON ({e.msg} at line {e.lineno}); a gait file is written by 'walkover synth'"
             ) from None
+        except RecursionError:
+            raise GaitFileError(f"{path}: JSON nested too deeply to be a gait file") from None
+        except GaitFileError as e:
+            raise GaitFileError(f"{path}: {e}") from None
         try:
             return cls.from_dict(d, verify)
         except GaitFileError as e:
             raise GaitFileError(f"{path}: {e}") from None
+
+
+def _no_constant(name: str):
+    """JSON has no NaN or Infinity; walkover writes null for them, so a file holding them was not written by it."""
+    raise GaitFileError(f"'{name}' is not JSON (walkover writes null for a value that is not finite)")
 
 
 def _number(d: dict, key: str, finite: bool = True) -> float:
@@ -236,8 +247,9 @@ def _parse(d) -> Gait:
     except (TypeError, ValueError):
         raise GaitFileError("'theta', 'q' and 'u' must be arrays of numbers") from None
     n = theta.shape[0] if theta.ndim == 1 else -1
-    if n < MIN_SAMPLES:
-        raise GaitFileError(f"'theta' must be a list of at least {MIN_SAMPLES} numbers")
+    if not MIN_SAMPLES <= n <= MAX_SAMPLES:
+        raise GaitFileError(f"'theta' must be a list of {MIN_SAMPLES} to {MAX_SAMPLES} numbers (walkover synth writes "
+                            f"801), got {n if n >= 0 else 'something else'}")
     if q.shape != (n, 2) or u.shape != (n,):
         raise GaitFileError(f"'q' must be {n} pairs and 'u' {n} numbers, got shapes {q.shape} and {u.shape}")
     for name, arr in (("theta", theta), ("q", q), ("u", u)):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from walkover.common.values import real
+from walkover.common.values import BadValue, real
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class Margins:
                                   ("clearance", 0.0, False), ("gamma", 0.0, False), ("transversality", 0.0, False)):
             object.__setattr__(self, name, real(name, getattr(self, name), low=low, strict=strict))
         if self.epsilon1 >= 1 - self.epsilon2:
-            raise ValueError(f"epsilon1={self.epsilon1:g} and epsilon2={self.epsilon2:g} leave no eigenvalue in "
+            raise BadValue(f"epsilon1={self.epsilon1:g} and epsilon2={self.epsilon2:g} leave no eigenvalue in "
                              "(epsilon1, 1 - epsilon2) for (35)")
 
     def to_dict(self) -> dict:

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import bisect
 import functools
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 
+from walkover.common.values import real
 from walkover.gait.gait import Gait, implicit_function
 from walkover.physics.compiled import Compiled
 from walkover.theory.model import control_field, symbolic
@@ -83,10 +83,8 @@ class VHCController:
 
     def __init__(self, gait: Gait, kp: float = 1e4, kd: float = 200.0, torque_limit: float | None = None,
                  params: Params | None = None):
-        if not (math.isfinite(kp) and math.isfinite(kd) and kp > 0 and kd > 0):
-            raise ValueError(f"gains must be positive and finite (kp={kp}, kd={kd})")
-        if torque_limit is not None and not torque_limit > 0:
-            raise ValueError(f"torque limit must be > 0, got {torque_limit}")
+        kp, kd = real("kp", kp, low=0.0), real("kd", kd, low=0.0)
+        torque_limit = real("torque_limit", torque_limit, low=0.0, allow_none=True)
         self.gait, self.kp, self.kd, self.torque_limit = gait, kp, kd, torque_limit
         self.params = params or gait.params
         # the controller's own clock t(q) uses the controller's model; t+ follows from the gait's q+

@@ -13,6 +13,7 @@ from importlib import resources
 import mujoco
 import numpy as np
 
+from walkover.common.values import BadValue
 from walkover.theory.model import other_leg, symbolic, velocity_relabel
 from walkover.theory.params import Params
 
@@ -73,7 +74,7 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
                                     pos=[x, 0.0, 0.0], contype=1, conaffinity=1, condim=3, friction=[mu, 0.0, 0.0],
                                     solref=solref, solimp=CONTACT_SOLIMP, mass=0.0)
     elif contact != "pin":
-        raise ValueError(f"contact '{contact}' must be 'pin' or 'friction'")
+        raise BadValue(f"contact '{contact}' must be 'pin' or 'friction'")
     return spec.compile()
 
 

@@ -131,6 +131,7 @@ class RunResult:
     max_slip: float = 0.0  # frictional contact, whole run (m): stance-foot sliding within a step, rolling taken out
     max_stance_lift: float = 0.0  # frictional contact, whole run (m)
     samples: list[Sample] = field(default_factory=list)  # the arrays above, as the run reported them
+    warnings: list[str] = field(default_factory=list)  # MuJoCo's own warnings during the run
 
     @property
     def real_time_factor(self) -> float:

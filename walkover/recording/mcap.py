@@ -26,18 +26,20 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
 from walkover._version import __version__
-from walkover.common.files import atomic_output
-from walkover.common.values import json_safe
+from walkover.common.files import regular_file
+from walkover.common.outputs import Output, plan_outputs
+from walkover.common.values import InvalidArgument, json_safe
 from walkover.physics.values import SAMPLE_FIELDS
 from walkover.recording.schemas import message_classes, to_message
 from walkover.theory.model import other_leg
 
+RECOVER_CHUNK_BYTES = 64 * 1024  # recover is not time-critical; a killed recover loses at most this much
 CHUNK_BYTES = 8 * 1024  # ~0.07 s of simulation at the default sampling (measured 0.148 s at 16 KiB)
 TF_EVERY = 5  # frame transforms every 5th sample (100 Hz at the defaults)
 NS = 1_000_000_000
 
 
-class RecordingError(Exception):
+class RecordingError(InvalidArgument):
     """A recording that cannot be read (the message says what is wrong)."""
 
 
@@ -247,13 +249,14 @@ def _decode_meta(d: dict) -> dict:
 
 
 def _open_checked(path: str):
-    if not os.path.exists(path):
-        raise RecordingError(f"{path}: no such file")
-    size = os.path.getsize(path)
-    if size == 0:
+    regular_file(path, RecordingError)
+    if os.path.getsize(path) == 0:
         raise RecordingError(f"{path}: the file is empty")
-    with open(path, "rb") as fh:
-        head = fh.read(8)
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except OSError as e:
+        raise RecordingError(f"{path}: cannot read it ({e.strerror})") from None
     if head != b"\x89MCAP0\r\n":
         raise RecordingError(f"{path}: not an MCAP file (bad magic bytes); walkover records with 'validate --record'")
 
@@ -294,7 +297,7 @@ def read_recording(path: str, validate_crcs: bool = True) -> Recording:
                     disturbances.append((t, msg))
                 elif topic == "/log":
                     logs.append((t, msg.level, msg.message))
-    except (McapError, EOFError, struct.error, ValueError, KeyError) as e:
+    except (McapError, EOFError, OSError, struct.error, ValueError, KeyError, IndexError) as e:
         raise RecordingError(f"{path}: cannot read it as a complete MCAP recording ({type(e).__name__}: {e}); "
                              f"if the writer was killed, salvage it with 'walkover recover {path} -o FIXED.mcap'") from None
     arr = {k: np.asarray(v, dtype=float) for k, v in samples.items()}
@@ -330,7 +333,7 @@ def recording_info(path: str) -> dict:
                                      f"salvage it with 'walkover recover {path} -o FIXED.mcap'")
             meta = {m.name: _decode_meta(m.metadata) for m in reader.iter_metadata()}
             atts = [a.name for a in reader.iter_attachments()]
-    except (McapError, EOFError, struct.error, ValueError) as e:
+    except (McapError, EOFError, OSError, struct.error, ValueError, KeyError, IndexError) as e:
         raise RecordingError(f"{path}: not a readable MCAP file ({type(e).__name__}: {e}); "
                              f"if the writer was killed, try 'walkover recover {path} -o FIXED.mcap'") from None
     st = summary.statistics
@@ -356,15 +359,18 @@ def recording_info(path: str) -> dict:
     }
 
 
-def recover(broken: str, fixed: str) -> dict:
-    """Rewrite every complete record of a file without footer into a new, finished MCAP file."""
+def recover(broken: str, fixed: str, force: bool = False) -> dict:
+    """Rewrite every complete record of a file without footer into a new, finished MCAP file.
+
+    The output is streamed in small chunks, like a run's own recording, so a recover that is killed
+    leaves a file that recover reads again.
+    """
     from mcap.exceptions import McapError
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
     _open_checked(broken)
-    if os.path.abspath(broken) == os.path.abspath(fixed):
-        raise RecordingError("the output must be a different file from the broken one")
+    notes = plan_outputs([Output("-o", fixed, "mcap")], inputs=[broken], force=force)
     schemas, channels, messages, metas, atts = {}, {}, [], [], []
     complete = True
     with open(broken, "rb") as fh:
@@ -384,8 +390,8 @@ def recover(broken: str, fixed: str) -> dict:
             complete = False  # the torn tail: everything before it is kept
     if not channels:
         raise RecordingError(f"{broken}: nothing to salvage (no complete channel records)")
-    with atomic_output(fixed) as tmp, open(tmp, "wb") as out:
-        w = McapWriter(out, chunk_size=1024 * 1024, compression=CompressionType.ZSTD)
+    with open(fixed, "wb") as out:
+        w = McapWriter(out, chunk_size=RECOVER_CHUNK_BYTES, compression=CompressionType.ZSTD)
         w.start(profile="", library=f"walkover {__version__} (recovered)")
         sid_map = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in schemas.items()}
         cid_map = {cid: w.register_channel(c.topic, c.message_encoding, sid_map.get(c.schema_id, 0), c.metadata)
@@ -403,5 +409,5 @@ def recover(broken: str, fixed: str) -> dict:
                                      "source_was_complete": str(complete)})
         w.finish()
     return {"messages": kept, "channels": len(cid_map), "metadata": len(metas), "attachments": len(atts),
-            "source_was_complete": complete}
+            "source_was_complete": complete, "notes": notes}
 

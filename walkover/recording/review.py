@@ -2,20 +2,33 @@
 
 One logger serves both: `Review.samples()` takes arrays (a whole recording, or a step's worth of
 samples while a run goes) and sends them in bulk with `send_columns`. Sinks: save:PATH.rrd,
-serve (gRPC + web viewer on localhost), connect:URL, none.
+serve (rerun's gRPC server and web viewer, on loopback unless bound elsewhere), connect:URL, none.
 """
 from __future__ import annotations
 
+import atexit
+import contextlib
+import ipaddress
 import math
+import os
+import re
+import signal
+import socket
+import subprocess
 import sys
+import time
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from walkover.common.values import BadValue
 from walkover.physics.values import SAMPLE_FIELDS
 
 SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
+CONNECT_URL = re.compile(r"rerun\+https?://[A-Za-z0-9.\-]+(:\d{1,5})?(/proxy)?|rerun\+https?://\[[0-9a-fA-F:]+\](:\d{1,5})?(/proxy)?")
+LOOPBACK = "127.0.0.1"
+GRPC_PORT, WEB_PORT = 9876, 9090
 PLOTS = {
     "plots/q": ("q1", "q2"),
     "plots/theta_dot": ("theta_dot",),
@@ -26,8 +39,41 @@ PLOTS = {
 }
 
 
-class SinkError(ValueError):
-    pass
+class SinkError(BadValue):
+    """A --rerun sink that cannot be used (the message says which forms are accepted)."""
+
+
+def _listening(port: int, host: str) -> bool:
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.settimeout(0.2)
+        return s.connect_ex((host, port)) == 0
+
+
+def serve(bind: str = LOOPBACK) -> subprocess.Popen:
+    """rerun's own server (gRPC on 9876, web viewer on 9090) bound to `bind`; the SDK's serve_grpc has no bind
+    address and listens on every interface, so walkover starts the server itself."""
+    try:
+        ipaddress.ip_address(bind)
+    except ValueError:
+        raise SinkError(f"--bind {bind!r} is not an IP address (e.g. 127.0.0.1, or 0.0.0.0 for every interface)") \
+            from None
+    if not ipaddress.ip_address(bind).is_loopback:
+        print(f"warning: the rerun review listens on {bind}: anyone who can reach this machine on ports "
+              f"{GRPC_PORT} and {WEB_PORT} can watch it", file=sys.stderr, flush=True)
+    probe = LOOPBACK if bind in ("0.0.0.0", "::") else bind
+    if _listening(GRPC_PORT, probe) or _listening(WEB_PORT, probe):
+        raise SinkError(f"port {GRPC_PORT} or {WEB_PORT} is already in use (another rerun server?); stop it first")
+    proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-web", "--bind", bind, "--port", str(GRPC_PORT),
+                             "--web-viewer-port", str(WEB_PORT)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "RERUN_ANALYTICS": "false"},
+                            start_new_session=True)  # Ctrl-C reaches walkover, which flushes, then stops it
+    deadline = time.monotonic() + 30.0
+    while not (_listening(GRPC_PORT, probe) and _listening(WEB_PORT, probe)):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            os.killpg(proc.pid, signal.SIGKILL)
+            raise SinkError(f"the rerun server did not start on {bind}:{GRPC_PORT} (exit {proc.poll()})")
+        time.sleep(0.1)
+    return proc
 
 
 def parse_sink(text: str | None) -> tuple[str, str]:
@@ -38,7 +84,11 @@ def parse_sink(text: str | None) -> tuple[str, str]:
     if kind == "save" and arg.endswith(".rrd"):
         return kind, arg
     if kind == "connect" and arg:
-        return kind, text[len("connect:"):]
+        url = text[len("connect:"):]
+        if not CONNECT_URL.fullmatch(url):
+            raise SinkError(f"--rerun connect:{url}: the URL must look like rerun+http://HOST:PORT/proxy "
+                            "(what 'rerun' prints when it starts)")
+        return kind, url
     raise SinkError(f"--rerun '{text}' must be one of {SINK_HELP} (save needs a .rrd path)")
 
 
@@ -68,7 +118,7 @@ def blueprint() -> rrb.Blueprint:
 class Review:
     """A rerun recording stream for one run."""
 
-    def __init__(self, sink: str, name: str, params, recording_id: str | None = None):
+    def __init__(self, sink: str, name: str, params, recording_id: str | None = None, bind: str = LOOPBACK):
         self.kind, self.arg = parse_sink(sink)
         self.enabled = self.kind != "none"
         self.params = params
@@ -76,17 +126,23 @@ class Review:
         self._c, self._s = math.cos(a), math.sin(a)
         self.rec = rr.RecordingStream("walkover", recording_id=recording_id) if self.enabled else None
         self.url = None
+        self._server = None
         self._last_theta = None
         if not self.enabled:
             return
         if self.kind == "save":
             self.rec.save(self.arg, default_blueprint=blueprint())
         elif self.kind == "connect":
-            self.rec.connect_grpc(self.arg, default_blueprint=blueprint())
+            try:
+                self.rec.connect_grpc(self.arg, default_blueprint=blueprint())
+            except (RuntimeError, ValueError) as e:
+                raise SinkError(f"--rerun connect:{self.arg}: rerun cannot use it ({e})") from None
         elif self.kind == "serve":
-            self.url = self.rec.serve_grpc(default_blueprint=blueprint())
-            rr.serve_web_viewer(open_browser=False, connect_to=self.url)
-            print(f"rerun: gRPC server at {self.url}; web viewer at http://localhost:9090 "
+            self._server = serve(bind)
+            atexit.register(self.stop)  # whatever ends the process (Ctrl-C mid-replay too) ends the server
+            self.url = f"rerun+http://{LOOPBACK if bind in ('0.0.0.0', '::') else bind}:{GRPC_PORT}/proxy"
+            self.rec.connect_grpc(self.url, default_blueprint=blueprint())
+            print(f"rerun: gRPC server at {self.url}; web viewer at http://{bind}:{WEB_PORT} "
                   f"(or run: rerun --connect {self.url})", file=sys.stderr, flush=True)
         self.rec.send_recording_name(name)
         self._static()
@@ -175,6 +231,16 @@ class Review:
             if self.kind != "serve":
                 self.rec.disconnect()
 
+    def stop(self) -> None:
+        """End a served review: the viewer server goes away with it (idempotent)."""
+        if self._server is not None:
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+            # `python -m rerun` runs the viewer binary as its child: stop the whole session
+            os.killpg(self._server.pid, signal.SIGTERM)
+            self._server.wait(timeout=10)
+            self._server = None
+
 
 class LiveReview:
     """Runner observer that streams to a `Review` one step at a time."""
@@ -209,12 +275,12 @@ class LiveReview:
         self.review.event(t, text, {"info": "INFO", "warning": "WARN", "error": "ERROR"}[level])
 
 
-def replay(recording, sink: str) -> Review:
+def replay(recording, sink: str, bind: str = LOOPBACK) -> Review:
     """The same review from an MCAP recording alone."""
     from walkover.theory.params import Params
 
     params = Params.from_dict(recording.metadata["robot_params"])
-    review = Review(sink, recording.metadata.get("walkover", {}).get("gait", "replay"), params)
+    review = Review(sink, recording.metadata.get("walkover", {}).get("gait", "replay"), params, bind=bind)
     s = dict(recording.samples)
     s["push_fx"] = np.zeros_like(s["t"])
     for _t, d in recording.disturbances:

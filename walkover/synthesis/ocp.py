@@ -202,6 +202,44 @@ class _Builder:
             o += n
 
 
+class _IterationReport(ca.Callback):
+    """IPOPT's iteration callback: every `every` iterations, the objective and the worst constraint violation."""
+
+    def __init__(self, nx: int, ng: int, np_: int, lbg, ubg, every: int = 25):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_, self.lbg, self.ubg, self.every = nx, ng, np_, lbg, ubg, every
+        self.report, self.k = None, 0
+        self.construct("iteration_report", {})
+
+    def start(self, report) -> None:
+        self.report, self.k = report, 0
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng, "lam_p": self.np_, "f": 1}
+        return ca.Sparsity.dense(n[ca.nlpsol_out(i)], 1) if ca.nlpsol_out(i) in n else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.k += 1
+        if self.report is not None and self.k % self.every == 0:
+            g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
+            worst = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
+            self.report(f"    IPOPT iteration {self.k}: objective {float(arg[ca.nlpsol_out().index('f')]):.6g}, "
+                        f"largest constraint violation {worst:.3g}")
+        return [0]
+
+
 class CollocationNlp:
     """An `Ocp` transcribed by `Collocation`: one IPOPT problem, built once, solved many times."""
 
@@ -217,8 +255,10 @@ class CollocationNlp:
         self.w = ca.vertcat(*w)
         self._g_groups = build.groups
         self.lbg, self.ubg = np.concatenate(build.lbg), np.concatenate(build.ubg)
+        self._progress = _IterationReport(self.w.numel(), len(self.lbg), par.numel(), self.lbg, self.ubg)
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
-                "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", **dict(method.ipopt)}
+                "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
+                **dict(method.ipopt)}
         self.solver = ca.nlpsol("gait", "ipopt", {"x": self.w, "p": par, "f": J, "g": ca.vertcat(*build.g)}, opts)
         self._index_maps(ocp)
 
@@ -299,8 +339,12 @@ class CollocationNlp:
         self.tau = np.array(taus)
         self._xi, self._vi, self._zi = np.array(xs), np.array(vs), np.arange(nz)
 
-    def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None) -> Solution:
-        """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid)."""
+    def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
+              progress=None) -> Solution:
+        """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
+
+        `progress(text)`, if given, hears from IPOPT every 25 iterations.
+        """
         ocp = self.ocp
         w0 = np.zeros(self.w.numel())
         w0[self._zi] = ocp.pack("variable", variables)
@@ -309,7 +353,11 @@ class CollocationNlp:
         lbx, ubx = np.full(self.w.numel(), -np.inf), np.full(self.w.numel(), np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
         t0 = time.perf_counter()
-        r = self.solver(x0=w0, p=ocp.pack("parameter", parameters), lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
+        self._progress.start(progress)
+        try:
+            r = self.solver(x0=w0, p=ocp.pack("parameter", parameters), lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
+        finally:
+            self._progress.start(None)
         wall = time.perf_counter() - t0
         st = self.solver.stats()
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))

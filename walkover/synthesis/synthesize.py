@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from walkover.common.values import choice, integer, real
+from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.checks import check_gait
 from walkover.gait.gait import Gait
 from walkover.gait.specs import DEFAULT_BUDGETS, NO_BUDGETS, Budgets, Margins, budget_violations
@@ -24,6 +24,9 @@ from walkover.theory.reduced import limit_cycle, virtual_mass, virtual_potential
 from walkover.theory.vcg import Coordinates, admissible_tangents, endpoint_data, proposition1, violated_conditions
 
 COSTS = ("J1", "J2", "margin", "effort")
+# the NLP's budget constraints and the Budgets field each one enforces (an unset budget is never "binding")
+BUDGET_CONSTRAINTS = {"normal-force budget": "min_normal", "friction cone": "friction", "torque budget": "max_torque",
+                      "impact friction cone": "impact_cone"}
 NO_LIMIT = 1e6  # stands for "no budget" inside the NLP
 TIGHTEN = 0.98
 MIN_NODES = 10
@@ -60,21 +63,36 @@ def _angle_deg(phi: float) -> float:
     return math.degrees(phi) % 360.0
 
 
+BETA_RANGE = (5.0, 170.0)  # degrees: beyond, steps are under 9 % of a leg or the hip is within 9 % of the ground
+
+
+def check_arguments(beta_deg, nodes: int = 40) -> None:
+    """The aperture and the interval count, as the command line and the library both check them."""
+    b = real("beta_deg", beta_deg)
+    if not BETA_RANGE[0] <= b <= BETA_RANGE[1]:
+        raise BadValue(f"beta_deg={b:g} must lie in [{BETA_RANGE[0]:g}, {BETA_RANGE[1]:g}] degrees: beyond it a step "
+                       "is shorter than 9 % of a leg or the hip sits within 9 % of a leg length of the ground, where "
+                       "the optimizer only spends minutes failing")
+    integer("nodes", nodes, low=MIN_NODES, high=MAX_NODES)
+
+
 def _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme):
     """The public boundary's argument checks (shared with the command line, which reports them as exit 2)."""
-    if not isinstance(params, Params):
-        raise TypeError(f"params must be a walkover Params, got {type(params).__name__}")
-    real("beta_deg", beta_deg, low=0.0, high=180.0)
+    instance("params", params, Params)
+    check_arguments(beta_deg, nodes)
     choice("cost", cost, COSTS)
     if tangent != "auto":
         real("tangent", tangent)
-    integer("nodes", nodes, low=MIN_NODES, high=MAX_NODES)
     choice("relabel", relabel, RELABELS)
     choice("scheme", scheme, SCHEMES)
-    if not isinstance(margins, Margins):
-        raise TypeError(f"margins must be a walkover Margins, got {type(margins).__name__}")
-    if not isinstance(budgets, Budgets):
-        raise TypeError(f"budgets must be a walkover Budgets, got {type(budgets).__name__}")
+    instance("margins", margins, Margins)
+    instance("budgets", budgets, Budgets)
+    weight = 2 * params.m * params.g * math.cos(params.slope)
+    if budgets.min_normal is not None and budgets.min_normal >= weight:
+        # over a periodic step the normal force and the landing impulse together carry the weight exactly
+        raise BadValue(f"min_normal={budgets.min_normal:g} N is not below the robot's weight {weight:.4g} N: over a "
+                       "step the normal force and a landing impulse that pushes carry exactly the weight, so the "
+                       "force cannot stay above it; ask for less")
 
 
 def _feasibility(params, beta_deg, relabel):
@@ -129,7 +147,7 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets) -> dict:
     return values
 
 
-def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf):
+def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None):
     """IPOPT from each starting tangent in turn until one converges; returns (solution, attempts)."""
     attempts, sol = [], None
     for phi0 in starts:
@@ -141,7 +159,9 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
             start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
         if grf:
             start["margin"], bounds["margin"] = 0.0, (0.0, np.inf if cost == "margin" else 0.0)
-        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets), start, x_g, v_g, bounds)
+        if progress:
+            progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg ...")
+        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets), start, x_g, v_g, bounds, progress)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
         if sol.success:
@@ -160,11 +180,13 @@ def synthesize(
     budgets: Budgets = NO_BUDGETS,
     scheme: str = "legendre",
     degree: int = 3,
+    progress=None,
 ) -> Gait:
     """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks.
 
     `budgets` bound the hip torque and stance-foot forces on the limit cycle (Section X); the
     default is the paper's problem without them. `scheme` and `degree` choose the collocation.
+    `progress(text)`, if given, hears each stage and IPOPT's progress.
     """
     _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
     beta = math.radians(beta_deg)
@@ -181,10 +203,14 @@ def synthesize(
     else:
         starts, bounds_phi = [_fixed_tangent(params, beta, tangent, relabel, adm, margins)], None
     grf = budgets.active or cost in ("margin", "effort")
+    if progress:
+        progress(f"  the collocation NLP: {nodes} intervals, {scheme} degree {degree}"
+                 + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme)
-    sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf)
+    sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress)
     if not sol.success:
-        worst = max(sol.violations.items(), key=lambda kv: kv[1])
+        unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
+        worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
         hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
                 if grf and worst[0] in ("normal-force budget", "friction cone", "torque budget", "impact friction cone")
                 else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
@@ -223,13 +249,16 @@ PIN_FREE_SEARCH = [(b, e) for b in (30.0, 25.0, 35.0, 20.0, 40.0) for e in (0.1,
 def synthesize_pin_free(params: Params, friction: float = 0.6, progress=None, **kw) -> Gait:
     """Section X's open question: search aperture and energy margin (the tangent is a decision variable)
     for a walkover with Fn > 0, |Ft| <= mu Fn through the step and the impulse inside the cone."""
+    instance("params", params, Params)
+    friction = real("friction", friction, low=0.0)
     tried = []
     for beta, eps in PIN_FREE_SEARCH:
         if progress:
             progress(f"  trying beta = {beta:g} deg, epsilon = {eps:g} ...")
         try:
             g = synthesize(params, beta, "margin", "auto", margins=Margins(epsilon=eps),
-                           budgets=Budgets(min_normal=0.0, friction=friction, impact_cone=friction), **kw)
+                           budgets=Budgets(min_normal=0.0, friction=friction, impact_cone=friction), progress=progress,
+                           **kw)
         except SynthesisError as e:
             tried.append(f"beta={beta:g}, eps={eps:g}: {e}")
             continue
@@ -283,14 +312,18 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its spline
     overshot (beta = 20). The gait's own `margins` and `solver` say which attempt succeeded.
     """
-    plain = synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, NO_BUDGETS)
+    if progress:
+        progress("  first without budgets, for comparison:")
+    plain = synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, NO_BUDGETS, progress=progress)
     eased = replace(margins, epsilon=min(margins.epsilon, 0.3))
     first, n = None, 0
     for m in dict.fromkeys([margins, eased]):
         for k in dict.fromkeys([nodes, max(nodes, 60)]):
             n += 1
             try:
-                gait = synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets)
+                if progress:
+                    progress(f"  with budgets (attempt {n}: epsilon {m.epsilon:g}, {k} intervals):")
+                gait = synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
             except SynthesisError as e:
                 if e.code != 4:
                     raise

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from walkover.common.values import BadValue
 from walkover.theory.params import Params
 
 RELABELS = ("physical", "paper")
@@ -32,7 +33,7 @@ def velocity_relabel(relabel: str) -> np.ndarray:
     try:
         return _VELOCITY_RELABEL[relabel]
     except KeyError:
-        raise ValueError(f"unknown relabel '{relabel}'; choose one of {RELABELS}") from None
+        raise BadValue(f"unknown relabel '{relabel}'; choose one of {RELABELS}") from None
 
 
 

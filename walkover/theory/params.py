@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 
-from walkover.common.values import parse_assignments
+from walkover.common.values import BadValue, parse_assignments
 
 
-class ParamsError(ValueError):
+class ParamsError(BadValue):
     """Invalid robot parameters (the message says which and why)."""
 
 

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from walkover.common.values import real
+from walkover.common.values import BadValue, real
 from walkover.theory.cycle import cycle_profile
 
 
@@ -72,6 +72,12 @@ def _invariance(result, gait, controller_params=None) -> tuple[float, float]:
         worst_angle = max(worst_angle, abs(float(dh @ imp.qd_plus)) / n if n > 0 else 0.0)
         worst_h = max(worst_h, abs(out.h))
     return worst_angle, worst_h
+
+
+def start_speed(gait, perturb: float) -> float:
+    """theta_dot right after the first impact, `perturb` (a fraction) off the limit cycle's delta * theta_dot_b."""
+    perturb = real("perturb", perturb, low=-0.9, high=10.0)
+    return (1 + perturb) * gait.delta * gait.theta_dot_b
 
 
 def _settled_grf(result) -> tuple[float, float]:
@@ -180,6 +186,14 @@ def paper_push(gait):
     T = gait.period
     return Push((-PAPER_PUSH_FRACTION * gait.model.weight, 0.0), start=(5 + PAPER_PUSH_PHASE) * T,
                 duration=PAPER_PUSH_DURATION, body="hip")
+
+
+def check_push(gait, steps: int, push) -> None:
+    """A push must start while the robot still walks: before about `steps` predicted periods have passed."""
+    end = steps * gait.period
+    if push.start >= end:
+        raise BadValue(f"the push starts after the run ends: at t = {push.start:g} s, while {steps} steps take about "
+                       f"{end:.3g} s ({gait.period:.3g} s each); start it earlier or walk more steps")
 
 
 def recovery(gait, result, push, tol: float = 0.01) -> dict:

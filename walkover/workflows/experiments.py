@@ -6,20 +6,22 @@ from __future__ import annotations
 
 import sys
 
-from walkover.physics.runner import run
+from walkover.physics.runner import check_run_arguments, run
 from walkover.recording.mcap import Recorder, default_path
-from walkover.recording.review import LiveReview, Review
+from walkover.recording.review import LOOPBACK, LiveReview, Review
 
 
 def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = None, rerun: str = "none",
-                 pushes=(), initial_theta_dot=None, command: str = "", progress=None, **run_options):
+                 pushes=(), initial_theta_dot=None, command: str = "", progress=None, bind: str = LOOPBACK,
+                 **run_options):
     """Run `gait`, streaming to an MCAP file (and rerun); `verdict(result) -> dict` is stored in the file.
 
     Returns (result, verdict dict, MCAP path, Review). A failure, Ctrl-C or SIGTERM still leaves a
     finished, readable file with everything recorded so far.
     """
+    check_run_arguments(gait, steps, robot=robot, pushes=pushes, initial_theta_dot=initial_theta_dot, **run_options)
     robot = robot or gait.params
-    review = Review(rerun, gait.name, robot)
+    review = Review(rerun, gait.name, robot, bind=bind)
     path = record or default_path(gait.name)
     settings = {"steps": steps, "initial_theta_dot": initial_theta_dot, **run_options,
                 "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}

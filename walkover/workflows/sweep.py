@@ -16,6 +16,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from walkover.common.files import atomic_output, write_atomic
+from walkover.common.values import BadValue
 
 COLUMNS = ["key", "beta_deg", "slope_deg", "tangent", "cost", "status", "exit_code", "tangent_deg", "delta",
            "eigenvalue", "theta_dot_b", "period", "solve_seconds", "tau_peak", "grf_min_normal",
@@ -29,15 +30,15 @@ def frange(text: str) -> list[float]:
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise ValueError(f"range '{text}' must be A:B:STEP")
+            raise BadValue(f"range '{text}' must be A:B:STEP")
         a, b, step = (float(x) for x in parts)
         if not all(math.isfinite(x) for x in (a, b, step)) or step <= 0 or b < a:
-            raise ValueError(f"range '{text}' needs finite A <= B and STEP > 0")
+            raise BadValue(f"range '{text}' needs finite A <= B and STEP > 0")
         n = int(math.floor((b - a) / step + 1e-9)) + 1
         return [round(a + i * step, 10) for i in range(n)]
     vals = [float(x) for x in text.split(",")]
     if not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"'{text}' holds non-finite numbers")
+        raise BadValue(f"'{text}' holds non-finite numbers")
     return vals
 
 
