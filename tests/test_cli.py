@@ -30,7 +30,8 @@ def test_synth_writes_file_and_json(tmp_path):
 @pytest.mark.parametrize("args,code,match", [
     (["--beta", "90"], 3, "Proposition 2"),
     (["--beta", "45", "--tangent", "250"], 3, "Proposition 2 condition"),
-    (["--beta", "45", "--clearance", "3"], 4, "did not converge"),
+    # the same infeasible clearance as test_synthesis's library test; slow, so only in make test-all
+    pytest.param(["--beta", "45", "--clearance", "3"], 4, "did not converge", marks=pytest.mark.slow),
     (["--beta", "nan"], 2, "not a finite number"),
     (["--beta", "200"], 2, "must lie in [5, 170]"),
     (["--beta", "45", "--params", "m=-1"], 2, "m=-1"),

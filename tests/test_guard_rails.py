@@ -376,7 +376,7 @@ def test_serve_binds_to_loopback_only(corpus):
 KILL_AFTER = """
 import os, sys
 import mcap.writer
-from walkover.recording.mcap import recover
+from walkover.recording.salvage import recover
 add, n = mcap.writer.Writer.add_message, [0]
 def dying(self, *a, **k):
     n[0] += 1
@@ -389,7 +389,7 @@ recover(sys.argv[1], sys.argv[2])
 
 
 def test_a_killed_recover_leaves_a_file_that_recover_reads(corpus, tmp_path):
-    from walkover.recording.mcap import recover
+    from walkover.recording.salvage import recover
 
     r = subprocess.run([sys.executable, "-c", KILL_AFTER, str(corpus / "run.mcap"), str(tmp_path / "part.mcap"),
                         "1500"], capture_output=True, text=True, timeout=120)

@@ -23,7 +23,7 @@ def _thresholds(text: str | None):
 
 def _physics_setup(a, gait):
     """The simulated robot and every run option, checked (with the outputs) before anything runs."""
-    from walkover.physics.runner import check_run_arguments
+    from walkover.physics.arguments import check_run_arguments
 
     try:
         robot = gait.params.with_overrides(a.robot_params)

@@ -65,7 +65,8 @@ def cmd_replay(a) -> int:
 
 
 def cmd_recover(a) -> int:
-    from walkover.recording.mcap import RecordingError, recover
+    from walkover.recording.mcap import RecordingError
+    from walkover.recording.salvage import recover
 
     try:
         out = recover(a.file, a.output, force=a.force)

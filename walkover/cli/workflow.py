@@ -33,7 +33,7 @@ def cmd_sweep(a) -> int:
         tangents = ["auto"] if a.tangent == "auto" else frange(a.tangent)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    from walkover.physics.runner import MAX_STEPS
+    from walkover.physics.arguments import MAX_STEPS
     from walkover.synthesis.synthesize import check_arguments
     from walkover.theory.params import Params
 

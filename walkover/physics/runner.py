@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
+from walkover.physics.arguments import DEFAULT_STEPPING, MAX_STEPS, check_run_arguments
 from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
 from walkover.physics.scene import FORCE, TORQUE, Walker
@@ -26,21 +26,14 @@ from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResu
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
 
-# (timestep, integrator) by contact. Pinned: RK4 with tau* in its stages. Frictional: MuJoCo's
-# contacts misbehave under RK4's stages (theta_dot at impact off by up to 12 %), so semi-implicit
-# Euler, whose held torque biases the pin-free gait by -0.2 % in theta_dot_b (+1.7 % in its very
-# sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
-DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (1e-4, "euler")}
 SWING_CONTACT_CLEARANCE = 1e-3  # m: the trailing foot's contact comes back once it is this high
 LIFT_FAILURE = 5e-3  # m: a stance foot this far up has lost the ground
 SLIP_FAILURE = 0.05  # m in one step
-MAX_STEPS = 10_000  # about 4 hours of walking at the paper's gait; more is a typo
-TIMESTEP_RANGE = (1e-5, 5e-3)  # s: below, a step takes minutes; above, RK4 misses touchdowns
-MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
 # MuJoCo's warnings and the control callback are process-global: one run at a time per process
 _RUN_LOCK = threading.Lock()
 
-__all__ = ["BODIES", "DEFAULT_STEPPING", "Impact", "Push", "RunResult", "Sample", "run", "controller_in_loop"]
+__all__ = ["BODIES", "DEFAULT_STEPPING", "MAX_STEPS", "check_run_arguments", "Impact", "Push", "RunResult", "Sample",
+           "run", "controller_in_loop"]
 
 
 @contextlib.contextmanager
@@ -295,40 +288,6 @@ def run(
         return result
     finally:
         _RUN_LOCK.release()
-
-
-def check_run_arguments(gait, steps, *, robot=None, kp=1e4, kd=200.0, torque_limit=None, timestep=None,
-                        integrator=None, pushes=None, initial_theta_dot=None, sample_every=4, max_step_time=None,
-                        contact="pin", mu=0.6, **_others):
-    """The run's arguments, checked at the boundary (the command line reports these as exit 2).
-
-    Returns the robot, timestep and integrator with their defaults filled in.
-    """
-    instance("gait", gait, Gait)
-    if not math.isfinite(gait.theta_dot_b):
-        raise BadValue("the gait has no limit cycle (conditions (19) fail); there is nothing to walk")
-    integer("steps", steps, low=1, high=MAX_STEPS)
-    robot = instance("robot", robot, Params, allow_none=True) or gait.params
-    real("kp", kp, low=0.0)
-    real("kd", kd, low=0.0)
-    real("torque_limit", torque_limit, low=0.0, allow_none=True)
-    choice("contact", contact, tuple(DEFAULT_STEPPING))
-    real("mu", mu, low=0.0)
-    timestep = DEFAULT_STEPPING[contact][0] if timestep is None else real("timestep", timestep)
-    if not TIMESTEP_RANGE[0] <= timestep <= TIMESTEP_RANGE[1]:
-        raise BadValue(f"timestep={timestep:g} s must lie in [{TIMESTEP_RANGE[0]:g}, {TIMESTEP_RANGE[1]:g}] s")
-    integrator = choice("integrator", DEFAULT_STEPPING[contact][1] if integrator is None else integrator,
-                        ("rk4", "euler"))
-    for k, p in enumerate(pushes or []):
-        instance(f"pushes[{k}]", p, Push)
-    real("initial_theta_dot", initial_theta_dot, low=0.0, allow_none=True)
-    integer("sample_every", sample_every, low=1, high=1_000_000)
-    real("max_step_time", max_step_time, low=0.0, allow_none=True)
-    samples = steps * gait.period / (timestep * sample_every)
-    if samples > MAX_SAMPLES:
-        raise BadValue(f"{steps} steps at timestep {timestep:g} s would record about {samples:.3g} samples (limit "
-                       f"{MAX_SAMPLES:g}); walk fewer steps, use a larger timestep or a larger sample_every")
-    return robot, timestep, integrator
 
 
 @contextlib.contextmanager

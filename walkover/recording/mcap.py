@@ -27,13 +27,11 @@ from mcap_protobuf.schema import register_schema
 
 from walkover._version import __version__
 from walkover.common.files import regular_file
-from walkover.common.outputs import Output, plan_outputs
 from walkover.common.values import InvalidArgument, json_safe
 from walkover.physics.values import SAMPLE_FIELDS
 from walkover.recording.schemas import message_classes, to_message
 from walkover.theory.model import other_leg
 
-RECOVER_CHUNK_BYTES = 64 * 1024  # recover is not time-critical; a killed recover loses at most this much
 CHUNK_BYTES = 8 * 1024  # ~0.07 s of simulation at the default sampling (measured 0.148 s at 16 KiB)
 TF_EVERY = 5  # frame transforms every 5th sample (100 Hz at the defaults)
 NS = 1_000_000_000
@@ -207,7 +205,7 @@ def default_path(gait_name: str, folder: str = "recordings") -> str:
     return os.path.join(folder, f"{gait_name or 'gait'}-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
 
 
-__all__ = ["Recorder", "RecordingError", "default_path", "urdf", "read_recording", "recording_info", "recover"]
+__all__ = ["Recorder", "RecordingError", "default_path", "urdf", "read_recording", "recording_info"]
 
 
 # --- reading ---------------------------------------------------------------------------------
@@ -248,7 +246,8 @@ def _decode_meta(d: dict) -> dict:
     return out
 
 
-def _open_checked(path: str):
+def checked_recording_file(path: str) -> None:
+    """A readable regular file that starts like an MCAP file; RecordingError saying what it is otherwise."""
     regular_file(path, RecordingError)
     if os.path.getsize(path) == 0:
         raise RecordingError(f"{path}: the file is empty")
@@ -267,7 +266,7 @@ def read_recording(path: str, validate_crcs: bool = True) -> Recording:
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
-    _open_checked(path)
+    checked_recording_file(path)
     samples = {k: [] for k in SAMPLE_FIELDS}
     impacts, disturbances, logs, counts = [], [], [], {}
     desc = ""
@@ -323,7 +322,7 @@ def recording_info(path: str) -> dict:
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
-    _open_checked(path)
+    checked_recording_file(path)
     try:
         with open(path, "rb") as fh:
             reader = make_reader(fh)
@@ -357,57 +356,3 @@ def recording_info(path: str) -> dict:
         "checks_passed": result.get("passed") if result else None,
         "result": result,
     }
-
-
-def recover(broken: str, fixed: str, force: bool = False) -> dict:
-    """Rewrite every complete record of a file without footer into a new, finished MCAP file.
-
-    The output is streamed in small chunks, like a run's own recording, so a recover that is killed
-    leaves a file that recover reads again.
-    """
-    from mcap.exceptions import McapError
-    from mcap.records import Attachment, Channel, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
-
-    _open_checked(broken)
-    notes = plan_outputs([Output("-o", fixed, "mcap")], inputs=[broken], force=force)
-    schemas, channels, messages, metas, atts = {}, {}, [], [], []
-    complete = True
-    with open(broken, "rb") as fh:
-        try:
-            for rec in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    messages.append(rec)
-                elif isinstance(rec, Metadata):
-                    metas.append(rec)
-                elif isinstance(rec, Attachment):
-                    atts.append(rec)
-        except (McapError, EOFError, struct.error, ValueError):
-            complete = False  # the torn tail: everything before it is kept
-    if not channels:
-        raise RecordingError(f"{broken}: nothing to salvage (no complete channel records)")
-    with open(fixed, "wb") as out:
-        w = McapWriter(out, chunk_size=RECOVER_CHUNK_BYTES, compression=CompressionType.ZSTD)
-        w.start(profile="", library=f"walkover {__version__} (recovered)")
-        sid_map = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in schemas.items()}
-        cid_map = {cid: w.register_channel(c.topic, c.message_encoding, sid_map.get(c.schema_id, 0), c.metadata)
-                   for cid, c in channels.items()}
-        for m in metas:
-            w.add_metadata(m.name, m.metadata)
-        for a in atts:
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        kept = 0
-        for m in messages:
-            if m.channel_id in cid_map:
-                w.add_message(cid_map[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-                kept += 1
-        w.add_metadata("recovered", {"from": os.path.basename(broken), "messages": str(kept),
-                                     "source_was_complete": str(complete)})
-        w.finish()
-    return {"messages": kept, "channels": len(cid_map), "metadata": len(metas), "attachments": len(atts),
-            "source_was_complete": complete, "notes": notes}
-

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import sys
 
-from walkover.physics.runner import check_run_arguments, run
+from walkover.physics.arguments import check_run_arguments
+from walkover.physics.runner import run
 from walkover.recording.mcap import Recorder, default_path
 from walkover.recording.review import LOOPBACK, LiveReview, Review
 
