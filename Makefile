@@ -21,11 +21,12 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check walkover tests benchmarks examples tools
 
+# pytest-xdist runs the tests in one process per core (the suite is CPU-bound: 2 cores halve it)
 test: lint
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n auto -m "not slow"
 
 test-all: lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 # Every declared dependency at its floor (uv's lowest-direct resolution), installed as a wheel (not editable)
 # in its own environment, then a quick subset of the tests against that install.

@@ -170,7 +170,7 @@ def _design_claims(r: Report, gait, tangent, eigenvalue: float) -> None:
               "<= 1e-3", short <= 1e-3)
     if isinstance(m.get("clearance"), (int, float)):
         th = np.linspace(0.0, gait.theta_b, 2001)
-        heights = np.array([gait.model.swing_foot_height(x) for x in gait.curve.sigma(th)])
+        heights = gait.model.swing_foot_heights(gait.curve.sigma(th))
         short = float(np.max(m["clearance"] * np.sin(np.pi * th / gait.theta_b) ** 2 - heights))
         r.add("claim", "swing foot above the claimed clearance c sin^2(pi theta/theta_b): shortfall (m)", short,
               "<= 1e-4", short <= 1e-4)

@@ -248,6 +248,10 @@ class Acrobot:
         """p^v(q): swing-foot height above the (possibly sloped) ground line."""
         return float(self.swing_foot(q)[1])
 
+    def swing_foot_heights(self, qs) -> np.ndarray:
+        """p^v at each row of qs, in one CasADi call."""
+        return np.array(symbolic()["swing_foot"](np.asarray(qs, float).T, self.p))[1]
+
     def swing_foot_velocity(self, q, qd) -> np.ndarray:
         return _np(symbolic()["swing_foot_jac"](q, self.p)) @ np.asarray(qd, float)
 
