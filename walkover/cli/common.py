@@ -5,6 +5,7 @@ import argparse
 import json
 import math
 import sys
+import time
 
 from walkover.common.values import InvalidArgument, json_safe
 
@@ -35,6 +36,18 @@ def emit_json(obj: dict) -> None:
 
 def progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
+
+
+def serve_until_interrupted(review, what: str) -> None:
+    """Keep a served rerun review up until Ctrl-C, then stop its server."""
+    print(f"serving {what} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        review.stop()
 
 
 def load_gait(path: str):

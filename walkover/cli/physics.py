@@ -4,7 +4,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from walkover.cli.common import EXIT_CHECK, EXIT_OK, UsageError, emit_json, finite_float, load_gait, progress
+from walkover.cli.common import (
+    EXIT_CHECK,
+    EXIT_OK,
+    UsageError,
+    emit_json,
+    finite_float,
+    load_gait,
+    progress,
+    serve_until_interrupted,
+)
 from walkover.theory.params import ParamsError
 
 
@@ -88,16 +97,7 @@ def _finish_review(review, path) -> None:
         if review.kind == "save":
             print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
         elif review.kind == "serve":
-            print("serving the review until Ctrl-C ...", file=sys.stderr, flush=True)
-            try:
-                while True:
-                    import time
-
-                    time.sleep(1.0)
-            except KeyboardInterrupt:
-                pass
-            finally:
-                review.stop()
+            serve_until_interrupted(review, "the review")
 
 
 def cmd_validate(a) -> int:

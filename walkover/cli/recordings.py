@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, emit_json
+from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, emit_json, serve_until_interrupted
 from walkover.common.outputs import Output, plan_outputs
 
 
@@ -51,16 +51,7 @@ def cmd_replay(a) -> int:
     if a.save:
         print(f"wrote {a.save} ({len(rec.impacts)} steps, {len(rec.samples['t'])} samples); open with: rerun {a.save}")
     else:
-        print(f"serving {a.file} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr)
-        try:
-            import time
-
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            review.stop()
+        serve_until_interrupted(review, a.file)
     return EXIT_OK
 
 
