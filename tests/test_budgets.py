@@ -45,6 +45,11 @@ def test_budgeted_gait_honours_budgets_in_mujoco(budgeted, gait_j1):
     assert tau < gait_j1.budgets["tau_peak"] / 5  # far below the plain J1 gait
 
 
+def test_budgeted_and_plain_gaits_get_distinct_names(budgeted):
+    plain = synthesize(Params(), 40.0, "J1")
+    assert plain.name == "beta40-J1" and budgeted.name == "beta40-J1-tau20-fn-3"
+
+
 @pytest.fixture(scope="module")
 def pin_free():
     return synthesize_pin_free(Params(), friction=0.6)

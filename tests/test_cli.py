@@ -76,6 +76,7 @@ def gait_file(tmp_path_factory, gait_j2):
 
 def test_validate_json_contract(gait_file):
     r = run("validate", str(gait_file), "--steps", "8", "--json")
+    assert " inf" not in r.stdout.rsplit("\n", 2)[0]  # a pinned run has no friction ratio: n/a, not inf
     assert r.returncode == 0, r.stdout[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     for key in ("steps_completed", "fell", "impact_map_error", "mass_matrix_error", "real_time_factor"):
@@ -97,6 +98,12 @@ def test_disturb_reports_fall_with_exit_1(gait_file):
     r = run("disturb", str(gait_file), "--push=-60,0", "--start", "1.0", "--duration", "0.5", "--json")
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 1 and out["fell"] and out["fall_reason"] and "Traceback" not in r.stderr
+    text = r.stdout.rsplit("\n", 2)[0]  # the report, without the JSON line
+    assert "None" not in text and "nan" not in text and " inf" not in text  # n/a where there is no number
+    lines = text.splitlines()
+    why = next(k for k, line in enumerate(lines) if line.strip().startswith("why it failed:"))
+    assert why < next(k for k, line in enumerate(lines) if "[FAIL]" in line)  # the reason comes first
+    assert out["fall_reason"] in lines[why]
 
 
 @pytest.mark.parametrize("args,match", [

@@ -189,6 +189,30 @@ def test_refused_with_exit_2_and_nothing_touched(corpus, capsys, argv, match):
     assert _digest(corpus) == before  # inputs byte-identical, no new file, no stray .part
 
 
+def test_a_pipe_closed_early_ends_quietly(corpus):
+    """`walkover info X | head -1`: the reader is gone before walkover writes (its read end closed at once)."""
+    proc = subprocess.Popen([sys.executable, "-m", "walkover", "info", "run.mcap"], cwd=corpus,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(60)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert proc.returncode == 0
+
+
+def test_outputs_honour_the_umask(tmp_path, gait_j1):
+    old = os.umask(0o022)
+    try:
+        gait_j1.save(tmp_path / "g.json")
+        from walkover.common.files import write_atomic
+
+        write_atomic(tmp_path / "t.csv", "a,b\n")
+    finally:
+        os.umask(old)
+    assert oct((tmp_path / "g.json").stat().st_mode & 0o777) == oct(0o644)
+    assert oct((tmp_path / "t.csv").stat().st_mode & 0o777) == oct(0o644)
+
+
 def test_json_runs_print_an_error_object_on_exit_2(corpus, capsys):
     code, out, _ = _cli(corpus, ["validate", "g.json", "--record", "g.json", "--json"], capsys)
     last = json.loads(out.strip().splitlines()[-1])

@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -26,7 +27,9 @@ def test_demo_end_to_end(tmp_path):
     assert "every outcome as expected" in r.stdout
     assert "caught: hybrid invariance fails in physics" in r.stdout and "recovered: True" in r.stdout
     assert "caught: stance foot" in r.stdout  # the J1 gait on frictional contact
-    assert "[1/12]" in r.stderr and "[12/12]" in r.stderr  # progress is shown
+    counts = [tuple(map(int, m)) for m in re.findall(r"^\[(\d+)/(\d+)\]", r.stderr, re.M)]
+    assert counts[0] == (1, counts[0][1]) and all(k <= n for k, n in counts)  # progress shown, never past its total
+    assert counts[-1][0] == counts[-1][1]
     for name in ("beta45-J1", "beta45-J2", "beta45-J2-paper-relabel", "beta45-J1-push", "beta45-J1-uphill2",
                  "pin-free-friction", "beta45-J1-friction"):
         assert (tmp_path / f"demo-{name}.mcap").stat().st_size > 0 and (tmp_path / f"demo-{name}.rrd").exists()

@@ -6,11 +6,12 @@ Human-readable text goes to stdout; with --json the last stdout line is one JSON
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from walkover._version import __version__
 from walkover.cli import check, physics, recordings, synth, workflow
-from walkover.cli.common import EXIT_USAGE, emit_json
+from walkover.cli.common import EXIT_OK, EXIT_USAGE, emit_json
 from walkover.common.values import InvalidArgument
 
 
@@ -37,6 +38,10 @@ def main(argv=None) -> int:
         if getattr(a, "json", False):
             emit_json({"error": str(e), "exit_code": EXIT_USAGE})
         return EXIT_USAGE
+    except BrokenPipeError:  # `walkover info X | head -1`: the reader left; end quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
     except KeyboardInterrupt:
         print(f"walkover {a.command}: interrupted", file=sys.stderr)
         return 130

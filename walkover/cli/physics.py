@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from walkover.cli.common import (
@@ -69,12 +70,23 @@ def _stepprogress(steps_total: int, predicted: float):
     return report
 
 
+def _number(v, fmt: str = ".4g") -> str:
+    """A number as text, or n/a where there is none (a run too short to measure it, a ratio with Fn <= 0)."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return format(v, fmt) if isinstance(v, float) else str(v)
+
+
+def _friction_ratio(r) -> str:
+    return "n/a (the normal force is not positive throughout)" if r is None or not math.isfinite(r) else f"{r:.3g}"
+
+
 def _print_checks(result: dict) -> None:
+    if result["fell"]:  # the reason first: the checks after a fall fail because of it
+        print(f"  why it failed: {result['fall_reason']}")
     for c in result["checks"]:
         mark = "ok  " if c["passed"] else "FAIL"
-        v = c["value"]
-        vs = f"{v:.4g}" if isinstance(v, float) else str(v)
-        print(f"  [{mark}] {c['name']:66s} {vs:>10s}  ({c['limit']})")
+        print(f"  [{mark}] {c['name']:66s} {_number(c['value']):>10s}  ({c['limit']})")
 
 
 def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
@@ -124,15 +136,18 @@ def _report_physics(out: dict, res) -> None:
     print(f"{out['gait']}: {out['steps_completed']} steps" + (f", FELL: {out['fall_reason']}" if out["fell"] else ""))
     print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
     for k in ("theta_dot_b", "eigenvalue", "period"):
-        print(f"  {k:14s} {p[k]:12.5f} {m[k]:12.5f}")
+        print(f"  {k:14s} {_number(p[k], '12.5f'):>12s} {_number(m[k], '12.5f'):>12s}")
     g, c = out["grf"], out["contact"]
     who = "contact" if c["mode"] == "friction" else "pin"
-    print(f"  stance-foot normal force ({who}): min {g['min_normal']:.3f} N (predicted {g['predicted_min_normal']:.3f} N, "
-          f"weight {g['weight']:.3f} N); max |Ft|/Fn {g['max_friction_ratio']:.3g}", end="")
+    print(f"  stance-foot normal force ({who}): min {_number(g['min_normal'], '.3f')} N (predicted "
+          f"{_number(g['predicted_min_normal'], '.3f')} N, weight {g['weight']:.3f} N); max |Ft|/Fn "
+          f"{_friction_ratio(g['max_friction_ratio'])}", end="")
     if c["mode"] == "friction":
         print(f"\n  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
               f"taken out), lift <= {c['max_stance_lift'] * 1e6:.2f} um, contact force absent in "
               f"<= {c['max_contact_lost']:.1%} of a step" + (f"; {c['failure']}" if "failure" in c else ""))
+    elif not math.isfinite(g["min_normal"]):
+        print("; no step settled, so nothing to say about a real foot")
     else:
         print(f"; a real foot would {'lift' if g['real_foot_would_lift'] else 'stay down'}"
               f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
@@ -166,8 +181,10 @@ def cmd_disturb(a) -> int:
     _report_physics(out, res)
     _finish_review(review, path)
     out["recording"] = path
-    print(f"  recovered: {out['recovered']} after {out['recovery_steps']} step(s); min theta_dot after the push "
-          f"{out['min_theta_dot_after_push']:.3f} rad/s; peak |h| {out['peak_constraint_error']:.3g}")
+    after = (f"after {out['recovery_steps']} step(s)" if out["recovery_steps"] is not None
+             else "(theta_dot at impact never came back within 1 % of the fixed point)")
+    print(f"  recovered: {out['recovered']} {after}; min theta_dot after the push "
+          f"{_number(out['min_theta_dot_after_push'], '.3f')} rad/s; peak |h| {_number(out['peak_constraint_error'], '.3g')}")
     if a.json:
         emit_json(out)
     return EXIT_OK if out["recovered"] else EXIT_CHECK

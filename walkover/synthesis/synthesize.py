@@ -228,9 +228,16 @@ def synthesize(
     return _rechecked(gait, budgets)
 
 
+def _budget_suffix(budgets: Budgets) -> str:
+    """The budgets in the gait's name, so a budgeted and a plain gait never share default file names."""
+    tags = {"max_torque": "tau", "min_normal": "fn", "friction": "mu", "impact_cone": "cone"}
+    return "".join(f"-{tags[k]}{v:g}" for k, v in budgets.to_dict().items() if v is not None)
+
+
 def _rechecked(gait: Gait, budgets: Budgets) -> Gait:
     """The smoothed gait's budgets and G.A-G.C, measured again; SynthesisError(4) if they fail."""
     gait.limits = budgets.to_dict()
+    gait.name += _budget_suffix(budgets)
     gait.budgets = demands(gait)
     over = budget_violations(gait.budgets, budgets)
     if over:

@@ -151,7 +151,8 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
           result.mass_matrix_error <= th.mass_matrix)
     contact = _contact(result, th, check)
     grf_err = abs(fn_min - fn_pred) / max(abs(fn_pred), gait.model.weight)
-    check("min normal force vs reduced-model prediction (rel.)", grf_err, f"<= {th.grf_rtol}", grf_err <= th.grf_rtol)
+    check("min normal force vs prediction: error / max(|predicted|, weight)", grf_err, f"<= {th.grf_rtol}",
+          grf_err <= th.grf_rtol)
     if not friction:
         check("pinned foot drift per step (m)", drift, f"<= {th.pin_drift}", drift <= th.pin_drift)
     check("swing foot stays above the ground between impacts (times below)", result.penetrations, "= 0",

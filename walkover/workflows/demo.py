@@ -17,7 +17,7 @@ from walkover.gait.gait import Gait
 from walkover.synthesis.synthesize import synthesize, synthesize_pin_free
 from walkover.theory.cycle import cycle_profile
 from walkover.theory.params import Params
-from walkover.validation.evaluate import evaluate, paper_push, recovery
+from walkover.validation.evaluate import evaluate, paper_push, recovery, start_speed
 from walkover.workflows import figures as F
 from walkover.workflows.experiments import recorded_run
 
@@ -44,7 +44,7 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
     cases = (("beta45-J1", Params(), "J1", "physical"), ("beta45-J2", Params(), "J2", "physical"),
              ("beta45-J2-paper-relabel", Params(), "J2", "paper"), ("beta45-J1-uphill2", Params(slope_deg=2.0), "J1",
                                                                    "physical"))
-    n_tasks = len(cases) + 8
+    n_tasks = len(cases) + 2 + 7  # the gaits, the pin-free search, Fig. 11's apertures, seven physics runs
     k = 0
 
     def tick(text):
@@ -69,7 +69,7 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
         tick(f"{'disturbing' if pushes else 'validating'} {name} in MuJoCo ({n} steps, {contact})")
         base = (name if not pushes else name + "-push") + ("-friction" if contact == "friction" else "")
         rrd = os.path.join(out_dir, f"demo-{base}.rrd") if rerun else None
-        wd0 = (1 + perturb) * gait.delta * gait.theta_dot_b if perturb else None
+        wd0 = start_speed(gait, perturb) if perturb else None
         verdict = verdict or (lambda r: evaluate(gait, r, perturbed=bool(perturb)))
         res, out, path, _ = recorded_run(gait, n, verdict, record=os.path.join(out_dir, f"demo-{base}.mcap"),
                                          rerun=f"save:{rrd}" if rrd else "none", pushes=pushes,
