@@ -103,7 +103,8 @@ def add_parser(sub) -> None:
     s = sub.add_parser("synth", help="synthesize a gait (Sections VIII-IX) and write a gait file",
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
-                                   "aperture (Proposition 1 or 2 fails); 4: the solver did not converge.")
+                                   "aperture (Proposition 1 or 2 fails); 4: the solver did not converge or the budgets "
+                                   "cannot be met (the binding constraint is named).")
     s.add_argument("--beta", type=finite_float, default=None, help="leg aperture at impact, degrees, in [5, 170]")
     s.add_argument("--slope", type=finite_float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
     s.add_argument("--cost", choices=["J1", "J2", "margin", "effort"], default="J1",
