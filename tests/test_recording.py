@@ -179,3 +179,25 @@ def test_chunks_are_small(recorded):
     assert CHUNK_BYTES <= 64 * 1024
     assert os.path.getsize(recorded[0]) > 10 * CHUNK_BYTES / 4
     json.dumps(recording_info(recorded[0]))
+
+
+@pytest.mark.parametrize("which", ["live", "replay"])
+def test_events_sit_on_the_step_they_happened_in(recorded, tmp_path, which):
+    """Each event row's `step` equals the impacts before its time (the push starts in step 6, not the last)."""
+    path, live_rrd, res, _ = recorded
+    rrd = live_rrd
+    if which == "replay":
+        rrd = str(tmp_path / "replay.rrd")
+        r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--save", rrd], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    rows = []
+    for ch in _rrd_entities(rrd)["/events"]:
+        rb = ch.to_record_batch()
+        if "TextLog:text" in rb.schema.names:
+            rows += zip(rb.column("sim_time").cast("int64").to_pylist(), rb.column("step").to_pylist(),
+                        rb.column("TextLog:text").to_pylist())
+    impacts = np.array([i.time for i in res.impacts])
+    assert len(rows) >= 3
+    for t_ns, step, text in rows:
+        assert step == int(np.sum(impacts <= t_ns / 1e9 + 1e-9)), (t_ns, step, text)
+    assert len({step for _, step, _ in rows}) > 1  # not every row on one step

@@ -7,6 +7,7 @@ serve (rerun's gRPC server and web viewer, on loopback unless bound elsewhere), 
 from __future__ import annotations
 
 import atexit
+import bisect
 import contextlib
 import ipaddress
 import math
@@ -111,6 +112,7 @@ def blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(timeline="sim_time"),  # open on simulation time; per-step views keep the `step` timeline
         collapse_panels=True,
     )
 
@@ -128,6 +130,7 @@ class Review:
         self.url = None
         self._server = None
         self._last_theta = None
+        self._impact_times: list[float] = []  # the step() ends so far: an event's step is how many came before it
         if not self.enabled:
             return
         if self.kind == "save":
@@ -200,7 +203,10 @@ class Review:
 
     def step(self, k: int, t_end: float, s: dict) -> None:
         """A finished step: its hip and swing-foot paths and its phase-portrait branch."""
-        if not self.enabled or len(s["t"]) == 0:
+        if not self.enabled:
+            return
+        self._impact_times.append(float(t_end))
+        if len(s["t"]) == 0:
             return
         self.rec.set_time("sim_time", duration=float(t_end))
         self.rec.set_time("step", sequence=int(k))
@@ -220,9 +226,12 @@ class Review:
         return wx, 0.0, wz
 
     def event(self, t: float, text: str, level: str = "INFO") -> None:
+        """A log row at time t, on the step it happened in (the impacts before t), live or replayed."""
         if not self.enabled:
             return
         self.rec.set_time("sim_time", duration=float(t))
+        # 1 us of slack: a replayed log time is the impact time rounded to MCAP's nanoseconds
+        self.rec.set_time("step", sequence=bisect.bisect_right(self._impact_times, float(t) + 1e-6))
         self.rec.log("events", rr.TextLog(text, level=level))
 
     def close(self) -> None:
