@@ -39,4 +39,4 @@ def test_replay_example_writes_a_review_rerun_can_read(gait_file, tmp_path):
     r = _run(EXAMPLES / "replay_rerun.py", gait_file, tmp_path / "out", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     entities = {ch.entity_path for ch in rc.RrdReader(str(tmp_path / "out" / "run.rrd")).store().stream()}
-    assert {"/plots/theta_dot/theta_dot", "/robot/legs"} <= entities
+    assert {"/plots/theta_dot/theta_dot", "/robot/world/legs"} <= entities

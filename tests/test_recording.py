@@ -88,14 +88,21 @@ def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
     else:
         rrd = live_rrd
     ents = _rrd_entities(rrd)
-    for e in ("/robot/legs", "/robot/hip", "/robot/ground", "/plots/theta_dot/theta_dot", "/plots/grf/grf_normal",
-              "/plots/grf/zero", "/plots/h/h", "/plots/q/q1", "/plots/friction_ratio/friction_ratio", "/events",
-              "/phase/steps/step001", "/phase/jumps/step002", "/robot/paths/step001", "/plots/tau/push_fx"):
+    for e in ("/robot/world/legs", "/robot/world/hip", "/robot/world/ground", "/robot/world",
+              "/robot/world/paths/step001", "/robot/world/impacts/step001", "/plots/theta_dot/theta_dot",
+              "/plots/grf/grf_normal", "/plots/grf/zero", "/plots/h/h", "/plots/q/q1",
+              "/plots/friction_ratio/friction_ratio", "/events", "/phase/steps/step001", "/phase/jumps/step002",
+              "/phase/axes", "/plots/tau/push_fx"):
         assert e in ents, (e, sorted(ents))
     assert np.allclose(_scalars(ents["/plots/theta_dot/theta_dot"]), res.theta_dot, rtol=0, atol=1e-12)
     assert np.allclose(_scalars(ents["/plots/grf/grf_normal"]), res.grf[:, 1], rtol=0, atol=1e-12)
     push = _scalars(ents["/plots/tau/push_fx"])
     assert push.min() < 0 and push.max() == 0
+    # the robot view follows the hip: its frame is shifted by minus the hip's distance walked (level ground)
+    shift = [x[0][0] for ch in ents["/robot/world"] for col in [ch.to_record_batch()]
+             if "Transform3D:translation" in col.schema.names for x in col.column("Transform3D:translation").to_pylist()]
+    hip_x = np.array([smp.hip_x for smp in res.samples])
+    assert np.isclose(-min(shift), hip_x.max(), atol=0.05) and np.isclose(-max(shift), hip_x.min(), atol=0.05)
 
 
 def _start_writer(tmp_path, steps=60):

@@ -27,6 +27,7 @@ from walkover.common.values import BadValue
 from walkover.physics.values import SAMPLE_FIELDS
 
 SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
+LEG_COLORS = ([70, 140, 255], [255, 150, 40])  # stance leg blue, swing leg orange: both clear on a dark background
 CONNECT_URL = re.compile(r"rerun\+https?://[A-Za-z0-9.\-]+(:\d{1,5})?(/proxy)?|rerun\+https?://\[[0-9a-fA-F:]+\](:\d{1,5})?(/proxy)?")
 LOOPBACK = "127.0.0.1"
 GRPC_PORT, WEB_PORT = 9876, 9090
@@ -97,8 +98,10 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(name="robot (hip and swing-foot paths)", origin="robot"),
-                rrb.Spatial3DView(name="phase portrait (theta across, theta_dot up; grey: impact jumps)", origin="phase"),
+                rrb.Spatial2DView(name="robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
+                                  origin="robot", visual_bounds=rrb.VisualBounds2D(x_range=[-2.2, 2.2], y_range=[-2.2, 0.3])),
+                rrb.Spatial2DView(name="phase portrait: theta (rad) across, theta_dot (rad/s) up; yellow: impact jumps",
+                                  origin="phase", visual_bounds=rrb.VisualBounds2D(x_range=[-0.2, 2.2], y_range=[-9.0, 0.5])),
                 rrb.TextLogView(name="events", origin="events"),
                 row_shares=[3, 2, 1],
             ),
@@ -150,17 +153,25 @@ class Review:
         self.rec.send_recording_name(name)
         self._static()
 
-    # --- geometry ---
+    # --- geometry: 2D views, x along the level world, y = -height (rerun's 2D y points down) ---
     def _world(self, x, z):
         return self._c * x - self._s * z, self._s * x + self._c * z
 
+    def _xy(self, x, z):
+        wx, wz = self._world(np.asarray(x, float), np.asarray(z, float))
+        return np.column_stack([np.atleast_1d(wx), -np.atleast_1d(wz)])
+
     def _static(self):
-        x0, x1 = -2.0, 25.0
-        (ax, az), (bx, bz) = self._world(x0, 0.0), self._world(x1, 0.0)
-        self.rec.log("robot/ground", rr.LineStrips3D([[[ax, 0, az], [bx, 0, bz]]], colors=[[120, 120, 120]]), static=True)
-        self.rec.log("robot/legs", rr.LineStrips3D.from_fields(colors=[[40, 90, 205], [25, 25, 25]], radii=[0.02]),
+        self.rec.log("robot/world/ground", rr.LineStrips2D([self._xy([-2.0, 60.0], [0.0, 0.0])], colors=[[150, 150, 150]],
+                                                           radii=0.01), static=True)
+        self.rec.log("robot/world/legs", rr.LineStrips2D.from_fields(colors=[LEG_COLORS[0], LEG_COLORS[1]], radii=[0.025]),
                      static=True)
-        self.rec.log("robot/hip", rr.Points3D.from_fields(radii=[0.04]), static=True)
+        self.rec.log("robot/world/hip", rr.Points2D.from_fields(radii=[0.05], colors=[[255, 255, 255]]), static=True)
+        self.rec.log("phase/axes", rr.LineStrips2D([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, -10.0]]],
+                                                   colors=[[120, 120, 120]], radii=0.01), static=True)
+        ticks = [(x, 0.0, f"theta {x:g} rad") for x in (0.5, 1.0, 1.5)] + [(0.0, -y, f"{y:g} rad/s") for y in (2, 4, 6, 8)]
+        self.rec.log("phase/axes/ticks", rr.Points2D([[x, y] for x, y, _ in ticks], labels=[t for *_, t in ticks],
+                                                     radii=0.02, colors=[[160, 160, 160]]), static=True)
         for name in ("plots/grf/zero",):
             self.rec.log(name, rr.SeriesLines(colors=[[150, 150, 150]], names=["0"]), static=True)
 
@@ -184,22 +195,22 @@ class Review:
         self._robot(s, t)
 
     def _robot(self, s, t):
-        """Leg segments at ~60 Hz (stance foot, hip, swing foot) in the world frame with the real slope."""
+        """Leg segments at ~60 Hz (stance foot, hip, swing foot) in the world frame, the view following the hip."""
         dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
         sel = slice(None, None, max(1, int(round((1 / 60) / max(dt, 1e-9)))))
-        zero = np.zeros_like(np.asarray(s["hip_x"])[sel])
 
         def world(x, z):
-            x, z = np.asarray(x)[sel], np.asarray(z)[sel]
-            return np.column_stack([self._c * x - self._s * z, zero, self._s * x + self._c * z])
+            return self._xy(np.asarray(x, float)[sel], np.asarray(z, float)[sel])
 
         ground = np.zeros_like(np.asarray(s["stance_x"], float))
         foot, hip, swing = world(s["stance_x"], ground), world(s["hip_x"], s["hip_z"]), world(s["swing_x"], s["swing_z"])
-        strips = np.stack([np.stack([foot, hip], 1), np.stack([hip, swing], 1)], 1).reshape(-1, 2, 3)
+        strips = np.stack([np.stack([foot, hip], 1), np.stack([hip, swing], 1)], 1).reshape(-1, 2, 2)
         idx = [rr.TimeColumn("sim_time", duration=t[sel]), rr.TimeColumn("step", sequence=np.asarray(s["step"], int)[sel])]
-        self.rec.send_columns("robot/legs", indexes=idx,
-                              columns=rr.LineStrips3D.columns(strips=list(strips)).partition([2] * len(hip)))
-        self.rec.send_columns("robot/hip", indexes=idx, columns=rr.Points3D.columns(positions=hip))
+        self.rec.send_columns("robot/world/legs", indexes=idx,
+                              columns=rr.LineStrips2D.columns(strips=list(strips)).partition([2] * len(hip)))
+        self.rec.send_columns("robot/world/hip", indexes=idx, columns=rr.Points2D.columns(positions=hip))
+        follow = np.column_stack([-hip[:, 0], np.zeros(len(hip)), np.zeros(len(hip))])  # keep the hip mid-view
+        self.rec.send_columns("robot/world", indexes=idx, columns=rr.Transform3D.columns(translation=follow))
 
     def step(self, k: int, t_end: float, s: dict) -> None:
         """A finished step: its hip and swing-foot paths and its phase-portrait branch."""
@@ -210,20 +221,17 @@ class Review:
             return
         self.rec.set_time("sim_time", duration=float(t_end))
         self.rec.set_time("step", sequence=int(k))
-        hip = [[*self._xz(x, z)] for x, z in zip(s["hip_x"], s["hip_z"])]
-        foot = [[*self._xz(x, z)] for x, z in zip(s["swing_x"], s["swing_z"])]
-        self.rec.log(f"robot/paths/step{k:03d}", rr.LineStrips3D([hip, foot], colors=[[220, 60, 60], [230, 150, 40]],
-                                                                radii=0.006))
-        branch = np.column_stack([s["theta"], np.zeros(len(s["t"])), s["theta_dot"]])
-        self.rec.log(f"phase/steps/step{k:03d}", rr.LineStrips3D([branch], colors=[[40, 90, 205]], radii=0.01))
+        hip, foot = self._xy(s["hip_x"], s["hip_z"]), self._xy(s["swing_x"], s["swing_z"])
+        self.rec.log(f"robot/world/paths/step{k:03d}", rr.LineStrips2D([hip, foot], colors=[[230, 80, 80], [90, 200, 120]],
+                                                                      radii=0.008))
+        self.rec.log(f"robot/world/impacts/step{k:03d}", rr.Points2D([foot[-1]], colors=[[255, 230, 60]], radii=0.04,
+                                                                    labels=[f"impact {k}"]))
+        branch = np.column_stack([s["theta"], -np.asarray(s["theta_dot"], float)])
+        self.rec.log(f"phase/steps/step{k:03d}", rr.LineStrips2D([branch], colors=[[90, 150, 255]], radii=0.015))
         if self._last_theta is not None:
             a, b = self._last_theta, branch[0]
-            self.rec.log(f"phase/jumps/step{k:03d}", rr.LineStrips3D([[a, b]], colors=[[160, 160, 160]], radii=0.005))
+            self.rec.log(f"phase/jumps/step{k:03d}", rr.LineStrips2D([[a, b]], colors=[[255, 200, 60]], radii=0.01))
         self._last_theta = branch[-1]
-
-    def _xz(self, x, z):
-        wx, wz = self._world(x, z)
-        return wx, 0.0, wz
 
     def event(self, t: float, text: str, level: str = "INFO") -> None:
         """A log row at time t, on the step it happened in (the impacts before t), live or replayed."""
