@@ -208,3 +208,42 @@ def test_events_sit_on_the_step_they_happened_in(recorded, tmp_path, which):
     for t_ns, step, text in rows:
         assert step == int(np.sum(impacts <= t_ns / 1e9 + 1e-9)), (t_ns, step, text)
     assert len({step for _, step, _ in rows}) > 1  # not every row on one step
+
+
+def test_foxglove_layout_names_only_what_recordings_hold(recorded, tmp_path):
+    """Every topic and field the shipped layout shows exists in a recording (decoded with its own schema)."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    out = tmp_path / "layout.json"
+    r = subprocess.run([sys.executable, "-m", "walkover", "foxglove-layout", "-o", str(out)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    layout = json.loads(out.read_text())
+    wanted = {}  # topic -> fields
+    for cfg in layout["configById"].values():
+        paths = [p["value"] for p in cfg.get("paths", [])] + ([cfg["xAxisPath"]["value"]] if "xAxisPath" in cfg else [])
+        for path in paths:
+            topic, field = path.split(".", 1)
+            wanted.setdefault(topic, set()).add(field)
+        for key in ("topicPath", "topicToRender"):
+            if key in cfg:
+                wanted.setdefault(cfg[key], set())
+        for layer in cfg.get("layers", {}).values():
+            if layer.get("sourceType") == "topic":
+                wanted.setdefault(layer["topic"], set())
+    assert {"/walker/state", "/walker/impact", "/log", "/robot_description"} <= set(wanted)
+    seen, decode = {}, DecoderFactory()
+    with open(recorded[0], "rb") as fh:
+        for schema, channel, message in make_reader(fh).iter_messages():
+            if channel.topic not in seen:  # the URDF is a CDR string: present, with no fields to check
+                dec = decode.decoder_for(channel.message_encoding, schema)
+                seen[channel.topic] = dec(message.data) if dec else None
+    for topic, fields in wanted.items():
+        assert topic in seen, topic
+        for f in fields:
+            assert f in seen[topic].DESCRIPTOR.fields_by_name, (topic, f)
+    panels = {pid.split("!")[0] for pid in layout["configById"]}
+    assert {"3D", "Plot", "RosOut", "RawMessages"} <= panels
+    ids = json.dumps(layout["layout"])
+    assert all(pid in ids for pid in layout["configById"])  # every configured panel is placed in the layout

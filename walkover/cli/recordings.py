@@ -72,6 +72,18 @@ def cmd_recover(a) -> int:
     return EXIT_OK
 
 
+def cmd_layout(a) -> int:
+    from importlib import resources
+
+    from walkover.common.files import write_atomic
+
+    for note in plan_outputs([Output("-o", a.output, "layout")], force=a.force):
+        print(note, file=sys.stderr)
+    write_atomic(a.output, resources.files("walkover.recording").joinpath("foxglove-layout.json").read_text())
+    print(f"wrote {a.output}: in Foxglove, Layouts > Import from file, then open any walkover .mcap")
+    return EXIT_OK
+
+
 def add_parser(sub) -> None:
     i = sub.add_parser("info", help="what is in a recording (from its summary, without reading it all)")
     i.add_argument("file", help="an MCAP recording")
@@ -91,3 +103,9 @@ def add_parser(sub) -> None:
     rc.add_argument("-o", "--output", required=True, help="the salvaged MCAP file to write")
     rc.add_argument("--force", action="store_true", help="replace an existing -o file even if it is not a recording")
     rc.set_defaults(func=cmd_recover)
+    fl = sub.add_parser("foxglove-layout", help="write the Foxglove layout for walkover recordings",
+                        description="A 3D panel with the URDF on /robot_description driven by /tf, plots of the "
+                                    "state, forces and torque and the phase portrait, the impacts and the log.")
+    fl.add_argument("-o", "--output", required=True, help="the layout file to write (JSON)")
+    fl.add_argument("--force", action="store_true", help="replace an existing -o file even if it is not a layout")
+    fl.set_defaults(func=cmd_layout)

@@ -17,8 +17,10 @@ SIGNATURES = {
     "mcap": (b"\x89MCAP0\r\n", None),
     "rrd": (b"RRF2", None),
     "mp4": (b"", b"ftyp"),  # an ISO media file: a box of type 'ftyp' comes first
+    "layout": (b"{", b"configById"),  # a Foxglove layout
 }
-KIND_NAMES = {"gait": "gait file", "mcap": "MCAP recording", "rrd": "rerun recording", "mp4": "video"}
+KIND_NAMES = {"gait": "gait file", "mcap": "MCAP recording", "rrd": "rerun recording", "mp4": "video",
+              "layout": "Foxglove layout"}
 
 
 class OutputError(BadValue):
