@@ -1,6 +1,7 @@
 """`walkover synth`: the gait problem for one aperture, written as a gait file."""
 from __future__ import annotations
 
+import math
 import sys
 
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
@@ -69,7 +70,9 @@ def _write_gait(a, gait) -> int:
     summary = synth_summary(gait)
     print(f"wrote {a.output}")
     for k, v in summary.items():
-        if not isinstance(v, (dict, list)):
+        if isinstance(v, float) and not math.isfinite(v):
+            print(f"  {k:16s} n/a")  # e.g. no friction ratio where the normal force is not positive throughout
+        elif not isinstance(v, (dict, list)):
             print(f"  {k:16s} {v}")
     if a.json:
         emit_json(summary)
