@@ -63,7 +63,7 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
     synthesize_pin_free(Params(), friction=MU).save(path)
     story.gaits["pin-free"] = Gait.load(path)
     tick(f"synthesizing the apertures of Fig. 11: {FIG11_APERTURES}")
-    story.aperture_gaits = {f"beta = {b} deg": synthesize(Params(), b, "J1") for b in FIG11_APERTURES}
+    story.aperture_gaits = {rf"$\beta$ = {b}°": synthesize(Params(), b, "J1") for b in FIG11_APERTURES}
 
     def physics(name, gait, n, pushes=(), perturb=0.15, verdict=None, contact="pin"):
         tick(f"{'disturbing' if pushes else 'validating'} {name} in MuJoCo ({n} steps, {contact})")
@@ -93,8 +93,8 @@ def make_figures(story: Story, folder: str) -> list[str]:
     g1, g2 = story.gaits["beta45-J1"], story.gaits["beta45-J2"]
     run1 = story.runs["beta45-J1"][0]
     paths = [
-        F.save(F.vhc_curves({"J1 + J_reg (path length)": g1, "J2 + J_reg (eigenvalue)": g2},
-                            "Fig. 6: VHCs at beta = pi/4"), folder, "fig6_vhc_beta45.png"),
+        F.save(F.vhc_curves({"J1 + $J_{reg}$ (path length)": g1, "J2 + $J_{reg}$ (eigenvalue)": g2},
+                            r"Fig. 6: VHCs at $\beta = \pi/4$"), folder, "fig6_vhc_beta45.png"),
         F.save(F.ground_force(run1, g1, cycle_profile(g1)), folder, "fig7_grf.png"),
         F.save(F.strobe(g1), folder, "fig8_strobe.png"),
         F.save(F.phase_portrait(run1, g1), folder, "fig9_phase_portrait.png"),
@@ -102,7 +102,7 @@ def make_figures(story: Story, folder: str) -> list[str]:
         F.save(F.vhc_curves(story.aperture_gaits, "Fig. 11: J1 VHCs for several apertures"), folder,
                "fig11_vhc_apertures.png"),
         F.save(F.vhc_curves({"2 deg uphill, J1": story.gaits["beta45-J1-uphill2"]},
-                            "Fig. 12: VHC on a 2 degree uphill slope, beta = pi/4"), folder, "fig12_vhc_uphill.png"),
+                            r"Fig. 12: VHC on a 2° uphill slope, $\beta = \pi/4$"), folder, "fig12_vhc_uphill.png"),
         F.save(F.admissible_map(Params()), folder, "prop2_admissible_tangents.png"),
         F.save(F.frictional_walk(story.runs["pin-free-friction"][0], story.gaits["pin-free"],
                                  cycle_profile(story.gaits["pin-free"]), MU), folder, "pin_free_friction.png"),

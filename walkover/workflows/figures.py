@@ -1,4 +1,4 @@
-"""The paper's figures, regenerated from real gaits and runs (PNG, headless).
+"""The paper's figures, regenerated from real gaits and runs (PNG and PDF, headless).
 
 Every function takes the data it plots (gaits, RunResults) and returns the matplotlib Figure, so
 a test can check that the plotted arrays are the run's.
@@ -11,52 +11,61 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from walkover.theory.vcg import admissible_tangents  # noqa: E402
 
 PI = math.pi
+# one style for every figure, sized for a two-column paper (7.16 in wide, 8 pt text)
+STYLE = {"font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7, "xtick.labelsize": 7,
+         "ytick.labelsize": 7, "legend.framealpha": 0.9, "axes.grid": True, "grid.alpha": 0.25, "lines.linewidth": 1.2}
+plt.rcParams.update(STYLE)
+COST_COLORS = {"J1": "#c0392b", "J2": "#2c5fb8"}  # the paper's Fig. 6: J1 red, J2 blue
 
 
 def _config_plane(ax, model=None):
     """S+, S-, the safe set W and (if a model is given) where the swing foot is below the ground."""
     q1 = np.linspace(0, PI, 200)
-    ax.fill_between(q1, -2 * q1, 2 * PI - 2 * q1, color="#e8f0e8", label="safe set W (4)")
-    ax.plot(q1[q1 <= PI / 2], -2 * q1[q1 <= PI / 2], color="#c0392b", lw=2, label="S- (1)")
-    ax.plot(q1[q1 >= PI / 2], 2 * PI - 2 * q1[q1 >= PI / 2], color="#27ae60", lw=2, label="S+ (2)")
+    ax.fill_between(q1, -2 * q1, 2 * PI - 2 * q1, color="#e8f0e8", label="safe set $W$ (4)")
+    ax.plot(q1[q1 <= PI / 2], -2 * q1[q1 <= PI / 2], color="#8e44ad", lw=2, label="$S^-$ (1)")
+    ax.plot(q1[q1 >= PI / 2], 2 * PI - 2 * q1[q1 >= PI / 2], color="#27ae60", lw=2, label="$S^+$ (2)")
     if model is not None:
         g1, g2 = np.meshgrid(np.linspace(0, PI, 121), np.linspace(-2 * PI, 2 * PI, 241))
         inside = (g2 >= -2 * g1) & (g2 <= 2 * PI - 2 * g1)
         below = (np.sin(g1) + np.sin(g1 + g2) < 0) & inside
         ax.contourf(g1, g2, below.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
-        ax.plot([], [], color="grey", lw=0, marker="s", markerfacecolor="none", label="swing foot below ground (in W)")
+        ax.add_patch(mpatches.Rectangle((0, 0), 0, 0, facecolor="none", edgecolor="grey", hatch="///",
+                                        label="swing foot below ground (in $W$)"))
     ax.set_xlim(0, PI)
     ax.set_ylim(-2 * PI, 2 * PI)
-    ax.set_xlabel("q1 (rad)")
-    ax.set_ylabel("q2 (rad)")
+    ax.set_xlabel("$q_1$ (rad)")
+    ax.set_ylabel("$q_2$ (rad)")
 
 
 def vhc_curves(gaits: dict, title: str):
     """Figs. 6, 11, 12: VHC curves sigma(theta) with S+, S- and W."""
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    fig, ax = plt.subplots(figsize=(3.5, 4.6))
     first = next(iter(gaits.values()))
     _config_plane(ax, first.model)
-    for label, g in gaits.items():
+    for n, (label, g) in enumerate(gaits.items()):
         th = np.linspace(0, g.theta_b, 600)
         q = g.curve.sigma(th)
-        ax.plot(q[:, 0], q[:, 1], lw=2, label=label)
-        ax.plot(*g.q[0], "o", color="k", ms=4)
-        ax.plot(*g.q[-1], "s", color="k", ms=4)
+        color = next((c for cost, c in COST_COLORS.items() if label.startswith(cost)), None)
+        ax.plot(q[:, 0], q[:, 1], lw=2, label=label, color=color)
+        ax.plot(*g.q[0], "o", color="k", ms=4, label="$q^+$ (start)" if n == 0 else None)
+        ax.plot(*g.q[-1], "s", color="k", ms=4, label="$q^-$ (impact)" if n == 0 else None)
     ax.set_title(title)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, borderaxespad=0)
     fig.tight_layout()
     return fig
 
 
 def strobe(gait, n: int = 13):
     """Fig. 8: configurations along the VHC; stance leg blue, swing leg black, hip and foot paths red."""
-    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    fig, ax = plt.subplots(figsize=(3.5, 3.6))  # equal aspect: a single column fits the walkover's loop
     model = gait.model
     th = np.linspace(0, gait.theta_b, 400)
     q = gait.curve.sigma(th)
@@ -71,52 +80,57 @@ def strobe(gait, n: int = 13):
     ax.axhline(0, color="grey", lw=1)
     ax.set_aspect("equal")
     ax.set_title(f"Fig. 8: configurations along the VHC ({gait.name})")
-    ax.set_xlabel("x along the ground (m)")
+    ax.set_xlabel("$x$ along the ground (m)")
     ax.set_ylabel("height (m)")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, borderaxespad=0)
     fig.tight_layout()
     fig.hips, fig.feet = hips, feet
     return fig
 
 
-def phase_portrait(result, gait, title="Fig. 9: phase portrait of the reduced dynamics, measured in MuJoCo"):
+def phase_portrait(result, gait, title="Fig. 9: phase portrait, measured in MuJoCo"):
     """Fig. 9: (theta, theta_dot) per step from a run, impacts as dashed jumps."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(3.5, 2.6))
     bounds = [0.0] + [i.time for i in result.impacts] + [np.inf]
+    steps = max(1, len(bounds) - 2)
     prev = None
     for k in range(len(bounds) - 1):
         sel = (result.t >= bounds[k]) & (result.t < bounds[k + 1])
         if not sel.any():
             continue
         th, w = result.theta[sel], result.theta_dot[sel]
-        ax.plot(th, w, lw=1.2, color=plt.cm.viridis(k / max(1, len(bounds) - 2)))
+        ax.plot(th, w, lw=1.2, color=plt.cm.viridis(k / steps))
         if prev is not None:
             ax.plot([prev[0], th[0]], [prev[1], w[0]], "--", color="grey", lw=0.8)
         prev = (th[-1], w[-1])
-    ax.axhline(gait.theta_dot_b, color="#c0392b", lw=0.8, ls=":", label="predicted theta_dot_b*")
-    ax.set_xlabel("theta")
-    ax.set_ylabel("theta_dot (rad/s)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
+    ax.axhline(gait.theta_dot_b, color="#c0392b", lw=0.8, ls=":", label=r"predicted $\dot\theta_b^*$")
+    ax.set_xlabel(r"$\theta$ (rad)")
+    ax.set_ylabel(r"$\dot\theta$ (rad/s)")
+    ax.set_title(title)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), borderaxespad=0)  # below: the branches fill the axes
+    sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(1, steps + 1))
+    fig.colorbar(sm, ax=ax, label="step")
     fig.tight_layout()
     return fig
 
 
 def ground_force(result, gait, profile=None):
     """Fig. 7: normal force on the stance foot over the steps; below zero a real foot lifts."""
-    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    fig, ax = plt.subplots(figsize=(7.16, 2.6))
     ax.plot(result.t, result.grf[:, 1], lw=1, label="MuJoCo pin force, normal")
     if profile is not None and result.impacts:
-        t0 = result.impacts[-2].time if len(result.impacts) > 1 else 0.0
-        ax.plot(t0 + profile.time, profile.grf[:, 1], "--", color="#c0392b", lw=1, label="reduced model on the cycle")
+        starts = [0.0] + [i.time for i in result.impacts[:-1]]
+        for n, t0 in enumerate(starts):  # the limit cycle's force, laid on every step
+            ax.plot(t0 + profile.time, profile.grf[:, 1], "--", color="#c0392b", lw=0.8,
+                    label="reduced model on the limit cycle,\nfrom each step's start" if n == 0 else None)
     ax.axhline(0, color="k", lw=0.8)
     ax.axhline(gait.model.weight, color="grey", lw=0.8, ls=":", label="robot weight")
     for i in result.impacts:
         ax.axvline(i.time, color="grey", lw=0.4, alpha=0.5)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("normal force (N)")
-    ax.set_title("Fig. 7: vertical ground reaction force (negative: the foot would lift)", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_xlabel("$t$ (s)")
+    ax.set_ylabel("normal force $F_n$ (N)")
+    ax.set_title("Fig. 7: vertical ground reaction force (negative: the foot would lift)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
     return fig
 
@@ -159,24 +173,28 @@ def frictional_walk(result, gait, profile, mu: float):
 
 def disturbance(result, push):
     """Fig. 10: state on the constraint manifold before/after the push, and the VHC error h(t)."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.0))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(3.5, 4.6))
     before, after = result.t < push.start, result.t >= push.start + push.duration
     during = ~before & ~after
-    for sel, c, lab, ms in ((after, "#2c5fb8", "after the push", 1.0), (before, "#c0392b", "before the push", 1.5),
-                            (during, "#e67e22", "during", 2.5)):
-        a1.plot(result.theta[sel], result.theta_dot[sel], ".", ms=ms, color=c, label=lab)
+    for sel, c, lab in ((after, "#2c5fb8", "after the push"), (before, "#c0392b", "before the push"),
+                        (during, "#e67e22", "during the push")):
+        a1.plot(result.theta[sel], result.theta_dot[sel], ".", ms=2.0, color=c, label=lab)
     if after.any():
         i = np.flatnonzero(after)[np.argmin(result.theta_dot[after])]
-        a1.plot(result.theta[i], result.theta_dot[i], "*", ms=12, color="k",
-                label=f"near halt: theta_dot = {result.theta_dot[i]:.2f}")
-    a1.set_xlabel("theta")
-    a1.set_ylabel("theta_dot (rad/s)")
-    a1.legend(fontsize=7, markerscale=6)
-    a1.set_title(f"Fig. 10: push {push.force[0]:.2f} N for {push.duration:.2f} s at t = {push.start:.2f} s", fontsize=9)
+        a1.plot(result.theta[i], result.theta_dot[i], "*", ms=7, color="k",
+                label=rf"near halt: $\dot\theta$ = {result.theta_dot[i]:.2f} rad/s")
+    a1.set_xlabel(r"$\theta$ (rad)")
+    a1.set_ylabel(r"$\dot\theta$ (rad/s)")
+    handles = [Line2D([], [], ls="", marker="o", ms=4, color=c, label=lab)
+               for c, lab in (("#c0392b", "before the push"), ("#e67e22", "during the push"), ("#2c5fb8", "after the push"))]
+    handles += [h for h in a1.get_legend_handles_labels()[0] if h.get_marker() == "*"]
+    a1.legend(handles=handles, loc="upper center")
+    a1.set_title(f"Fig. 10: push {push.force[0]:.2f} N for {push.duration:.2f} s at $t$ = {push.start:.2f} s")
     a2.plot(result.t, result.h, lw=1)
-    a2.axvspan(push.start, push.start + push.duration, color="#e67e22", alpha=0.2)
-    a2.set_xlabel("t (s)")
-    a2.set_ylabel("h(q)")
+    a2.axvspan(push.start, push.start + push.duration, color="#e67e22", alpha=0.2, label="push")
+    a2.set_xlabel("$t$ (s)")
+    a2.set_ylabel("constraint error $h(q)$")
+    a2.legend(loc="upper right")
     fig.tight_layout()
     return fig
 
@@ -184,7 +202,7 @@ def disturbance(result, push):
 def admissible_map(params, betas_deg=None):
     """Proposition 2 over beta: admissible tangent angles, coloured by the eigenvalue delta^2."""
     betas_deg = np.arange(5, 176, 5) if betas_deg is None else np.asarray(betas_deg)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(7.16, 3.0), sharey=True)
     data = {}
     for ax, relabel in zip(axes, ("physical", "paper")):
         xs, ys, cs = [], [], []
@@ -196,11 +214,11 @@ def admissible_map(params, betas_deg=None):
             cs += list(A.delta[A.admissible] ** 2)
         cs_arr = np.array(cs)
         sc = ax.scatter(xs, ys, c=np.clip(cs_arr, 0, 1.5), s=4, cmap="viridis", vmin=0, vmax=1.5)
-        ax.set_title(f"{relabel} relabelling: admissible t(theta_b)", fontsize=9)
-        ax.set_xlabel("aperture beta (deg)")
+        ax.set_title(rf"{relabel} relabelling: admissible $t(\theta_b)$")
+        ax.set_xlabel(r"aperture $\beta$ (deg)")
         data[relabel] = (np.array(xs), np.array(ys), cs_arr)
-    axes[0].set_ylabel("tangent angle (deg from +q1)")
-    fig.colorbar(sc, ax=axes, label="eigenvalue delta^2 (clipped at 1.5; stable below 1)")
+    axes[0].set_ylabel("tangent angle (deg from $+q_1$)")
+    fig.colorbar(sc, ax=axes, label=r"eigenvalue $\delta^2$ (clipped at 1.5; stable below 1)")
     fig.data = data
     return fig
 
@@ -208,6 +226,7 @@ def admissible_map(params, betas_deg=None):
 def save(fig, folder: str, name: str) -> str:
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, name)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=200, bbox_inches="tight")
+    fig.savefig(os.path.splitext(path)[0] + ".pdf", bbox_inches="tight")  # vector, for the paper
     plt.close(fig)
     return path
