@@ -40,8 +40,8 @@ def progress(msg: str) -> None:
 
 def serve_until_interrupted(review, what: str) -> None:
     """Keep a served rerun review up until Ctrl-C, then stop its server."""
-    print(f"serving {what} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr, flush=True)
-    try:
+    try:  # the announcement inside: a Ctrl-C right after it is the normal way to stop
+        print(f"serving {what} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr, flush=True)
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
