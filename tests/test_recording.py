@@ -23,17 +23,18 @@ def recorded(tmp_path_factory, gait_j1):
     rrd = str(folder / "live.rrd")
     push = paper_push(gait_j1)
     review = Review(f"save:{rrd}", gait_j1.name, gait_j1.params)
+    review.predicted_cycle(gait_j1)
     live = LiveReview(review, [push])
     with Recorder(path, gait_j1, gait_j1.params, {"note": "test"}) as rec:
         res = run(gait_j1, steps=7, pushes=[push], observers=[rec, live])
         live.flush()
         rec.result({"passed": True, "steps_completed": res.steps_completed})
     review.close()
-    return path, rrd, res, rec.counts
+    return path, rrd, res, rec.counts, gait_j1
 
 
 def test_recording_holds_the_runs_samples_exactly(recorded):
-    path, _, res, counts = recorded
+    path, _, res, counts, _ = recorded
     r = read_recording(path, validate_crcs=True)
     s = r.samples
     assert len(s["t"]) == len(res.t) == counts["/walker/state"]
@@ -80,7 +81,7 @@ def _scalars(chunks):
 
 @pytest.mark.parametrize("which", ["live", "replay"])
 def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
-    path, live_rrd, res, _ = recorded
+    path, live_rrd, res, _, _ = recorded
     if which == "replay":
         rrd = str(tmp_path / "replay.rrd")
         r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--save", rrd], capture_output=True, text=True)
@@ -98,6 +99,17 @@ def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
     assert np.allclose(_scalars(ents["/plots/grf/grf_normal"]), res.grf[:, 1], rtol=0, atol=1e-12)
     push = _scalars(ents["/plots/tau/push_fx"])
     assert push.min() < 0 and push.max() == 0
+    # the phase portrait carries the theory's limit cycle (18): theta from 0 to theta_b, theta_dot from delta
+    # theta_dot_b* at the start to theta_dot_b* at impact (drawn with y = -PHASE_Y theta_dot)
+    from walkover.recording.review import PHASE_Y
+
+    cyc = np.array([p for ch in ents["/phase/predicted"] for col in [ch.to_record_batch()]
+                    if "LineStrips2D:strips" in col.schema.names
+                    for p in col.column("LineStrips2D:strips").to_pylist()[0][0]])
+    g = recorded[4]
+    assert np.isclose(cyc[0, 0], 0) and np.isclose(cyc[-1, 0], g.theta_b)
+    w = -cyc[:, 1] / PHASE_Y
+    assert np.isclose(w[0], g.delta * g.theta_dot_b, rtol=1e-6) and np.isclose(w[-1], g.theta_dot_b, rtol=1e-6)
     # the robot view follows the hip: its frame is shifted by minus the hip's distance walked (level ground)
     shift = [x[0][0] for ch in ents["/robot/world"] for col in [ch.to_record_batch()]
              if "Transform3D:translation" in col.schema.names for x in col.column("Transform3D:translation").to_pylist()]
@@ -191,7 +203,7 @@ def test_chunks_are_small(recorded):
 @pytest.mark.parametrize("which", ["live", "replay"])
 def test_events_sit_on_the_step_they_happened_in(recorded, tmp_path, which):
     """Each event row's `step` equals the impacts before its time (the push starts in step 6, not the last)."""
-    path, live_rrd, res, _ = recorded
+    path, live_rrd, res, _, _ = recorded
     rrd = live_rrd
     if which == "replay":
         rrd = str(tmp_path / "replay.rrd")

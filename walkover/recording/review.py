@@ -27,6 +27,7 @@ from walkover.common.values import BadValue
 from walkover.physics.values import SAMPLE_FIELDS
 
 SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
+PHASE_Y = 0.25  # the phase view draws theta_dot / 4 up, so a cycle (theta ~ 2 rad, theta_dot ~ 8 rad/s) fills it
 LEG_COLORS = ([70, 140, 255], [255, 150, 40])  # stance leg blue, swing leg orange: both clear on a dark background
 CONNECT_URL = re.compile(r"rerun\+https?://[A-Za-z0-9.\-]+(:\d{1,5})?(/proxy)?|rerun\+https?://\[[0-9a-fA-F:]+\](:\d{1,5})?(/proxy)?")
 LOOPBACK = "127.0.0.1"
@@ -100,8 +101,9 @@ def blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.Spatial2DView(name="robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
                                   origin="robot", visual_bounds=rrb.VisualBounds2D(x_range=[-2.2, 2.2], y_range=[-2.2, 0.3])),
-                rrb.Spatial2DView(name="phase portrait: theta (rad) across, theta_dot (rad/s) up; yellow: impact jumps",
-                                  origin="phase", visual_bounds=rrb.VisualBounds2D(x_range=[-0.2, 2.2], y_range=[-9.0, 0.5])),
+                rrb.Spatial2DView(name="phase portrait: theta (rad) across, theta_dot (rad/s) up; red: predicted limit "
+                                       "cycle, yellow: impact jumps",
+                                  origin="phase", visual_bounds=rrb.VisualBounds2D(x_range=[-0.3, 2.2], y_range=[-2.4, 0.25])),
                 rrb.TextLogView(name="events", origin="events"),
                 row_shares=[3, 2, 1],
             ),
@@ -167,9 +169,9 @@ class Review:
         self.rec.log("robot/world/legs", rr.LineStrips2D.from_fields(colors=[LEG_COLORS[0], LEG_COLORS[1]], radii=[0.025]),
                      static=True)
         self.rec.log("robot/world/hip", rr.Points2D.from_fields(radii=[0.05], colors=[[255, 255, 255]]), static=True)
-        self.rec.log("phase/axes", rr.LineStrips2D([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, -10.0]]],
+        self.rec.log("phase/axes", rr.LineStrips2D([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, -10.0 * PHASE_Y]]],
                                                    colors=[[120, 120, 120]], radii=0.01), static=True)
-        ticks = [(x, 0.0, f"theta {x:g} rad") for x in (0.5, 1.0, 1.5)] + [(0.0, -y, f"{y:g} rad/s") for y in (2, 4, 6, 8)]
+        ticks = [(x, 0.0, f"{x:g} rad") for x in (1.0, 2.0)] + [(0.0, -PHASE_Y * y, f"{y:g} rad/s") for y in (2, 4, 6, 8)]
         self.rec.log("phase/axes/ticks", rr.Points2D([[x, y] for x, y, _ in ticks], labels=[t for *_, t in ticks],
                                                      radii=0.02, colors=[[160, 160, 160]]), static=True)
         for name in ("plots/grf/zero",):
@@ -212,6 +214,17 @@ class Review:
         follow = np.column_stack([-hip[:, 0], np.zeros(len(hip)), np.zeros(len(hip))])  # keep the hip mid-view
         self.rec.send_columns("robot/world", indexes=idx, columns=rr.Transform3D.columns(translation=follow))
 
+    def predicted_cycle(self, gait) -> None:
+        """The limit cycle the theory predicts for `gait` (18), drawn in the phase portrait for comparison."""
+        if not self.enabled or not math.isfinite(gait.theta_dot_b):
+            return
+        from walkover.theory.cycle import cycle_profile
+
+        pr = cycle_profile(gait, n=400)
+        self.rec.log("phase/predicted", rr.LineStrips2D([np.column_stack([pr.theta, -PHASE_Y * pr.theta_dot])],
+                                                        colors=[[230, 80, 80]], radii=0.02,
+                                                        labels=["predicted limit cycle"]), static=True)
+
     def step(self, k: int, t_end: float, s: dict) -> None:
         """A finished step: its hip and swing-foot paths and its phase-portrait branch."""
         if not self.enabled:
@@ -226,7 +239,7 @@ class Review:
                                                                       radii=0.008))
         self.rec.log(f"robot/world/impacts/step{k:03d}", rr.Points2D([foot[-1]], colors=[[255, 230, 60]], radii=0.04,
                                                                     labels=[f"impact {k}"]))
-        branch = np.column_stack([s["theta"], -np.asarray(s["theta_dot"], float)])
+        branch = np.column_stack([s["theta"], -PHASE_Y * np.asarray(s["theta_dot"], float)])
         self.rec.log(f"phase/steps/step{k:03d}", rr.LineStrips2D([branch], colors=[[90, 150, 255]], radii=0.015))
         if self._last_theta is not None:
             a, b = self._last_theta, branch[0]
@@ -298,6 +311,8 @@ def replay(recording, sink: str, bind: str = LOOPBACK) -> Review:
 
     params = Params.from_dict(recording.metadata["robot_params"])
     review = Review(sink, recording.metadata.get("walkover", {}).get("gait", "replay"), params, bind=bind)
+    if "gait.json" in recording.attachments:
+        review.predicted_cycle(recording.gait())
     s = dict(recording.samples)
     s["push_fx"] = np.zeros_like(s["t"])
     for _t, d in recording.disturbances:

@@ -28,6 +28,7 @@ def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = 
                 "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
                            for p in pushes]}
     live = LiveReview(review, pushes) if review.enabled else None
+    review.predicted_cycle(gait)
     try:
         with Recorder(path, gait, robot, settings, command=command or " ".join(sys.argv)) as rec:
             res = run(gait, steps, robot, pushes=list(pushes), initial_theta_dot=initial_theta_dot,
