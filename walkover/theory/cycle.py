@@ -84,12 +84,18 @@ def cycle_profile(gait, n: int = 2001) -> CycleProfile:
                         float(np.abs(resid).max()))
 
 
+def friction_ratio(grf: np.ndarray) -> np.ndarray:
+    """|Ft| / Fn per row of a (Ft, Fn) array: the friction a foot needs; infinite where Fn <= 0."""
+    fn, ft = grf[:, 1], grf[:, 0]
+    return np.where(fn > 0, np.abs(ft) / np.where(fn > 0, fn, 1.0), np.inf)
+
+
 def demands(gait, profile: CycleProfile | None = None) -> dict:
     """Peak torque, normal force range, friction need, impact impulse, trailing-foot lift, clearance."""
     pr = profile or cycle_profile(gait)
     model = gait.model
-    fn, ft = pr.grf[:, 1], pr.grf[:, 0]
-    ratio = np.where(fn > 0, np.abs(ft) / np.where(fn > 0, fn, 1.0), np.inf)
+    fn = pr.grf[:, 1]
+    ratio = friction_ratio(pr.grf)
     qm, qdm = pr.q[-1], pr.qd[-1]
     qe_plus, impulse = model.impact(qm, qdm)
     trailing = float(qe_plus[3])  # the old stance foot's vertical velocity just after impact

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from walkover.common.values import BadValue, real
-from walkover.theory.cycle import cycle_profile
+from walkover.theory.cycle import cycle_profile, friction_ratio
 
 
 @dataclass(frozen=True)
@@ -110,11 +110,6 @@ def _contact(result, th: Thresholds, check) -> dict:
     return contact
 
 
-def _predicted_friction_ratio(grf: np.ndarray) -> float:
-    """max |Ft| / Fn along the reduced-model cycle (infinite where Fn <= 0)."""
-    return float(np.max(np.where(grf[:, 1] > 0, np.abs(grf[:, 0]) / np.maximum(grf[:, 1], 1e-300), np.inf)))
-
-
 def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: bool = True) -> dict:
     """The metrics and checks of `walkover validate` as one JSON-ready dict."""
     th = thresholds
@@ -164,7 +159,7 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
         "hybrid_invariance": {"max_velocity_off_constraint": angle, "max_h_plus": hplus},
         "grf": {
             "min_normal": fn_min, "max_friction_ratio": ratio, "predicted_min_normal": fn_pred,
-            "predicted_max_friction_ratio": _predicted_friction_ratio(profile.grf), "weight": gait.model.weight,
+            "predicted_max_friction_ratio": float(friction_ratio(profile.grf).max()), "weight": gait.model.weight,
             "real_foot_would_lift": bool(fn_min < 0), "real_foot_would_slip": bool(ratio > th.mu), "mu": th.mu,
             "trailing_foot_lifts_every_impact": bool(all(v > 0 for v in trailing)) if trailing else False,
         },
