@@ -10,7 +10,7 @@ from walkover.gait.gait import Gait
 from walkover.physics.runner import RunResult
 from walkover.physics.runner import run as _run
 from walkover.validation.evaluate import Thresholds, evaluate, start_speed
-from walkover.workflows.experiments import recorded_run
+from walkover.workflows.experiments import plan_recording, recorded_run
 
 
 def load_gait(path: str | os.PathLike, verify: bool = True) -> Gait:
@@ -46,12 +46,8 @@ def record(gait: Gait, path: str | os.PathLike, steps: int = 20, rerun: str = "n
     The outputs are checked first, as on the command line: an existing file that is not a recording is
     replaced only with force=True.
     """
-    from walkover.recording.review import parse_sink
-
     instance("path", path, (str, os.PathLike))
-    kind, arg = parse_sink(rerun)
-    plan_outputs([Output("path", os.fspath(path), "mcap"), Output("rerun", arg, "rrd") if kind == "save" else None],
-                 force=force)
+    plan_recording("", os.fspath(path), rerun, force=force, names=("path", "rerun"))
     _, verdict, _, _ = recorded_run(gait, steps, lambda r: evaluate(gait, r, perturbed=False), record=os.fspath(path),
                                     rerun=rerun, **options)
     return verdict

@@ -48,18 +48,10 @@ def _physics_setup(a, gait):
 
 def _plan_recording(a, gait) -> None:
     """--record and --rerun save: are checked against the gait file and each other before the run."""
-    import os
+    from walkover.workflows.experiments import plan_recording
 
-    from walkover.common.outputs import Output, plan_outputs
-    from walkover.recording.mcap import default_path
-    from walkover.recording.review import parse_sink
-
-    kind, arg = parse_sink(a.rerun)
-    if a.record is None:
-        a.record = default_path(gait.name)
-        os.makedirs(os.path.dirname(a.record), exist_ok=True)
-    outputs = [Output("--record", a.record, "mcap"), Output("--rerun save:", arg, "rrd") if kind == "save" else None]
-    for note in plan_outputs(outputs, inputs=[a.gait], force=a.force):
+    a.record, notes = plan_recording(gait.name, a.record, a.rerun, inputs=[a.gait], force=a.force)
+    for note in notes:
         progress(note)
 
 

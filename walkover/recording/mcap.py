@@ -83,9 +83,7 @@ class Recorder:
     command: str = ""
 
     def __post_init__(self):
-        folder = os.path.dirname(os.path.abspath(self.path))
-        os.makedirs(folder, exist_ok=True)
-        self._fh = open(self.path, "wb")
+        self._fh = open(self.path, "wb")  # the folder is the caller's: outputs are planned before a run
         self._w = McapWriter(self._fh, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD, enable_crcs=True)
         self._w.start(profile="", library=f"walkover {__version__}")
         self._cls = message_classes()

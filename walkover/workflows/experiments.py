@@ -4,12 +4,26 @@ Shared by the command line, the demo and the figures so every physics run is rec
 """
 from __future__ import annotations
 
+import os
 import sys
 
+from walkover.common.outputs import Output, plan_outputs
 from walkover.physics.arguments import check_run_arguments
 from walkover.physics.runner import run
 from walkover.recording.mcap import Recorder, default_path
-from walkover.recording.review import LOOPBACK, LiveReview, Review
+from walkover.recording.review import LOOPBACK, LiveReview, Review, parse_sink
+
+
+def plan_recording(gait_name: str, record: str | None, rerun: str, inputs=(), force: bool = False,
+                   names=("--record", "--rerun save:")) -> tuple[str, list[str]]:
+    """The MCAP path (the default one under recordings/ if none is given, its folder made) and the rerun
+    .rrd, checked against the inputs and each other before the run; returns (MCAP path, notes)."""
+    kind, arg = parse_sink(rerun)
+    if record is None:
+        record = default_path(gait_name)
+        os.makedirs(os.path.dirname(record), exist_ok=True)
+    outputs = [Output(names[0], os.fspath(record), "mcap"), Output(names[1], arg, "rrd") if kind == "save" else None]
+    return os.fspath(record), plan_outputs(outputs, inputs=inputs, force=force)
 
 
 def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = None, rerun: str = "none",
@@ -23,7 +37,7 @@ def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = 
     check_run_arguments(gait, steps, robot=robot, pushes=pushes, initial_theta_dot=initial_theta_dot, **run_options)
     robot = robot or gait.params
     review = Review(rerun, gait.name, robot, bind=bind)
-    path = record or default_path(gait.name)
+    path = record or plan_recording(gait.name, None, "none")[0]
     settings = {"steps": steps, "initial_theta_dot": initial_theta_dot, **run_options,
                 "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
                            for p in pushes]}
