@@ -1,20 +1,14 @@
 """`walkover check`: G.A-G.C (and budgets) recomputed from a gait file's samples."""
 from __future__ import annotations
 
-import sys
-
-from walkover.cli.common import EXIT_CHECK, EXIT_OK, EXIT_USAGE, emit_json
+from walkover.cli.common import EXIT_CHECK, EXIT_OK, emit_json
 
 
 def cmd_check(a) -> int:
     from walkover.gait.checks import check_gait
-    from walkover.gait.gait import Gait, GaitFileError
+    from walkover.gait.gait import Gait
 
-    try:
-        gait = Gait.load(a.gait, verify=False)
-    except GaitFileError as e:
-        print(f"walkover check: {e}", file=sys.stderr)
-        return EXIT_USAGE
+    gait = Gait.load(a.gait, verify=False)  # a bad file is an InvalidArgument: main reports it as exit 2
     report = check_gait(gait)
     print(f"{a.gait}: beta={gait.beta_deg:g} deg, cost {gait.cost}, {gait.relabel} relabelling")
     print(report.text())

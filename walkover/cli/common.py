@@ -51,9 +51,6 @@ def serve_until_interrupted(review, what: str) -> None:
 
 
 def load_gait(path: str):
-    from walkover.gait.gait import Gait, GaitFileError
+    from walkover.gait.gait import Gait
 
-    try:
-        return Gait.load(path)
-    except GaitFileError as e:
-        raise UsageError(str(e)) from None
+    return Gait.load(path)

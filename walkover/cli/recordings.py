@@ -3,18 +3,14 @@ from __future__ import annotations
 
 import sys
 
-from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, emit_json, serve_until_interrupted
+from walkover.cli.common import EXIT_OK, UsageError, emit_json, serve_until_interrupted
 from walkover.common.outputs import Output, plan_outputs
 
 
 def cmd_info(a) -> int:
-    from walkover.recording.mcap import RecordingError, recording_info
+    from walkover.recording.mcap import recording_info
 
-    try:
-        info = recording_info(a.file)
-    except RecordingError as e:
-        print(f"walkover info: {e}", file=sys.stderr)
-        return EXIT_USAGE
+    info = recording_info(a.file)  # RecordingError is an InvalidArgument: main reports it as exit 2
     print(f"{info['file']}: gait {info['gait']}, walkover {info['version']}, recorded {info['wall_clock_start']}")
     print(f"  {info['steps']} steps, {info['duration_s']:.2f} s of simulation, {info['messages']} messages")
     for topic, n in sorted(info["topics"].items()):
@@ -31,7 +27,7 @@ def cmd_info(a) -> int:
 
 
 def cmd_replay(a) -> int:
-    from walkover.recording.mcap import RecordingError, read_recording
+    from walkover.recording.mcap import read_recording
     from walkover.recording.review import replay
 
     if bool(a.save) == bool(a.serve):
@@ -41,11 +37,7 @@ def cmd_replay(a) -> int:
     if a.save:
         for note in plan_outputs([Output("--save", a.save, "rrd")], inputs=[a.file], force=a.force):
             print(note, file=sys.stderr)
-    try:
-        rec = read_recording(a.file)
-    except RecordingError as e:
-        print(f"walkover replay: {e}", file=sys.stderr)
-        return EXIT_USAGE
+    rec = read_recording(a.file)
     sink = f"save:{a.save}" if a.save else "serve"
     review = replay(rec, sink, bind=a.bind)
     if a.save:
@@ -56,14 +48,9 @@ def cmd_replay(a) -> int:
 
 
 def cmd_recover(a) -> int:
-    from walkover.recording.mcap import RecordingError
     from walkover.recording.salvage import recover
 
-    try:
-        out = recover(a.file, a.output, force=a.force)
-    except RecordingError as e:
-        print(f"walkover recover: {e}", file=sys.stderr)
-        return EXIT_USAGE
+    out = recover(a.file, a.output, force=a.force)
     for note in out["notes"]:
         print(note, file=sys.stderr)
     state = "was already complete" if out["source_was_complete"] else "had a torn end"
