@@ -259,3 +259,39 @@ def test_foxglove_layout_names_only_what_recordings_hold(recorded, tmp_path):
     assert {"3D", "Plot", "RosOut", "RawMessages"} <= panels
     ids = json.dumps(layout["layout"])
     assert all(pid in ids for pid in layout["configById"])  # every configured panel is placed in the layout
+
+
+def test_reading_two_recordings_decodes_each_with_its_own_schemas(recorded, tmp_path, gait_j1):
+    """Schema ids are per file: a recording whose /log channel came first must not be decoded with the
+    schemas of one read before it."""
+    other = str(tmp_path / "log_first.mcap")
+    with Recorder(other, gait_j1, gait_j1.params, {}) as rec:
+        rec.log(0.0, "written before any sample")
+        run(gait_j1, steps=1, observers=[rec])
+    first, second = read_recording(recorded[0]), read_recording(other)
+    assert [text for _, _, text in second.logs][0] == "written before any sample"
+    assert len(second.impacts) == 1 and second.impacts[0].step == 1
+    assert np.array_equal(read_recording(recorded[0]).samples["theta_dot"], first.samples["theta_dot"])
+
+
+def test_two_runs_replay_side_by_side_each_under_its_own_root(recorded, tmp_path, gait_j2):
+    path, _, res, _, _ = recorded
+    other = str(tmp_path / "j2.mcap")
+    with Recorder(other, gait_j2, gait_j2.params, {"contact": "friction", "mu": 0.6}) as rec:
+        res2 = run(gait_j2, steps=3, observers=[rec])
+    rrd = str(tmp_path / "cmp.rrd")
+    r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, other, "--labels", "J1,J2", "--save", rrd],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ents = _rrd_entities(rrd)
+    assert np.allclose(_scalars(ents["/runs/1/plots/theta_dot/theta_dot"]), res.theta_dot, rtol=0, atol=1e-12)
+    assert np.allclose(_scalars(ents["/runs/2/plots/theta_dot/theta_dot"]), res2.theta_dot, rtol=0, atol=1e-12)
+    for root in ("/runs/1", "/runs/2"):
+        assert f"{root}/robot/world/legs" in ents and f"{root}/phase/predicted" in ents and f"{root}/events" in ents
+    # the friction limit is drawn for the run on frictional settings only, at its mu
+    assert "/runs/1/plots/friction_ratio/mu" not in ents
+    assert set(_scalars(ents["/runs/2/plots/friction_ratio/mu"])) == {0.6}
+    bad = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--labels", "a,b", "--save",
+                          str(tmp_path / "x.rrd")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "one non-empty label per recording" in bad.stderr
+    assert not (tmp_path / "x.rrd").exists()

@@ -36,7 +36,7 @@ def test_demo_end_to_end(tmp_path):
     figs = {p.name for p in (tmp_path / "figures").iterdir()}
     assert {"fig6_vhc_beta45.png", "fig7_grf.png", "fig8_strobe.png", "fig9_phase_portrait.png",
             "fig10_disturbance.png", "fig11_vhc_apertures.png", "fig12_vhc_uphill.png",
-            "prop2_admissible_tangents.png", "pin_free_friction.png"} <= figs
+            "prop2_admissible_tangents.png", "pin_free_friction.png", "paper_claims.png"} <= figs
 
 
 @pytest.fixture(scope="module")
@@ -188,3 +188,29 @@ def test_render_without_gl_backend_names_the_package(mcap_file, tmp_path):
         r = cli("render", mcap_file, "-o", str(out), env=env)
         assert r.returncode == 2 and "libegl1" in r.stderr and "libosmesa6" in r.stderr
         assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_paper_claims_figure_judges_each_claim_from_the_data(gait_j1, gait_j2):
+    """Each verdict follows from the plotted data: the eigenvalues, the cycle's force sign, the push run.
+    A gait synthesized with Fn >= 0 (the pin-free one) must turn the force claim to 'does not hold'."""
+    from walkover.synthesis.synthesize import synthesize_pin_free
+    from walkover.theory.cycle import demands
+    from walkover.validation.evaluate import paper_push
+
+    push = paper_push(gait_j1)
+    res = run(gait_j1, steps=9, pushes=[push])
+    pin_free = synthesize_pin_free(Params())
+    fig = F.paper_claims({"J1": gait_j1, "J2": gait_j2}, {"J1": 0.38, "J2": 0.18},
+                         {"J1": gait_j1, "pin-free": pin_free}, res, push, gait_j1)
+    c = fig.claims
+    assert c["stable"] and gait_j1.eigenvalue < 1 and gait_j2.eigenvalue < 1
+    assert c["min_normal"]["J1"] < 0 and c["min_normal"]["pin-free"] >= -1e-6
+    assert math.isclose(c["min_normal"]["J1"], demands(gait_j1)["grf_min_normal"], rel_tol=0.05)
+    assert c["normal_force_negative"] is False and "does NOT hold here" in fig.axes[1].get_title()
+    after = res.t >= push.start + push.duration
+    assert c["halt_theta_dot"] == res.theta_dot[after].min() < 0.5 * c["cycle_slowest_theta_dot"]
+    assert c["halt"] and not res.fell and c["final_relative_error"] < 0.01
+    blue = [ln for ln in fig.axes[2].get_lines() if len(ln.get_xdata()) == len(res.t)][0]
+    assert np.array_equal(blue.get_ydata(), res.theta_dot)
+    unstable = F.paper_claims({"J1": gait_j1}, {"J1": 1.2}, {"J1": gait_j1}, res, push, gait_j1)
+    assert unstable.claims["stable"] is False

@@ -34,16 +34,23 @@ def cmd_replay(a) -> int:
         raise UsageError("give exactly one of --save OUT.rrd or --serve")
     if a.save and not a.save.endswith(".rrd"):
         raise UsageError(f"--save {a.save}: the output must end in .rrd")
+    if len(a.files) > 2:
+        raise UsageError(f"replay takes one recording, or two to compare side by side ({len(a.files)} given)")
+    labels = a.labels.split(",") if a.labels else None
+    if labels is not None and (len(labels) != len(a.files) or not all(x.strip() for x in labels)):
+        raise UsageError(f"--labels {a.labels!r}: give one non-empty label per recording, comma-separated "
+                         f"({len(a.files)} recording(s))")
     if a.save:
-        for note in plan_outputs([Output("--save", a.save, "rrd")], inputs=[a.file], force=a.force):
+        for note in plan_outputs([Output("--save", a.save, "rrd")], inputs=a.files, force=a.force):
             print(note, file=sys.stderr)
-    rec = read_recording(a.file)
+    recs = [read_recording(f) for f in a.files]
     sink = f"save:{a.save}" if a.save else "serve"
-    review = replay(rec, sink, bind=a.bind)
+    review = replay(recs if len(recs) > 1 else recs[0], sink, bind=a.bind, labels=labels)
     if a.save:
-        print(f"wrote {a.save} ({len(rec.impacts)} steps, {len(rec.samples['t'])} samples); open with: rerun {a.save}")
+        what = " and ".join(f"{len(r.impacts)} steps, {len(r.samples['t'])} samples" for r in recs)
+        print(f"wrote {a.save} ({what}); open with: rerun {a.save}")
     else:
-        serve_until_interrupted(review, a.file)
+        serve_until_interrupted(review, " and ".join(a.files))
     return EXIT_OK
 
 
@@ -76,8 +83,10 @@ def add_parser(sub) -> None:
     i.add_argument("file", help="an MCAP recording")
     i.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     i.set_defaults(func=cmd_info)
-    r = sub.add_parser("replay", help="review a recording in rerun, from the MCAP alone")
-    r.add_argument("file", help="an MCAP recording")
+    r = sub.add_parser("replay", help="review a recording in rerun, from the MCAP alone (two: side by side)")
+    r.add_argument("files", nargs="+", metavar="file",
+                   help="an MCAP recording; give two to compare them (e.g. J1 vs J2, or pinned vs frictional)")
+    r.add_argument("--labels", default=None, help="names for the runs compared, comma-separated (default: gait names)")
     r.add_argument("--save", default=None, help="write a .rrd file with the review layout")
     r.add_argument("--serve", action="store_true", help="serve it to a rerun viewer (gRPC and web viewer) until Ctrl-C")
     r.add_argument("--bind", default="127.0.0.1",

@@ -308,11 +308,12 @@ def _decoder(schema):
     """Protobuf class for a schema, from its embedded FileDescriptorSet."""
     if schema is None or schema.encoding != "protobuf":
         return None
-    if schema.id not in _DECODERS:
+    key = (schema.name, schema.data)  # a schema id is only unique within one file
+    if key not in _DECODERS:
         from mcap_protobuf.decoder import DecoderFactory
 
-        _DECODERS[schema.id] = DecoderFactory().decoder_for("protobuf", schema)
-    return _DECODERS[schema.id]
+        _DECODERS[key] = DecoderFactory().decoder_for("protobuf", schema)
+    return _DECODERS[key]
 
 
 def recording_info(path: str) -> dict:

@@ -29,6 +29,8 @@ from walkover.physics.values import SAMPLE_FIELDS
 SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
 PHASE_Y = 0.25  # the phase view draws theta_dot / 4 up, so a cycle (theta ~ 2 rad, theta_dot ~ 8 rad/s) fills it
 LEG_COLORS = ([70, 140, 255], [255, 150, 40])  # stance leg blue, swing leg orange: both clear on a dark background
+RUN_COLORS = ({"branch": [255, 150, 40], "predicted": [255, 215, 160]},  # two runs compared: first orange, second blue
+              {"branch": [90, 150, 255], "predicted": [185, 210, 255]})
 CONNECT_URL = re.compile(r"rerun\+https?://[A-Za-z0-9.\-]+(:\d{1,5})?(/proxy)?|rerun\+https?://\[[0-9a-fA-F:]+\](:\d{1,5})?(/proxy)?")
 LOOPBACK = "127.0.0.1"
 GRPC_PORT, WEB_PORT = 9876, 9090
@@ -95,65 +97,98 @@ def parse_sink(text: str | None) -> tuple[str, str]:
     raise SinkError(f"--rerun '{text}' must be one of {SINK_HELP} (save needs a .rrd path)")
 
 
-def blueprint() -> rrb.Blueprint:
+def _plot_views(roots=("",)):
+    """The time plots, each holding the same quantity of every run given (one run, or two side by side)."""
+    def contents(entity):
+        return [f"{_join(r, entity)}/**" for r in roots]
+
+    return [rrb.TimeSeriesView(name=title, origin="/", contents=contents(entity), **extra)
+            for entity, title, extra in (
+                ("plots/q", "q1, q2 (rad)", {}),
+                ("plots/theta_dot", "theta_dot (rad/s)", {}),
+                ("plots/h", "constraint error h (rad)", {}),
+                ("plots/grf", "stance-foot force Fn, Ft (N), zero line", {}),
+                # Fn -> 0+ at lift-off sends the ratio far above any mu: the axis shows the range that matters
+                ("plots/friction_ratio", "|Ft|/Fn with the friction limit mu (undefined where Fn <= 0: left out)",
+                 {"axis_y": rrb.ScalarAxis(range=(0.0, 2.0))}),
+                ("plots/tau", "hip torque (N m) and pushes (N)", {}))]
+
+
+def blueprint(roots=("",), labels=None) -> rrb.Blueprint:
+    """The review of one run, or (two roots) two runs side by side: robots and phase portraits per run,
+    every time plot overlaying both, one event log each."""
+    prefix = [f"{lab}: " for lab in labels] if labels else [""] * len(roots)
+    robots = [rrb.Spatial2DView(name=f"{pre}robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
+                                origin=_join(r, "robot"),
+                                visual_bounds=rrb.VisualBounds2D(x_range=[-2.2, 2.2], y_range=[-2.2, 0.3]))
+              for r, pre in zip(roots, prefix)]
+    phases = [rrb.Spatial2DView(name=f"{pre}phase portrait, theta (rad) across, theta_dot (rad/s) up; predicted "
+                                     "limit cycle, impact jumps (yellow)",
+                                origin=_join(r, "phase"),
+                                visual_bounds=rrb.VisualBounds2D(x_range=[-0.3, 2.2], y_range=[-2.4, 0.25]))
+              for r, pre in zip(roots, prefix)]
+    logs = [rrb.TextLogView(name=f"{pre}events", origin=_join(r, "events")) for r, pre in zip(roots, prefix)]
+    if len(roots) == 1:
+        left = rrb.Vertical(*robots, *phases, *logs, row_shares=[3, 2, 1])
+    else:
+        left = rrb.Vertical(rrb.Horizontal(*robots), rrb.Horizontal(*phases), rrb.Horizontal(*logs),
+                            row_shares=[3, 2, 1])
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial2DView(name="robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
-                                  origin="robot", visual_bounds=rrb.VisualBounds2D(x_range=[-2.2, 2.2], y_range=[-2.2, 0.3])),
-                rrb.Spatial2DView(name="phase portrait: theta (rad) across, theta_dot (rad/s) up; red: predicted limit "
-                                       "cycle, yellow: impact jumps",
-                                  origin="phase", visual_bounds=rrb.VisualBounds2D(x_range=[-0.3, 2.2], y_range=[-2.4, 0.25])),
-                rrb.TextLogView(name="events", origin="events"),
-                row_shares=[3, 2, 1],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="q1, q2 (rad)", origin="plots/q"),
-                rrb.TimeSeriesView(name="theta_dot (rad/s)", origin="plots/theta_dot"),
-                rrb.TimeSeriesView(name="constraint error h", origin="plots/h"),
-                rrb.TimeSeriesView(name="stance-foot force (N), zero line", origin="plots/grf"),
-                rrb.TimeSeriesView(name="|Ft|/Fn", origin="plots/friction_ratio"),
-                rrb.TimeSeriesView(name="hip torque (N m) and pushes (N)", origin="plots/tau"),
-            ),
-            column_shares=[3, 2],
-        ),
+        rrb.Horizontal(left, rrb.Vertical(*_plot_views(roots)), column_shares=[3, 2]),
         rrb.TimePanel(timeline="sim_time"),  # open on simulation time; per-step views keep the `step` timeline
         collapse_panels=True,
     )
 
 
+def _join(root: str, entity: str) -> str:
+    return f"{root}/{entity}" if root else entity
+
+
 class Review:
     """A rerun recording stream for one run."""
 
-    def __init__(self, sink: str, name: str, params, recording_id: str | None = None, bind: str = LOOPBACK):
-        self.kind, self.arg = parse_sink(sink)
+    def __init__(self, sink: str, name: str, params, recording_id: str | None = None, bind: str = LOOPBACK,
+                 mu: float | None = None, root: str = "", label: str | None = None, share: Review | None = None,
+                 layout: rrb.Blueprint | None = None):
+        """`mu`: the friction limit drawn on the |Ft|/Fn plot. `root`, `label`, `share`: one run of a
+        comparison, logged under `root` into the stream of `share` (the first run's review)."""
+        self.kind, self.arg = (share.kind, share.arg) if share else parse_sink(sink)
         self.enabled = self.kind != "none"
-        self.params = params
+        self.params, self.mu, self.root, self.label = params, mu, root, label
         a = params.slope
         self._c, self._s = math.cos(a), math.sin(a)
-        self.rec = rr.RecordingStream("walkover", recording_id=recording_id) if self.enabled else None
         self.url = None
         self._server = None
         self._last_theta = None
         self._impact_times: list[float] = []  # the step() ends so far: an event's step is how many came before it
+        self.colors = RUN_COLORS[1 if share else 0] if root else {"branch": [90, 150, 255], "predicted": [230, 80, 80]}
+        if share is not None:
+            self.rec = share.rec
+            self._static()
+            return
+        self.rec = rr.RecordingStream("walkover", recording_id=recording_id) if self.enabled else None
         if not self.enabled:
             return
+        layout = layout or blueprint()
         if self.kind == "save":
-            self.rec.save(self.arg, default_blueprint=blueprint())
+            self.rec.save(self.arg, default_blueprint=layout)
         elif self.kind == "connect":
             try:
-                self.rec.connect_grpc(self.arg, default_blueprint=blueprint())
+                self.rec.connect_grpc(self.arg, default_blueprint=layout)
             except (RuntimeError, ValueError) as e:
                 raise SinkError(f"--rerun connect:{self.arg}: rerun cannot use it ({e})") from None
         elif self.kind == "serve":
             self._server = serve(bind)
             atexit.register(self.stop)  # whatever ends the process (Ctrl-C mid-replay too) ends the server
             self.url = f"rerun+http://{LOOPBACK if bind in ('0.0.0.0', '::') else bind}:{GRPC_PORT}/proxy"
-            self.rec.connect_grpc(self.url, default_blueprint=blueprint())
+            self.rec.connect_grpc(self.url, default_blueprint=layout)
             print(f"rerun: gRPC server at {self.url}; web viewer at http://{bind}:{WEB_PORT} "
                   f"(or run: rerun --connect {self.url})", file=sys.stderr, flush=True)
         self.rec.send_recording_name(name)
         self._static()
+
+    def _e(self, entity: str) -> str:
+        return _join(self.root, entity)
 
     # --- geometry: 2D views, x along the level world, y = -height (rerun's 2D y points down) ---
     def _world(self, x, z):
@@ -164,18 +199,27 @@ class Review:
         return np.column_stack([np.atleast_1d(wx), -np.atleast_1d(wz)])
 
     def _static(self):
-        self.rec.log("robot/world/ground", rr.LineStrips2D([self._xy([-2.0, 60.0], [0.0, 0.0])], colors=[[150, 150, 150]],
-                                                           radii=0.01), static=True)
-        self.rec.log("robot/world/legs", rr.LineStrips2D.from_fields(colors=[LEG_COLORS[0], LEG_COLORS[1]], radii=[0.025]),
+        ground = rr.LineStrips2D([self._xy([-2.0, 60.0], [0.0, 0.0])], colors=[[150, 150, 150]], radii=0.01)
+        self.rec.log(self._e("robot/world/ground"), ground, static=True)
+        self.rec.log(self._e("robot/world/legs"), rr.LineStrips2D.from_fields(colors=list(LEG_COLORS), radii=[0.025]),
                      static=True)
-        self.rec.log("robot/world/hip", rr.Points2D.from_fields(radii=[0.05], colors=[[255, 255, 255]]), static=True)
-        self.rec.log("phase/axes", rr.LineStrips2D([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, -10.0 * PHASE_Y]]],
+        self.rec.log(self._e("robot/world/hip"), rr.Points2D.from_fields(radii=[0.05], colors=[[255, 255, 255]]), static=True)
+        self.rec.log(self._e("phase/axes"), rr.LineStrips2D([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, -10.0 * PHASE_Y]]],
                                                    colors=[[120, 120, 120]], radii=0.01), static=True)
         ticks = [(x, 0.0, f"{x:g} rad") for x in (1.0, 2.0)] + [(0.0, -PHASE_Y * y, f"{y:g} rad/s") for y in (2, 4, 6, 8)]
-        self.rec.log("phase/axes/ticks", rr.Points2D([[x, y] for x, y, _ in ticks], labels=[t for *_, t in ticks],
+        self.rec.log(self._e("phase/axes/ticks"), rr.Points2D([[x, y] for x, y, _ in ticks], labels=[t for *_, t in ticks],
                                                      radii=0.02, colors=[[160, 160, 160]]), static=True)
-        for name in ("plots/grf/zero",):
-            self.rec.log(name, rr.SeriesLines(colors=[[150, 150, 150]], names=["0"]), static=True)
+        self.rec.log(self._e("plots/grf/zero"), rr.SeriesLines(colors=[[150, 150, 150]], names=["0"]), static=True)
+        if self.mu is not None and math.isfinite(self.mu):
+            self.rec.log(self._e("plots/friction_ratio/mu"), rr.SeriesLines(colors=[[230, 80, 80]], names=[f"mu = {self.mu:g}"]),
+                         static=True)
+        if self.label:  # a comparison: every series says which run it belongs to, in the run's colour
+            base = np.asarray(self.colors["branch"], float)
+            for entity, names in {**PLOTS, "plots/tau": ("tau", "push_fx")}.items():
+                for i, n in enumerate(x for x in names if x != "zero"):  # a run's second series: a paler shade
+                    shade = (base + (255 - base) * 0.55 * i).astype(int).tolist()
+                    self.rec.log(self._e(f"{entity}/{n}"), rr.SeriesLines(names=[f"{self.label}: {n}"], colors=[shade]),
+                                 static=True)
 
     # --- data ---
     def samples(self, s: dict) -> None:
@@ -190,9 +234,12 @@ class Review:
             for n in names:
                 v = np.asarray(cols[n], float)
                 v = np.where(np.isfinite(v), v, np.nan)
-                self.rec.send_columns(f"{entity}/{n}", indexes=idx, columns=rr.Scalars.columns(scalars=v))
+                self.rec.send_columns(self._e(f"{entity}/{n}"), indexes=idx, columns=rr.Scalars.columns(scalars=v))
+        if self.mu is not None and math.isfinite(self.mu):
+            self.rec.send_columns(self._e("plots/friction_ratio/mu"), indexes=idx,
+                                  columns=rr.Scalars.columns(scalars=np.full(len(t), float(self.mu))))
         if "push_fx" in cols:
-            self.rec.send_columns("plots/tau/push_fx", indexes=idx,
+            self.rec.send_columns(self._e("plots/tau/push_fx"), indexes=idx,
                                   columns=rr.Scalars.columns(scalars=np.asarray(cols["push_fx"], float)))
         self._robot(s, t)
 
@@ -208,11 +255,11 @@ class Review:
         foot, hip, swing = world(s["stance_x"], ground), world(s["hip_x"], s["hip_z"]), world(s["swing_x"], s["swing_z"])
         strips = np.stack([np.stack([foot, hip], 1), np.stack([hip, swing], 1)], 1).reshape(-1, 2, 2)
         idx = [rr.TimeColumn("sim_time", duration=t[sel]), rr.TimeColumn("step", sequence=np.asarray(s["step"], int)[sel])]
-        self.rec.send_columns("robot/world/legs", indexes=idx,
+        self.rec.send_columns(self._e("robot/world/legs"), indexes=idx,
                               columns=rr.LineStrips2D.columns(strips=list(strips)).partition([2] * len(hip)))
-        self.rec.send_columns("robot/world/hip", indexes=idx, columns=rr.Points2D.columns(positions=hip))
+        self.rec.send_columns(self._e("robot/world/hip"), indexes=idx, columns=rr.Points2D.columns(positions=hip))
         follow = np.column_stack([-hip[:, 0], np.zeros(len(hip)), np.zeros(len(hip))])  # keep the hip mid-view
-        self.rec.send_columns("robot/world", indexes=idx, columns=rr.Transform3D.columns(translation=follow))
+        self.rec.send_columns(self._e("robot/world"), indexes=idx, columns=rr.Transform3D.columns(translation=follow))
 
     def predicted_cycle(self, gait) -> None:
         """The limit cycle the theory predicts for `gait` (18), drawn in the phase portrait for comparison."""
@@ -221,8 +268,8 @@ class Review:
         from walkover.theory.cycle import cycle_profile
 
         pr = cycle_profile(gait, n=400)
-        self.rec.log("phase/predicted", rr.LineStrips2D([np.column_stack([pr.theta, -PHASE_Y * pr.theta_dot])],
-                                                        colors=[[230, 80, 80]], radii=0.02,
+        self.rec.log(self._e("phase/predicted"), rr.LineStrips2D([np.column_stack([pr.theta, -PHASE_Y * pr.theta_dot])],
+                                                        colors=[self.colors["predicted"]], radii=0.02,
                                                         labels=["predicted limit cycle"]), static=True)
 
     def step(self, k: int, t_end: float, s: dict) -> None:
@@ -235,15 +282,15 @@ class Review:
         self.rec.set_time("sim_time", duration=float(t_end))
         self.rec.set_time("step", sequence=int(k))
         hip, foot = self._xy(s["hip_x"], s["hip_z"]), self._xy(s["swing_x"], s["swing_z"])
-        self.rec.log(f"robot/world/paths/step{k:03d}", rr.LineStrips2D([hip, foot], colors=[[230, 80, 80], [90, 200, 120]],
-                                                                      radii=0.008))
-        self.rec.log(f"robot/world/impacts/step{k:03d}", rr.Points2D([foot[-1]], colors=[[255, 230, 60]], radii=0.04,
+        paths = rr.LineStrips2D([hip, foot], colors=[[230, 80, 80], [90, 200, 120]], radii=0.008)
+        self.rec.log(self._e(f"robot/world/paths/step{k:03d}"), paths)
+        self.rec.log(self._e(f"robot/world/impacts/step{k:03d}"), rr.Points2D([foot[-1]], colors=[[255, 230, 60]], radii=0.04,
                                                                     labels=[f"impact {k}"]))
         branch = np.column_stack([s["theta"], -PHASE_Y * np.asarray(s["theta_dot"], float)])
-        self.rec.log(f"phase/steps/step{k:03d}", rr.LineStrips2D([branch], colors=[[90, 150, 255]], radii=0.015))
+        self.rec.log(self._e(f"phase/steps/step{k:03d}"), rr.LineStrips2D([branch], colors=[self.colors["branch"]], radii=0.015))
         if self._last_theta is not None:
             a, b = self._last_theta, branch[0]
-            self.rec.log(f"phase/jumps/step{k:03d}", rr.LineStrips2D([[a, b]], colors=[[255, 200, 60]], radii=0.01))
+            self.rec.log(self._e(f"phase/jumps/step{k:03d}"), rr.LineStrips2D([[a, b]], colors=[[255, 200, 60]], radii=0.01))
         self._last_theta = branch[-1]
 
     def event(self, t: float, text: str, level: str = "INFO") -> None:
@@ -253,7 +300,7 @@ class Review:
         self.rec.set_time("sim_time", duration=float(t))
         # 1 us of slack: a replayed log time is the impact time rounded to MCAP's nanoseconds
         self.rec.set_time("step", sequence=bisect.bisect_right(self._impact_times, float(t) + 1e-6))
-        self.rec.log("events", rr.TextLog(text, level=level))
+        self.rec.log(self._e("events"), rr.TextLog(text, level=level))
 
     def close(self) -> None:
         if self.enabled:
@@ -305,12 +352,14 @@ class LiveReview:
         self.review.event(t, text, {"info": "INFO", "warning": "WARN", "error": "ERROR"}[level])
 
 
-def replay(recording, sink: str, bind: str = LOOPBACK) -> Review:
-    """The same review from an MCAP recording alone."""
-    from walkover.theory.params import Params
+def friction_limit(gait, contact: str | None, mu: float | None) -> float | None:
+    """The mu a run's |Ft|/Fn answers to: the floor's in frictional contact, else the gait's friction budget."""
+    if contact == "friction":
+        return mu
+    return gait.limits.get("friction") if gait is not None else None
 
-    params = Params.from_dict(recording.metadata["robot_params"])
-    review = Review(sink, recording.metadata.get("walkover", {}).get("gait", "replay"), params, bind=bind)
+
+def _replay_into(review: Review, recording) -> None:
     if "gait.json" in recording.attachments:
         review.predicted_cycle(recording.gait())
     s = dict(recording.samples)
@@ -324,5 +373,35 @@ def replay(recording, sink: str, bind: str = LOOPBACK) -> Review:
         review.step(k + 1, imp.time, {key: v[sel] for key, v in s.items()})
     for t, level, text in recording.logs:
         review.event(t, text, {1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}.get(level, "INFO"))
-    review.close()
-    return review
+
+
+def _recording_mu(recording) -> float | None:
+    settings = recording.metadata.get("settings", {})
+    gait = recording.gait() if "gait.json" in recording.attachments else None
+    return friction_limit(gait, settings.get("contact", "pin"), settings.get("mu"))
+
+
+def replay(recording, sink: str, bind: str = LOOPBACK, labels=None) -> Review:
+    """The same review from an MCAP recording alone; given two recordings (and optionally their labels),
+    one review comparing them side by side."""
+    from walkover.theory.params import Params
+
+    recordings = list(recording) if isinstance(recording, (list, tuple)) else [recording]
+    names = [r.metadata.get("walkover", {}).get("gait", "replay") for r in recordings]
+    if len(recordings) == 1:
+        review = Review(sink, names[0], Params.from_dict(recordings[0].metadata["robot_params"]), bind=bind,
+                        mu=_recording_mu(recordings[0]))
+        _replay_into(review, recordings[0])
+        review.close()
+        return review
+    labels = list(labels or (names if len(set(names)) == len(names) else [f"run {i + 1}" for i in range(len(names))]))
+    roots = [f"runs/{i + 1}" for i in range(len(recordings))]
+    first = None
+    for rec, root, label in zip(recordings, roots, labels):
+        params = Params.from_dict(rec.metadata["robot_params"])
+        review = Review(sink, " vs ".join(labels), params, bind=bind, mu=_recording_mu(rec), root=root, label=label,
+                        share=first, layout=blueprint(roots, labels) if first is None else None)
+        _replay_into(review, rec)
+        first = first or review
+    first.close()
+    return first

@@ -104,6 +104,10 @@ def make_figures(story: Story, folder: str) -> list[str]:
         F.save(F.vhc_curves({"2 deg uphill, J1": story.gaits["beta45-J1-uphill2"]},
                             r"Fig. 12: VHC on a 2° uphill slope, $\beta = \pi/4$"), folder, "fig12_vhc_uphill.png"),
         F.save(F.admissible_map(Params()), folder, "prop2_admissible_tangents.png"),
+        F.save(F.paper_claims({"J1": g1, "J2": g2}, {k: story.runs[f"beta45-{k}"][1]["measured"]["eigenvalue"]
+                                                     for k in ("J1", "J2")},
+                              {"J1": g1, "J2": g2, **story.aperture_gaits}, story.runs["beta45-J1-push"][0], story.push, g1),
+               folder, "paper_claims.png"),
         F.save(F.frictional_walk(story.runs["pin-free-friction"][0], story.gaits["pin-free"],
                                  cycle_profile(story.gaits["pin-free"]), MU), folder, "pin_free_friction.png"),
     ]

@@ -11,7 +11,7 @@ from walkover.common.outputs import Output, plan_outputs
 from walkover.physics.arguments import check_run_arguments
 from walkover.physics.runner import run
 from walkover.recording.mcap import Recorder, default_path
-from walkover.recording.review import LOOPBACK, LiveReview, Review, parse_sink
+from walkover.recording.review import LOOPBACK, LiveReview, Review, friction_limit, parse_sink
 
 
 def plan_recording(gait_name: str, record: str | None, rerun: str, inputs=(), force: bool = False,
@@ -36,7 +36,8 @@ def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = 
     """
     check_run_arguments(gait, steps, robot=robot, pushes=pushes, initial_theta_dot=initial_theta_dot, **run_options)
     robot = robot or gait.params
-    review = Review(rerun, gait.name, robot, bind=bind)
+    review = Review(rerun, gait.name, robot, bind=bind,
+                    mu=friction_limit(gait, run_options.get("contact", "pin"), run_options.get("mu", 0.6)))
     path = record or plan_recording(gait.name, None, "none")[0]
     settings = {"steps": steps, "initial_theta_dot": initial_theta_dot, **run_options,
                 "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}

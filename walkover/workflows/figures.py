@@ -137,11 +137,11 @@ def ground_force(result, gait, profile=None):
 
 def frictional_walk(result, gait, profile, mu: float):
     """Walking on MuJoCo's frictional contact, no pin: normal force and |Ft|/Fn against the reduced model."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.2), sharex=True)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.16, 4.4), sharex=True)
     fn = result.grf[:, 1]
     ratio = np.where(fn > 0, np.abs(result.grf[:, 0]) / np.maximum(fn, 1e-12), np.nan)
     a1.plot(result.t, fn, lw=1, label="MuJoCo contact force, normal")
-    a2.plot(result.t, ratio, lw=1, label="MuJoCo contact |Ft|/Fn")
+    a2.plot(result.t, ratio, lw=1, label=r"MuJoCo contact $|F_t|/F_n$")
     if result.impacts:
         t0 = result.impacts[-2].time if len(result.impacts) > 1 else 0.0
         pr = profile.grf
@@ -150,23 +150,22 @@ def frictional_walk(result, gait, profile, mu: float):
                 label="reduced model on the cycle")
     a1.axhline(0, color="k", lw=0.8)
     a1.axhline(gait.model.weight, color="grey", lw=0.8, ls=":", label="robot weight")
-    a2.axhline(mu, color="k", lw=0.8, ls=":", label=f"friction coefficient mu = {mu:g}")
+    a2.axhline(mu, color="k", lw=0.8, ls=":", label=rf"friction coefficient $\mu$ = {mu:g}")
     for a in (a1, a2):
         for i in result.impacts:
             a.axvline(i.time, color="grey", lw=0.4, alpha=0.5)
-        a.legend(fontsize=7, loc="upper right")
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)  # beside: the traces fill the axes
     top = 3 * gait.model.weight
     if np.nanmax(fn) > top:  # a slipping foot's transient would flatten the walk into a line
         a1.set_ylim(min(-1.0, float(np.nanmin(fn)) - 1.0), top)
-        a1.text(0.01, 0.95, f"clipped at {top:.1f} N (peak {np.nanmax(fn):.1f} N)", transform=a1.transAxes, fontsize=7,
-                va="top")
-    a1.set_ylabel("normal force (N)")
-    a2.set_ylabel("|Ft| / Fn")
+        a1.text(1.01, 0.0, f"clipped at {top:.1f} N\n(peak {np.nanmax(fn):.1f} N)", transform=a1.transAxes, va="bottom")
+    a1.set_ylabel("normal force $F_n$ (N)")
+    a2.set_ylabel("$|F_t| / F_n$")
     a2.set_ylim(0, 1.2 * mu)
-    a2.set_xlabel("t (s)")
+    a2.set_xlabel("$t$ (s)")
     slip = max((i.foot_drift for i in result.impacts), default=float("nan"))
     a1.set_title(f"{gait.name} on frictional contact, no pin: {result.steps_completed} steps, stance-foot slip "
-                 f"<= {slip * 1e3:.2f} mm/step", fontsize=9)
+                 f"<= {slip * 1e3:.2f} mm/step")
     fig.tight_layout()
     return fig
 
@@ -197,6 +196,75 @@ def disturbance(result, push):
     a2.legend(loc="upper right")
     fig.tight_layout()
     return fig
+
+
+def paper_claims(fig6: dict, measured: dict, grf_gaits: dict, push_run, push, push_gait):
+    """The paper's qualitative claims laid on our gaits and runs, each panel saying whether it holds here.
+
+    (a) Fig. 6: the J1 and J2 curves both give stable limit cycles (eigenvalue below 1), predicted and
+    measured in MuJoCo; (b) Section IX: with no force requirement the normal force turns negative
+    somewhere in the step; (c) Fig. 10: after the push the robot comes close to a halt, then converges.
+    `fig6`: label -> gait; `measured`: label -> measured eigenvalue; `grf_gaits`: label -> gait.
+    """
+    from walkover.theory.cycle import cycle_profile
+
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(7.16, 3.3))
+    claims = {}
+    _config_plane(a1)
+    stable = []
+    for label, g in fig6.items():
+        q = g.curve.sigma(np.linspace(0, g.theta_b, 600))
+        lam = measured.get(label, math.nan)
+        stable.append(g.eigenvalue < 1 and lam < 1)
+        a1.plot(q[:, 0], q[:, 1], lw=1.6, color=next((c for k, c in COST_COLORS.items() if label.startswith(k)), None),
+                label=rf"{label}: $\delta^2$ {g.eigenvalue:.3f}, MuJoCo {lam:.3f}")
+    claims["stable"] = all(stable)
+    a1.set_title("(a) Fig. 6: J1, J2 both stable\n" + _verdict(claims["stable"]))
+    a1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), fontsize=6, borderaxespad=0)
+    lifts = {}
+    others = [k for k in grf_gaits if k not in COST_COLORS]
+    for label, g in grf_gaits.items():
+        pr = cycle_profile(g, n=800)
+        phase = pr.time / pr.time[-1]
+        color = COST_COLORS.get(label) or plt.cm.viridis(0.15 + 0.7 * others.index(label) / max(1, len(others) - 1))
+        a2.plot(phase, pr.grf[:, 1] / g.model.weight, lw=1, label=label, color=color)
+        lifts[label] = float(pr.grf[:, 1].min())
+    a2.axhline(0, color="k", lw=0.8)
+    a2.set_ylim(-3, 3)  # the force peaks at many weights just before impact; the sign is what matters here
+    a2.axhspan(-3, 0, color="#c0392b", alpha=0.08)
+    claims["normal_force_negative"] = all(v < 0 for v in lifts.values())
+    claims["min_normal"] = lifts
+    a2.set_xlabel("fraction of the step (time)")
+    a2.set_ylabel("$F_n$ / weight on the limit cycle")
+    a2.set_title("(b) Sec. IX: no force budget, $F_n < 0$\n"
+                 f"in {sum(v < 0 for v in lifts.values())} of {len(lifts)} gaits: " + _verdict(claims["normal_force_negative"]))
+    a2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=2, fontsize=6, borderaxespad=0)
+    r = push_run
+    end = push.start + push.duration
+    a3.plot(r.t, r.theta_dot, lw=0.8, color="#2c5fb8")
+    a3.axvspan(push.start, end, color="#e67e22", alpha=0.25, label="push")
+    after = r.t >= end
+    i = np.flatnonzero(after)[np.argmin(r.theta_dot[after])] if after.any() else None
+    w_min = float(r.theta_dot[i]) if i is not None else math.nan
+    last = abs(r.impacts[-1].theta_dot_minus - push_gait.theta_dot_b) / push_gait.theta_dot_b if r.impacts else math.nan
+    slowest = float(cycle_profile(push_gait, n=800).theta_dot.min())  # the cycle's own slowest moment
+    claims.update(halt_theta_dot=w_min, cycle_slowest_theta_dot=slowest, final_relative_error=last,
+                  halt=bool(w_min < 0.5 * slowest and last < 0.01 and not r.fell))
+    if i is not None:
+        a3.plot(r.t[i], w_min, "*", ms=8, color="k", label=rf"near halt: $\dot\theta$ = {w_min:.2f} rad/s")
+    a3.axhline(slowest, color="grey", lw=0.8, ls=":", label=rf"slowest on the cycle: {slowest:.2f} rad/s")
+    a3.set_xlabel("$t$ (s)")
+    a3.set_ylabel(r"$\dot\theta$ (rad/s)")
+    a3.set_title("(c) Fig. 10: near halt after the push,\nthen converges: " + _verdict(claims["halt"]))
+    a3.plot([], [], ls="", label=f"last impact: {last:.1e} (relative)\nfrom the fixed point")
+    a3.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), fontsize=6, borderaxespad=0)
+    fig.tight_layout()
+    fig.claims = claims
+    return fig
+
+
+def _verdict(ok: bool) -> str:
+    return "holds here" if ok else "does NOT hold here"
 
 
 def admissible_map(params, betas_deg=None):
