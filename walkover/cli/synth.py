@@ -16,8 +16,8 @@ def cmd_synth(a) -> int:
         Margins,
         SynthesisError,
         check_arguments,
-        synthesize,
         synthesize_pin_free,
+        synthesize_robust,
         synthesize_within_budgets,
     )
 
@@ -29,7 +29,8 @@ def cmd_synth(a) -> int:
         params = Params(slope_deg=a.slope).with_overrides(a.params)
     except ParamsError as e:
         raise UsageError(f"invalid parameters: {e}") from None
-    margins = Margins(epsilon=a.epsilon, clearance=a.clearance, gamma=a.gamma)
+    ease = a.epsilon is None  # the default epsilon may be eased where it cannot be met; one you set may not
+    margins = Margins(epsilon=1.0 if ease else a.epsilon, clearance=a.clearance, gamma=a.gamma)
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
@@ -51,12 +52,11 @@ def cmd_synth(a) -> int:
     progress(f"synthesizing beta={a.beta:g} deg, slope={params.slope_deg:g} deg, cost {a.cost}, "
               f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets {budgets.to_dict()} ...")
     try:
-        if defaults:  # the default budgets come with retries (synthesize_within_budgets); budgets you set do not
+        if budgets.active:  # the defaults yield the nearest gait if they cannot be met; budgets you set are hard
             gait = synthesize_within_budgets(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                             progress)
+                                             progress, hard=not defaults, ease=ease)
         else:
-            gait = synthesize(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                              progress=progress)
+            gait = synthesize_robust(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, ease, progress)[0]
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -74,6 +74,11 @@ def _write_gait(a, gait) -> int:
             print(f"  {k:16s} n/a")  # e.g. no friction ratio where the normal force is not positive throughout
         elif not isinstance(v, (dict, list)):
             print(f"  {k:16s} {v}")
+    for k, v in summary.get("unmet_budgets", {}).items():
+        print(f"  budget not met: {k} asked {v['asked']:g} {v['unit']}, achieved {v['achieved']:.4g} {v['unit']} "
+              "(the nearest gait the continuation reached; pass looser budgets to meet them)".replace("  (", " ("))
+    if "eased" in gait.solver:
+        print(f"  note: {gait.solver['eased']}")
     if a.json:
         emit_json(summary)
     return EXIT_OK
@@ -95,6 +100,9 @@ def synth_summary(gait) -> dict:
         "solve_seconds": gait.solver.get("solve_seconds"),
         "iterations": gait.solver.get("iterations"),
         "status": gait.solver.get("status"),
+        "epsilon": gait.margins.get("epsilon"),
+        "budgets_met": gait.solver.get("budgets_met", True),  # a budget a gait file claims was checked on writing
+        **({"unmet_budgets": gait.solver["unmet_budgets"]} if "unmet_budgets" in gait.solver else {}),
         **gait.budgets,
         **{f"unbudgeted_{k}": v for k, v in gait.solver.get("unbudgeted", {}).items()},
         "budgets": gait.budgets,
@@ -130,7 +138,9 @@ def add_parser(sub) -> None:
     s.add_argument("--params", default=None, help="robot parameters, e.g. m=0.3,l=1,lc=0.4,Iz=0.025 (Table I default)")
     s.add_argument("--clearance", type=finite_float, default=0.05,
                    help="swing-foot clearance c (m): height >= c sin^2(pi theta/theta_b) (default 0.05)")
-    s.add_argument("--epsilon", type=finite_float, default=1.0, help="energy margin epsilon of (34) (default 1.0)")
+    s.add_argument("--epsilon", type=finite_float, default=None,
+                   help="energy margin epsilon of (34) (default 1.0, eased to 0.3 or 0.1 where 1.0 cannot be met, and "
+                        "said so; an epsilon you give is kept)")
     s.add_argument("--gamma", type=finite_float, default=1e-4, help="weight of the smoothing term J_reg (default 1e-4)")
     s.add_argument("--relabel", choices=["physical", "paper"], default="physical",
                    help="velocity relabelling at impact: physical (correct, default) or the paper's (11)")

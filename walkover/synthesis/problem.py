@@ -97,5 +97,5 @@ def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3,
                   scheme: str = "legendre") -> CollocationNlp:
     """The built NLP for one problem structure; reused across apertures, robots and margins."""
     # second derivatives of the force and torque expressions cost more than they save: quasi-Newton there
-    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 300)) if grf else ()
+    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) if grf else ()
     return gait_problem(relabel, tangent_free, grf).method(Collocation(nodes, degree, scheme, ipopt))

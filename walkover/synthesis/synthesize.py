@@ -147,20 +147,40 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets) -> dict:
     return values
 
 
-def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None):
-    """IPOPT from each starting tangent in turn until one converges; returns (solution, attempts)."""
+def _warm_guess(sol):
+    """A converged solution of a neighbouring problem as the next one's starting point (continuation)."""
+    tau, once = np.unique(sol.tau, return_index=True)
+    x = sol.x[once]
+    mid = (np.arange(len(sol.v)) + 0.5) / len(sol.v)
+
+    def state(t):
+        return np.column_stack([np.interp(np.asarray(t, float), tau, x[:, i]) for i in range(x.shape[1])])
+
+    return state, (lambda t: np.interp(np.asarray(t, float), mid, sol.v[:, 0]))
+
+
+def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None, warm=None,
+           warm_only=False):
+    """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
+    solution, first if given); returns (solution, attempts)."""
     attempts, sol = [], None
-    for phi0 in starts:
-        ep0 = endpoint_data(params, beta, phi0, relabel)
-        x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
-        start = {"theta_b": pr.theta_b, "V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])}
+    for phi0 in ([None] if warm is not None else []) + ([] if warm_only else list(starts)):
+        if phi0 is None:
+            phi0 = warm.z.get("phi_free", starts[0])
+            x_g, v_g = _warm_guess(warm)
+            start = {"theta_b": warm.z["theta_b"], "V_b": warm.z["V_b"]}
+        else:
+            ep0 = endpoint_data(params, beta, phi0, relabel)
+            x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
+            start = {"theta_b": pr.theta_b, "V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])}
         bounds = {"theta_b": (0.5 * pr.theta_b, 2.0 * pr.theta_b)}
         if bounds_phi is not None:
             start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
         if grf:
             start["margin"], bounds["margin"] = 0.0, (0.0, np.inf if cost == "margin" else 0.0)
         if progress:
-            progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg ...")
+            progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg" + (" (warm start)" if not attempts and warm
+                                                                          is not None else "") + " ...")
         sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets), start, x_g, v_g, bounds, progress)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
@@ -188,6 +208,12 @@ def synthesize(
     default is the paper's problem without them. `scheme` and `degree` choose the collocation.
     `progress(text)`, if given, hears each stage and IPOPT's progress.
     """
+    return _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree, progress)[0]
+
+
+def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme="legendre", degree=3,
+                progress=None, warm=None, warm_only=False):
+    """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution."""
     _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
     beta = math.radians(beta_deg)
     pr, adm = _feasibility(params, beta_deg, relabel)
@@ -207,7 +233,8 @@ def synthesize(
         progress(f"  the collocation NLP: {nodes} intervals, {scheme} degree {degree}"
                  + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme)
-    sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress)
+    sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
+                           warm, warm_only)
     if not sol.success:
         unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
         worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
@@ -225,7 +252,7 @@ def synthesize(
         "degree": degree, "transcription": f"{scheme} collocation", "theta_b_optimizer": sol.z["theta_b"],
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
-    return _rechecked(gait, budgets)
+    return _rechecked(gait, budgets), sol
 
 
 def _budget_suffix(budgets: Budgets) -> str:
@@ -246,7 +273,7 @@ def _rechecked(gait: Gait, budgets: Budgets) -> Gait:
     report = check_gait(gait)
     if not report.passed:
         bad = "; ".join(f"{i.name} = {i.value:.3g} (needs {i.limit})" for i in report.failures())
-        raise SynthesisError(4, f"the smoothed gait fails re-checks: {bad}. Try more --nodes.")
+        raise SynthesisError(4, f"the smoothed gait fails re-checks: {bad}. Try more --nodes.", {"after_smoothing": True})
     return gait
 
 
@@ -302,35 +329,107 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     qf = gait.curve.sigma(fine)
     lc = limit_cycle(fine, virtual_mass(params, qf[:, 1], pr.q_plus[1]), virtual_potential(params, fine, qf, pr.f_sign), ep.delta)
     gait.eigenvalue, gait.theta_dot_b, gait.period = lc.eigenvalue, lc.theta_dot_b, lc.period
-    gait.name = (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
-                 + ("-paper-relabel" if relabel == "paper" else ""))
+    gait.name = _gait_name(params, beta_deg, cost, relabel)
     return gait
 
+
+def _gait_name(params, beta_deg, cost, relabel) -> str:
+    """The problem in a gait's name (budgets are appended), which is also its default file name."""
+    return (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
+            + ("-paper-relabel" if relabel == "paper" else ""))
+
+
+
+EASED_EPSILONS = (0.3, 0.1)  # (34)'s energy margin where 1.0 cannot be met (beta = 65 solves at 0.1)
+RETRY_NODES = 80  # finer collocation where the smoothed curve misses a re-check or a budget
+BUDGET_STAGES = 3  # continuation from the unbudgeted gait's demands to the budgets, in this many steps
+BUDGET_UNITS = {"max_torque": "N m", "min_normal": "N", "friction": "", "impact_cone": ""}
+ACHIEVED = {"max_torque": "tau_peak", "min_normal": "grf_min_normal", "friction": "grf_max_friction_ratio",
+            "impact_cone": "impact_friction_ratio"}
+
+
+def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
+    return [margins] + ([replace(margins, epsilon=e) for e in EASED_EPSILONS if e < margins.epsilon] if ease else [])
+
+
+def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
+                      nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(), ease: bool = True,
+                      progress=None):
+    """The paper's problem (no budgets) with retries: a smaller energy margin epsilon of (34) where the
+    asked one cannot be met (if `ease`), and finer nodes where the smoothed curve misses a re-check.
+    Returns (gait, solution); the gait's `margins` say which epsilon it was solved with."""
+    first = None
+    for m in _margin_ladder(margins, ease):
+        for k in dict.fromkeys([nodes, max(nodes, RETRY_NODES)]):
+            try:
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, NO_BUDGETS, progress=progress)
+            except SynthesisError as e:
+                if e.code != 4:
+                    raise
+                first = first or e
+                if progress:
+                    progress(f"  epsilon {m.epsilon:g}, {k} intervals: {e}")
+                if not e.details.get("after_smoothing"):
+                    break  # more nodes only help a smoothed curve that missed a check
+                continue
+            if m is not margins:
+                gait.solver["eased"] = f"epsilon {margins.epsilon:g} of (34) could not be met; solved with {m.epsilon:g}"
+                if progress:
+                    progress(f"  note: {gait.solver['eased']}")
+            return gait, sol
+    tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
+    raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {max(nodes, RETRY_NODES)} intervals)",
+                         first.details)
+
+
+def _budget_stages(needed: dict, budgets: Budgets, n: int) -> list[Budgets]:
+    """Budgets from what the unbudgeted gait needs to the asked ones: torque geometrically, the normal
+    force linearly, the friction cones as asked throughout."""
+    out = []
+    tau_need, fn_need = needed["tau_peak"], needed["grf_min_normal"]
+    for k in range(1, n + 1):
+        if k == n:
+            out.append(budgets)
+            break
+        f = k / n
+        tau = budgets.max_torque
+        if tau is not None and tau_need > tau:
+            tau = tau * (tau_need / tau) ** (1 - f)
+        fn = budgets.min_normal
+        if fn is not None and fn_need < fn:
+            fn = fn_need + (fn - fn_need) * f
+        out.append(replace(budgets, max_torque=tau, min_normal=fn))
+    return out
 
 
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                               nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
-                              budgets: Budgets = DEFAULT_BUDGETS, progress=None) -> Gait:
-    """synthesize() under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
+                              budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
+                              ease: bool = False) -> Gait:
+    """The gait problem under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
     The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
-    raised at once; if it succeeds, its demands are kept in `solver["unbudgeted"]` for comparison.
-    A smaller epsilon in (34) lets the step slow down, which lower torques need (beta = 50 failed at
-    epsilon = 1 and solved at 0.3); more nodes keep the smoothed curve inside a budget its spline
-    overshot (beta = 20). The gait's own `margins` and `solver` say which attempt succeeded.
+    raised at once; if it succeeds, its demands are kept in `solver["unbudgeted"]`. A smaller epsilon
+    in (34) lets the step slow down, which lower torques need (beta = 50 failed at epsilon = 1 and
+    solved at 0.3); more nodes keep the smoothed curve inside a budget its spline overshot (beta = 20).
+    `hard`: budgets no retry meets raise SynthesisError(4) naming the binding constraint. Otherwise
+    the nearest gait is returned: the continuation from the unbudgeted gait's demands towards the
+    budgets (`BUDGET_STAGES` warm-started steps) as far as it converges, with `solver["budgets_met"]
+    = False` and, per budget not met, what was asked and what was achieved.
     """
     if progress:
         progress("  first without budgets, for comparison:")
-    plain = synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, NO_BUDGETS, progress=progress)
-    eased = replace(margins, epsilon=min(margins.epsilon, 0.3))
+    plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)
+    needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
+    eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
     first, n = None, 0
-    for m in dict.fromkeys([margins, eased]):
+    for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]), eased]):
         for k in dict.fromkeys([nodes, max(nodes, 60)]):
             n += 1
             try:
                 if progress:
                     progress(f"  with budgets (attempt {n}: epsilon {m.epsilon:g}, {k} intervals):")
-                gait = synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
+                gait, _ = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
@@ -340,10 +439,60 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                 if not e.details.get("after_smoothing"):
                     break  # more nodes only help a smoothed curve that overshot its budget
                 continue
-            gait.solver["unbudgeted"] = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
+            gait.solver.update(unbudgeted=needed, budgets_met=True)
             return gait
-    raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {budgets.to_dict()} either; "
-                            "pass looser budgets, or --no-budgets for the paper's unconstrained gait.", first.details)
+    if hard:
+        raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {_budgets_text(budgets)} "
+                                "either; pass looser budgets, or --no-budgets for the paper's unconstrained gait.",
+                             first.details)
+    best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress)
+    best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=_unmet(best, budgets))
+    best.name = _gait_name(params, beta_deg, cost, relabel) + "-nearest" + _budget_suffix(budgets)  # never a plain name
+    if progress:
+        progress("  the budgets cannot all be met; the nearest gait reached: " + "; ".join(
+            f"{k} asked {v['asked']:g} {v['unit']}, achieved {v['achieved']:.4g} {v['unit']}"
+            for k, v in best.solver["unmet_budgets"].items()))
+    return best
 
-__all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "COSTS",
+
+def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress) -> Gait:
+    """Continuation from the unbudgeted gait towards the budgets, each stage warm-started from the last
+    one that converged; the last converged stage (or the unbudgeted gait) is the nearest gait."""
+    needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
+    best, warm = plain, plain_sol
+    for k, stage in enumerate(_budget_stages(needed, budgets, BUDGET_STAGES)[:-1], 1):
+        if progress:
+            progress(f"  nearest gait, stage {k}/{BUDGET_STAGES - 1}: {_budgets_text(stage)} (warm start)")
+        try:
+            gait, warm = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, stage,
+                                     progress=progress, warm=warm, warm_only=True)
+        except SynthesisError:
+            break
+        best = gait
+    return best
+
+
+def _budgets_text(budgets: Budgets) -> str:
+    return ", ".join(f"{k} {v:g} {BUDGET_UNITS[k]}".strip() for k, v in budgets.to_dict().items() if v is not None)
+
+
+def _unmet(gait: Gait, budgets: Budgets) -> dict:
+    out = {}
+    for key, asked in budgets.to_dict().items():
+        if asked is None:
+            continue
+        got = gait.budgets[ACHIEVED[key]]
+        if (got < asked) if key == "min_normal" else (got > asked):
+            out[key] = {"asked": asked, "achieved": got, "unit": BUDGET_UNITS[key]}
+    return out
+
+
+def _shortfall(gait: Gait, budgets: Budgets) -> float:
+    """How far a gait is from the budgets, each relative to its own size (torque to the budget, force to the weight)."""
+    w = gait.model.weight
+    return sum(abs(v["achieved"] - v["asked"]) / (max(abs(v["asked"]), 1.0) if k != "min_normal" else w)
+               for k, v in _unmet(gait, budgets).items())
+
+
+__all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust", "COSTS",
            "Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS"]
