@@ -311,12 +311,16 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     c = Coordinates(params, pr.f_sign)
     q = sol.x[:, :2]
     t = c.t(q) - c.t(pr.q_plus)[0]
-    # Radau's last collocation point is the next node: a spline needs each abscissa once
-    once = np.r_[np.diff(t) > 1e-12 * pr.theta_b, True]
-    q, t = q[once], t[once]
-    s = c.s(q)
-    t[0], t[-1] = 0.0, pr.theta_b
-    s[0], s[-1] = c.s(pr.q_plus)[0], c.s(pr.q_minus)[0]
+    # the ends are the exact q+ and q-; between them each abscissa once (Radau's last collocation point is
+    # the next node), strictly inside (0, theta_b)
+    once = np.r_[np.abs(np.diff(t)) > 1e-12 * pr.theta_b, True]
+    inner = once & (t > 1e-9 * pr.theta_b) & (t < (1 - 1e-9) * pr.theta_b)
+    t = np.r_[0.0, t[inner], pr.theta_b]
+    s = np.r_[c.s(pr.q_plus)[0], c.s(q[inner]), c.s(pr.q_minus)[0]]
+    if np.any(np.diff(t) <= 0):
+        raise SynthesisError(4, f"the optimizer's curve for beta={beta_deg:g} runs backwards in the VCG clock t between "
+                                "collocation points, so it cannot be smoothed; try more --nodes or a larger --epsilon",
+                             {"after_smoothing": True})
     S = CubicSpline(t, s, bc_type=((1, ep.u_a), (1, ep.u_b)))
     theta = np.linspace(0.0, pr.theta_b, N_SAMPLES)
     qs = c.q_of_ts(c.t(pr.q_plus)[0] + theta, S(theta))
@@ -358,11 +362,32 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     """The paper's problem (no budgets) with retries: a smaller energy margin epsilon of (34) where the
     asked one cannot be met (if `ease`), and finer nodes where the smoothed curve misses a re-check.
     Returns (gait, solution); the gait's `margins` say which epsilon it was solved with."""
+    tries = [(m, [nodes, max(nodes, RETRY_NODES)]) for m in _margin_ladder(margins, ease)]
+    try:
+        gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, tries, progress)
+    except SynthesisError as first:
+        if first.code != 4:
+            raise
+        tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
+        raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {max(nodes, RETRY_NODES)} intervals)",
+                             first.details) from None
+    if m is not margins:
+        gait.solver["eased"] = f"epsilon {margins.epsilon:g} of (34) could not be met; solved with {m.epsilon:g}"
+        if progress:
+            progress(f"  note: {gait.solver['eased']}")
+    return gait, sol
+
+
+def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress):
+    """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
+    or raises the first failure. More intervals are tried only where a smoothed curve missed a check."""
     first = None
-    for m in _margin_ladder(margins, ease):
-        for k in dict.fromkeys([nodes, max(nodes, RETRY_NODES)]):
+    for m, counts in tries:
+        for k in dict.fromkeys(counts):
+            if progress:
+                progress(f"  epsilon {m.epsilon:g}, {k} intervals" + (", with budgets:" if budgets.active else ":"))
             try:
-                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, NO_BUDGETS, progress=progress)
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
@@ -370,16 +395,10 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
                 if progress:
                     progress(f"  epsilon {m.epsilon:g}, {k} intervals: {e}")
                 if not e.details.get("after_smoothing"):
-                    break  # more nodes only help a smoothed curve that missed a check
+                    break  # more intervals only help a smoothed curve that missed a check or a budget
                 continue
-            if m is not margins:
-                gait.solver["eased"] = f"epsilon {margins.epsilon:g} of (34) could not be met; solved with {m.epsilon:g}"
-                if progress:
-                    progress(f"  note: {gait.solver['eased']}")
-            return gait, sol
-    tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
-    raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {max(nodes, RETRY_NODES)} intervals)",
-                         first.details)
+            return gait, sol, m
+    raise first
 
 
 def _budget_stages(needed: dict, budgets: Budgets, n: int) -> list[Budgets]:
@@ -422,25 +441,14 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)
     needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
     eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
-    first, n = None, 0
-    for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]), eased]):
-        for k in dict.fromkeys([nodes, max(nodes, 60)]):
-            n += 1
-            try:
-                if progress:
-                    progress(f"  with budgets (attempt {n}: epsilon {m.epsilon:g}, {k} intervals):")
-                gait, _ = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
-            except SynthesisError as e:
-                if e.code != 4:
-                    raise
-                first = first or e
-                if progress:
-                    progress(f"  attempt {n} (epsilon {m.epsilon:g}, {k} intervals): {e}")
-                if not e.details.get("after_smoothing"):
-                    break  # more nodes only help a smoothed curve that overshot its budget
-                continue
-            gait.solver.update(unbudgeted=needed, budgets_met=True)
-            return gait
+    tries = [(m, [nodes, max(nodes, 60)]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
+                                                                   eased])]
+    try:
+        gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress)
+        gait.solver.update(unbudgeted=needed, budgets_met=True)
+        return gait
+    except SynthesisError as e:
+        first = e
     if hard:
         raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {_budgets_text(budgets)} "
                                 "either; pass looser budgets, or --no-budgets for the paper's unconstrained gait.",
