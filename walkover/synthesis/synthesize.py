@@ -495,12 +495,5 @@ def _unmet(gait: Gait, budgets: Budgets) -> dict:
     return out
 
 
-def _shortfall(gait: Gait, budgets: Budgets) -> float:
-    """How far a gait is from the budgets, each relative to its own size (torque to the budget, force to the weight)."""
-    w = gait.model.weight
-    return sum(abs(v["achieved"] - v["asked"]) / (max(abs(v["asked"]), 1.0) if k != "min_normal" else w)
-               for k, v in _unmet(gait, budgets).items())
-
-
 __all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust", "COSTS",
            "Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS"]
