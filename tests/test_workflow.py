@@ -214,3 +214,31 @@ def test_paper_claims_figure_judges_each_claim_from_the_data(gait_j1, gait_j2):
     assert np.array_equal(blue.get_ydata(), res.theta_dot)
     unstable = F.paper_claims({"J1": gait_j1}, {"J1": 1.2}, {"J1": gait_j1}, res, push, gait_j1)
     assert unstable.claims["stable"] is False
+
+
+def test_sweep_solves_synths_problem_and_tells_the_failures_apart(tmp_path):
+    """A sweep point is the same problem as `synth` with the same options: same budgets, same gait.
+    "No gait exists" (Proposition 2, exit 3) and "not converged" (exit 4) stay apart in the rows and the map."""
+    from walkover.cli.main import build_parser
+    from walkover.cli.synth import problem_from_arguments
+    from walkover.workflows.sweep import map_classes, sweep_figure
+
+    a = build_parser().parse_args(["sweep", "--beta", "45", "--max-torque", "30", "-o", str(tmp_path)])
+    pb = problem_from_arguments(a)
+    problem = {"params": None, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
+               "defaults": pb["defaults"], "ease": pb["ease"], "nodes": 40, "relabel": "physical"}
+    rows = [sweep_point(s) for s in points([45.0, 90.0], [0.0], ["auto"], "J1", False, 1, problem)]
+    hard = dict(problem, budgets={**problem["budgets"], "max_torque": 0.5})
+    rows += [sweep_point(s) for s in points([45.0], [0.0], ["auto"], "J1", False, 1, hard)]
+    assert [r["status"] for r in rows] == ["ok", "no_gait", "not_converged"]
+    assert [r["exit_code"] for r in rows] == [0, 3, 4] and rows[0]["budgets_met"] is True
+    from walkover.gait.specs import Budgets
+    from walkover.synthesis.synthesize import synthesize_within_budgets
+
+    g = synthesize_within_budgets(Params(), 45.0, budgets=Budgets(max_torque=30.0), hard=True)
+    assert rows[0]["tau_peak"] == pytest.approx(g.budgets["tau_peak"], rel=1e-9) and rows[0]["tau_peak"] <= 30.0
+    assert points([45.0], [0.0], ["auto"], "J1", False, 1, problem)[0]["key"] != \
+        points([45.0], [0.0], ["auto"], "J1", False, 1, hard)[0]["key"]  # a resumed sweep never mixes problems
+    kinds = map_classes(rows)
+    assert [len(kinds[k]) for k in ("met", "nearest", "no_gait", "not_converged")] == [1, 0, 1, 1]
+    assert sweep_figure(rows, str(tmp_path)).endswith("sweep_map.png") and (tmp_path / "sweep_map.png").exists()

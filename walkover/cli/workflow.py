@@ -26,6 +26,7 @@ def cmd_figures(a) -> int:
 
 
 def cmd_sweep(a) -> int:
+    from walkover.cli.synth import problem_from_arguments
     from walkover.workflows.sweep import frange, points, run_sweep, sweep_figure, write_tables
 
     try:
@@ -47,7 +48,10 @@ def cmd_sweep(a) -> int:
         raise UsageError(f"the grid has {len(betas) * len(slopes) * len(tangents)} points, more than {MAX_POINTS}; "
                          "use coarser steps")
     usable_folder("--output", a.output)
-    specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps)
+    pb = problem_from_arguments(a)
+    problem = {"params": a.params, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
+               "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
+    specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
     if a.executor == "ray":
         try:
@@ -56,7 +60,7 @@ def cmd_sweep(a) -> int:
             raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
     rows = run_sweep(specs, a.output, a.workers, a.executor)
     csv_path, json_path = write_tables(rows, a.output)
-    fig = sweep_figure(rows, a.output)
+    fig = sweep_figure(rows, a.output, pb["params"], a.relabel)
     ok = sum(r["status"] == "ok" for r in rows)
     print(f"{ok}/{len(rows)} points have a gait; tables {csv_path}, {json_path}; figure {fig}")
     return EXIT_OK
@@ -126,6 +130,8 @@ def _stance_x(res):
 
 
 def add_parser(sub) -> None:
+    from walkover.cli.synth import add_problem_arguments
+
     d = sub.add_parser("demo", help="the paper's story end to end, checked in MuJoCo, with recordings and figures",
                        description="Synthesize the beta = pi/4 gaits (J1, J2), validate both in MuJoCo, show what the "
                                    "paper's relabelling does in physics, run the 'paper' push, walk 2 degrees uphill; "
@@ -144,7 +150,7 @@ def add_parser(sub) -> None:
     sw.add_argument("--beta", required=True, help="apertures: A:B:STEP (inclusive), a number or a comma list")
     sw.add_argument("--slope", default="0", help="slopes in degrees, same syntax (default 0)")
     sw.add_argument("--tangent", default="auto", help="'auto' or tangent angles in degrees, same syntax")
-    sw.add_argument("--cost", choices=["J1", "J2"], default="J1")
+    add_problem_arguments(sw, costs=("J1", "J2"))
     sw.add_argument("--validate", action="store_true", help="also validate every gait in MuJoCo")
     sw.add_argument("--steps", type=int, default=12, help="steps per validation (default 12)")
     sw.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")

@@ -378,16 +378,18 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     return gait, sol
 
 
-def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress):
+def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None):
     """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
-    or raises the first failure. More intervals are tried only where a smoothed curve missed a check."""
+    or raises the first failure. More intervals are tried only where a smoothed curve missed a check.
+    `warm`: start every solve from this neighbouring solution alone."""
     first = None
     for m, counts in tries:
         for k in dict.fromkeys(counts):
             if progress:
                 progress(f"  epsilon {m.epsilon:g}, {k} intervals" + (", with budgets:" if budgets.active else ":"))
             try:
-                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress)
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress,
+                                        warm=warm, warm_only=warm is not None)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
@@ -444,7 +446,8 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     tries = [(m, [nodes, max(nodes, 60)]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
                                                                    eased])]
     try:
-        gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress)
+        # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
+        gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol)
         gait.solver.update(unbudgeted=needed, budgets_met=True)
         return gait
     except SynthesisError as e:
@@ -480,6 +483,17 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
     return best
 
 
+def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int, relabel: str,
+                        margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None) -> Gait:
+    """What `walkover synth` and every point of `walkover sweep` solve: under budgets, the defaults
+    yielding the nearest gait where they cannot be met and budgets given staying hard; without
+    budgets, the paper's problem. `ease`: the default epsilon may be eased."""
+    if budgets.active:
+        return synthesize_within_budgets(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress,
+                                         hard=not defaults, ease=ease)
+    return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)[0]
+
+
 def _budgets_text(budgets: Budgets) -> str:
     return ", ".join(f"{k} {v:g} {BUDGET_UNITS[k]}".strip() for k, v in budgets.to_dict().items() if v is not None)
 
@@ -495,5 +509,6 @@ def _unmet(gait: Gait, budgets: Budgets) -> dict:
     return out
 
 
-__all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust", "COSTS",
+__all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust",
+           "synthesize_as_asked", "COSTS",
            "Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS"]
