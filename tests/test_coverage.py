@@ -45,3 +45,38 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "55", "--max-torque", "20", "--min-normal",
                         "-3", "-o", str(hard)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 4 and "binding constraint" in r.stderr and not hard.exists()
+
+
+def test_the_free_aperture_is_no_worse_than_any_fixed_one():
+    """--beta auto: the aperture as a decision variable. Its J1 objective is at most that of every fixed
+    aperture tried (each solved with the same problem), the choice does not depend on the range around
+    it, and the gait passes every check and walks in MuJoCo."""
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import synthesize, synthesize_best_aperture
+    from walkover.validation.evaluate import evaluate
+
+    best = synthesize_best_aperture(Params(), (20.0, 60.0))
+    assert 20.0 < best.beta_deg < 60.0 and check_gait(best).passed
+    for beta in (30.0, 40.0, 45.0, 50.0, 55.0):
+        assert best.solver["objective"] <= synthesize(Params(), beta).solver["objective"] + 1e-9, beta
+    assert synthesize_best_aperture(Params(), (30.0, 50.0)).beta_deg == pytest.approx(best.beta_deg, abs=1e-3)
+    res = run(best, steps=20, initial_theta_dot=1.15 * best.delta * best.theta_dot_b)
+    verdict = evaluate(best, res, perturbed=True)
+    assert verdict["passed"], [c for c in verdict["checks"] if not c["passed"]]
+
+
+@pytest.mark.slow
+def test_the_steepest_slope_is_bracketed_to_a_tenth_of_a_degree_and_walks():
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import synthesize_steepest
+    from walkover.validation.evaluate import evaluate
+
+    g = synthesize_steepest(Params(), 45.0)
+    lo, hi = g.solver["steepest_slope_bracket_deg"]
+    assert g.params.slope_deg == lo and 0 < hi - lo <= 0.1 and check_gait(g).passed
+    assert [t["walkable"] for t in g.solver["slope_search"] if t["slope_deg"] == hi] == [False]
+    with pytest.raises(SynthesisError):
+        synthesize_robust(Params(slope_deg=lo + 0.5), 45.0, ease=False)
+    res = run(g, steps=20, initial_theta_dot=1.15 * g.delta * g.theta_dot_b)
+    verdict = evaluate(g, res, perturbed=True)
+    assert verdict["passed"] and not res.fell, [c for c in verdict["checks"] if not c["passed"]]

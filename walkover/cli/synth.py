@@ -10,13 +10,28 @@ from walkover.theory.params import Params, ParamsError
 
 
 def cmd_synth(a) -> int:
-    from walkover.synthesis.synthesize import SynthesisError, check_arguments, synthesize_as_asked, synthesize_pin_free
+    from walkover.synthesis.synthesize import (
+        SynthesisError,
+        check_arguments,
+        synthesize_as_asked,
+        synthesize_best_aperture,
+        synthesize_pin_free,
+        synthesize_steepest,
+    )
 
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
-    a.beta = 30.0 if a.beta is None else a.beta
+    auto = a.beta == "auto"
+    if auto and (a.no_pin or a.slope == "max" or a.tangent != "auto"):
+        raise UsageError("--beta auto frees the aperture with the tangent; it does not combine with --no-pin, "
+                         "--slope max or a fixed --tangent")
+    beta_range = _beta_range(a.beta_range) if auto else None
+    a.beta = 30.0 if a.beta is None else (0.5 * sum(beta_range) if auto else a.beta)
     check_arguments(a.beta, a.nodes)
-    problem = problem_from_arguments(a, a.slope)
+    steepest = a.slope == "max"
+    if steepest and a.no_pin:
+        raise UsageError("--slope max and --no-pin search different things; pick one")
+    problem = problem_from_arguments(a, 0.0 if steepest else a.slope)
     params, margins, budgets = problem["params"], problem["margins"], problem["budgets"]
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
@@ -30,11 +45,23 @@ def cmd_synth(a) -> int:
                 emit_json({"error": str(e), "exit_code": e.code})
             return e.code
         return _write_gait(a, gait)
-    progress(f"synthesizing beta={a.beta:g} deg, slope={params.slope_deg:g} deg, cost {a.cost}, "
-              f"tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets {budgets.to_dict()} ...")
+    progress(f"synthesizing beta={a.beta:g} deg, slope={'steepest uphill' if steepest else f'{params.slope_deg:g} deg'}, "
+             f"cost {a.cost}, tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets "
+             f"{budgets.to_dict()} ...")
     try:
-        gait = synthesize_as_asked(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                   problem["defaults"], problem["ease"], progress)
+        if auto:  # the aperture is chosen on the paper's problem, then the budgets are met at it as synth does
+            best = synthesize_best_aperture(params, beta_range, a.cost, a.nodes, a.relabel, margins, progress)
+            progress(f"  the optimizer chose beta = {best.beta_deg:.4f} deg in [{beta_range[0]:g}, {beta_range[1]:g}]")
+            gait = best if not budgets.active else synthesize_as_asked(
+                params, best.beta_deg, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets, problem["defaults"],
+                problem["ease"], progress)
+            gait.solver["beta_range_deg"] = list(beta_range)
+        elif steepest:  # margins and budgets are hard here: a slope counts only if the gait meets them all
+            gait = synthesize_steepest(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
+                                       progress)
+        else:
+            gait = synthesize_as_asked(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
+                                       problem["defaults"], problem["ease"], progress)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -66,7 +93,10 @@ def synth_summary(gait) -> dict:
     return {
         "file_name": gait.name,
         "beta_deg": gait.beta_deg,
+        **({"beta_range_deg": gait.solver["beta_range_deg"]} if "beta_range_deg" in gait.solver else {}),
         "slope_deg": gait.params.slope_deg,
+        **({"steepest_slope_bracket_deg": gait.solver["steepest_slope_bracket_deg"]}
+           if "steepest_slope_bracket_deg" in gait.solver else {}),
         "cost": gait.cost,
         "relabel": gait.relabel,
         "tangent_deg": gait.tangent_deg,
@@ -86,6 +116,25 @@ def synth_summary(gait) -> dict:
         "budgets": gait.budgets,
         "limits": gait.limits,
     }
+
+
+def beta_arg(text: str):
+    return "auto" if text == "auto" else finite_float(text)
+
+
+def _beta_range(text: str) -> tuple[float, float]:
+    parts = text.split(":")
+    try:
+        lo, hi = (float(x) for x in parts)
+    except ValueError:
+        raise UsageError(f"--beta-range {text!r} must be LO:HI in degrees, e.g. 20:60") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise UsageError(f"--beta-range {text!r} needs finite LO < HI")
+    return lo, hi
+
+
+def slope_arg(text: str):
+    return "max" if text == "max" else finite_float(text)
 
 
 def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
@@ -139,8 +188,13 @@ def add_parser(sub) -> None:
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
                                    "aperture (Proposition 1 or 2 fails); 4: the solver did not converge or the budgets "
                                    "cannot be met (the binding constraint is named).")
-    s.add_argument("--beta", type=finite_float, default=None, help="leg aperture at impact, degrees, in [5, 170]")
-    s.add_argument("--slope", type=finite_float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
+    s.add_argument("--beta", type=beta_arg, default=None,
+                   help="leg aperture at impact, degrees, in [5, 170]; or 'auto': a decision variable in --beta-range, "
+                        "chosen on the paper's problem (the budgets are then met at that aperture)")
+    s.add_argument("--beta-range", default="20:60", help="LO:HI degrees for --beta auto (default 20:60)")
+    s.add_argument("--slope", type=slope_arg, default=0.0,
+                   help="ground slope in degrees, positive uphill (default 0), or 'max': the steepest uphill slope with "
+                        "a gait meeting the margins and budgets, to 0.1 deg (slope_deg in the summary)")
     add_problem_arguments(s)
     s.add_argument("--no-pin", action="store_true",
                    help="search aperture, tangent and energy margin for a walkover needing no pin (Fn > 0, friction "

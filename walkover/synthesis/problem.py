@@ -47,14 +47,16 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) 
 
 
 @functools.cache
-def gait_problem(relabel: str, tangent_free: bool, grf: bool = False) -> Ocp:
-    """(28)-(36) with the extended VCG (38). With `grf`, budgets on the hip torque and the stance-foot force."""
+def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free: bool = False) -> Ocp:
+    """(28)-(36) with the extended VCG (38). With `grf`, budgets on the hip torque and the stance-foot force;
+    with `beta_free`, the aperture is a decision variable (its bounds given at solve time)."""
     ocp = Ocp()
     q, u, V = ocp.state("q", 2), ocp.state("u"), ocp.state("V")
     v = ocp.control("v")  # u' (38)
     theta_b = ocp.variable("theta_b")
     V_b = ocp.variable("V_b")  # V(theta_b)
-    beta, p, f_sign = ocp.parameter("beta"), ocp.parameter("p", 6), ocp.parameter("f_sign")
+    beta = ocp.variable("beta_free") if beta_free else ocp.parameter("beta")
+    p, f_sign = ocp.parameter("p", 6), ocp.parameter("f_sign")
     eps, eps1, eps2 = ocp.parameter("epsilon"), ocp.parameter("epsilon1"), ocp.parameter("epsilon2")
     clearance, gamma = ocp.parameter("clearance"), ocp.parameter("gamma")
     w_j1, w_j2 = ocp.parameter("w_j1"), ocp.parameter("w_j2")
@@ -94,8 +96,8 @@ def gait_problem(relabel: str, tangent_free: bool, grf: bool = False) -> Ocp:
 
 @functools.cache
 def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3, grf: bool = False,
-                  scheme: str = "legendre") -> CollocationNlp:
+                  scheme: str = "legendre", beta_free: bool = False) -> CollocationNlp:
     """The built NLP for one problem structure; reused across apertures, robots and margins."""
     # second derivatives of the force and torque expressions cost more than they save: quasi-Newton there
     ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) if grf else ()
-    return gait_problem(relabel, tangent_free, grf).method(Collocation(nodes, degree, scheme, ipopt))
+    return gait_problem(relabel, tangent_free, grf, beta_free).method(Collocation(nodes, degree, scheme, ipopt))

@@ -129,10 +129,10 @@ def _fixed_tangent(params, beta, tangent, relabel, adm, margins):
     return phi
 
 
-def _parameters(params, beta, pr, margins, cost, phi0, budgets) -> dict:
-    """The gait problem's named parameters for one solve."""
+def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False) -> dict:
+    """The gait problem's named parameters for one solve (the aperture is one unless it is free)."""
     w_j1, w_j2 = {"J1": (1.0, 0.0), "J2": (0.0, 1.0)}.get(cost, (0.0, 0.0))
-    values = {"beta": beta, "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
+    values = {**({} if beta_free else {"beta": beta}), "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
               "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
               "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0, "transversality": margins.transversality}
     if budgets.active or cost in ("margin", "effort"):
@@ -160,7 +160,7 @@ def _warm_guess(sol):
 
 
 def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None, warm=None,
-           warm_only=False):
+           warm_only=False, beta_bounds=None):
     """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
     solution, first if given); returns (solution, attempts)."""
     attempts, sol = [], None
@@ -178,10 +178,13 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
             start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
         if grf:
             start["margin"], bounds["margin"] = 0.0, (0.0, np.inf if cost == "margin" else 0.0)
+        if beta_bounds is not None:
+            start["beta_free"], bounds["beta_free"] = beta, beta_bounds
         if progress:
             progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg" + (" (warm start)" if not attempts and warm
                                                                           is not None else "") + " ...")
-        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets), start, x_g, v_g, bounds, progress)
+        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None), start, x_g,
+                        v_g, bounds, progress)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
         if sol.success:
@@ -212,8 +215,9 @@ def synthesize(
 
 
 def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme="legendre", degree=3,
-                progress=None, warm=None, warm_only=False):
-    """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution."""
+                progress=None, warm=None, warm_only=False, beta_range=None):
+    """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution.
+    `beta_range` (degrees): the aperture is a decision variable there, started from `beta_deg`."""
     _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
     beta = math.radians(beta_deg)
     pr, adm = _feasibility(params, beta_deg, relabel)
@@ -232,9 +236,13 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     if progress:
         progress(f"  the collocation NLP: {nodes} intervals, {scheme} degree {degree}"
                  + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
-    nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme)
+    beta_bounds = None
+    if beta_range is not None:  # the tangent's band moves with beta: Proposition 2's rows in the NLP bound it
+        beta_bounds = tuple(math.radians(b) for b in beta_range)
+        bounds_phi = (math.radians(90.0), math.radians(270.0)) if bounds_phi is not None else None
+    nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme, beta_bounds is not None)
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
-                           warm, warm_only)
+                           warm, warm_only, beta_bounds)
     if not sol.success:
         unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
         worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
@@ -244,12 +252,16 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; binding constraint: "
                                 f"{worst[0]} (violated by {worst[1]:.3g}); {hint}.",
                              {"attempts": attempts, "binding": worst[0]})
+    if beta_bounds is not None:
+        beta_deg = round(math.degrees(sol.z["beta_free"]), 9)
+        pr, _ = _feasibility(params, beta_deg, relabel)
     phi_opt = sol.z["phi_free"] if tangent_free else starts[0]
     gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins)
     gait.solver = {
         "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
         "solve_seconds": sum(a["solve_seconds"] for a in attempts), "attempts": attempts, "nodes": nodes,
         "degree": degree, "transcription": f"{scheme} collocation", "theta_b_optimizer": sol.z["theta_b"],
+        "objective": sol.cost,
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
     return _rechecked(gait, budgets), sol
@@ -494,6 +506,86 @@ def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nod
     return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)[0]
 
 
+def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float], cost: str = "J1",
+                             nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
+                             progress=None) -> Gait:
+    """The aperture as a decision variable in [lo, hi] degrees (with the tangent), for the paper's problem:
+    the optimizer starts at the middle of the range, where Propositions 1 and 2 must admit a gait."""
+    lo, hi = (real("beta range", b) for b in beta_range_deg)
+    check_arguments(lo, nodes)
+    check_arguments(hi, nodes)
+    if not lo < hi:
+        raise BadValue(f"the aperture range {lo:g}:{hi:g} must be increasing")
+    signs = {_feasibility(params, b, relabel)[0].f_sign for b in (lo, 0.5 * (lo + hi), hi)}
+    if len(signs) > 1:
+        raise SynthesisError(3, f"the orientation of f (step 3) changes within beta {lo:g}:{hi:g}; split the range")
+    gait, _ = _synthesize(params, 0.5 * (lo + hi), cost, "auto", nodes, relabel, margins, NO_BUDGETS, progress=progress,
+                          beta_range=(lo, hi))
+    gait.solver["beta_range_deg"] = [lo, hi]
+    return gait
+
+
+SLOPE_RESOLUTION = 0.1  # degrees: the steepest slope is bracketed this tightly
+SLOPE_LIMIT = 29.0  # degrees: Params refuses |slope| >= 30
+
+
+def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
+                        nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
+                        budgets: Budgets = NO_BUDGETS, progress=None, resolution: float = SLOPE_RESOLUTION) -> Gait:
+    """The steepest uphill slope with a stable gait at this aperture, under these margins and budgets
+    (all hard), to `resolution` degrees: doubling from 1 degree until a slope fails, then bisection.
+
+    A slope counts as walkable when the gait problem is solved there (Propositions 1-2, (19), the
+    margins and the budgets); the search assumes walkable slopes form an interval from level ground,
+    and `solver["slope_search"]` lists every slope tried with its outcome so that can be checked.
+    """
+    tried = []
+
+    def attempt(slope):
+        p = replace(params, slope_deg=round(slope, 6))
+        try:
+            if budgets.active:
+                g = synthesize_within_budgets(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, hard=True)
+            else:
+                g = synthesize_robust(p, beta_deg, cost, tangent, nodes, relabel, margins, ease=False)[0]
+        except SynthesisError as e:
+            tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
+            if progress:
+                progress(f"  slope {p.slope_deg:.3f} deg: no gait ({tried[-1]['why']})")
+            return None
+        tried.append({"slope_deg": p.slope_deg, "walkable": True, "eigenvalue": g.eigenvalue})
+        if progress:
+            progress(f"  slope {p.slope_deg:.3f} deg: gait, eigenvalue {g.eigenvalue:.3f}")
+        return g
+
+    best = attempt(params.slope_deg)
+    if best is None:
+        raise SynthesisError(4, f"no gait at the starting slope {params.slope_deg:g} deg for beta={beta_deg:g}, so "
+                                "there is no steepest slope to search for; " + tried[-1]["why"], {"slope_search": tried})
+    lo, hi, step = params.slope_deg, None, 1.0
+    while hi is None:
+        s_try = min(lo + step, SLOPE_LIMIT)
+        g = attempt(s_try)
+        if g is None:
+            hi = s_try
+        else:
+            best, lo = g, s_try
+            if s_try >= SLOPE_LIMIT:
+                hi = s_try
+            step *= 2
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        g = attempt(mid)
+        if g is None:
+            hi = mid
+        else:
+            best, lo = g, mid
+    best.solver["slope_search"] = tried
+    best.solver["steepest_slope_bracket_deg"] = [lo, hi]
+    best.name = _gait_name(best.params, beta_deg, cost, relabel) + "-steepest" + _budget_suffix(budgets)
+    return best
+
+
 def _budgets_text(budgets: Budgets) -> str:
     return ", ".join(f"{k} {v:g} {BUDGET_UNITS[k]}".strip() for k, v in budgets.to_dict().items() if v is not None)
 
@@ -510,5 +602,5 @@ def _unmet(gait: Gait, budgets: Budgets) -> dict:
 
 
 __all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust",
-           "synthesize_as_asked", "COSTS",
+           "synthesize_as_asked", "synthesize_steepest", "synthesize_best_aperture", "COSTS",
            "Margins", "Budgets", "NO_BUDGETS", "DEFAULT_BUDGETS"]
