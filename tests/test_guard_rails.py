@@ -158,6 +158,12 @@ REFUSED = [
     (["synth", "--beta", "45", "--min-normal", "1e9", "-o", "x.json"], "not below the robot's weight"),
     (["synth", "--beta", "45", "--max-torque", "-1", "-o", "x.json"], "max_torque=-1"),
     (["synth", "--no-pin", "--friction", "-1", "-o", "x.json"], "friction=-1"),
+    (["synth", "--beta", "auto", "--beta-range", "60:20", "-o", "x.json"], "LO < HI"),
+    (["synth", "--beta", "auto", "--beta-range", "20:xx", "-o", "x.json"], "must be LO:HI"),
+    (["synth", "--beta", "auto", "--beta-range", "1:60", "-o", "x.json"], "[5, 170]"),
+    (["synth", "--beta", "auto", "--tangent", "120", "-o", "x.json"], "does not combine"),
+    (["synth", "--beta", "45", "--slope", "max", "--no-pin", "-o", "x.json"], "pick one"),
+    (["sweep", "--beta", "40:50:10", "--max-torque", "-1", "-o", "sw"], "max_torque=-1"),
     (["synth", "--beta", "45", "--clearance", "-1", "-o", "x.json"], "clearance=-1"),
     # runaway or nonsensical run options
     (["validate", "g.json", "--timestep", "1e-9"], "timestep=1e-09"),

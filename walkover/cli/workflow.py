@@ -47,8 +47,8 @@ def cmd_sweep(a) -> int:
     if len(betas) * len(slopes) * len(tangents) > MAX_POINTS:
         raise UsageError(f"the grid has {len(betas) * len(slopes) * len(tangents)} points, more than {MAX_POINTS}; "
                          "use coarser steps")
-    usable_folder("--output", a.output)
     pb = problem_from_arguments(a)
+    usable_folder("--output", a.output)
     problem = {"params": a.params, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
                "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
