@@ -80,8 +80,9 @@ def _write_gait(a, gait) -> int:
         elif not isinstance(v, (dict, list)):
             print(f"  {k:16s} {v}")
     for k, v in summary.get("unmet_budgets", {}).items():
-        print(f"  budget not met: {k} asked {v['asked']:g} {v['unit']}, achieved {v['achieved']:.4g} {v['unit']} "
-              "(the nearest gait the continuation reached; pass looser budgets to meet them)".replace("  (", " ("))
+        unit = f" {v['unit']}" if v["unit"] else ""
+        print(f"  budget not met: {k} asked {v['asked']:g}{unit}, achieved {v['achieved']:.4g}{unit} (the nearest gait: "
+              "the least excess the solver could reach; pass looser budgets to meet them)")
     if "eased" in gait.solver:
         print(f"  note: {gait.solver['eased']}")
     if a.json:

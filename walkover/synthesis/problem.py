@@ -20,6 +20,9 @@ from walkover.theory.vcg import F_ACR, endpoint_function, endpoints, safe_set
 
 # names of the budget parameters, in the order of gait.specs.BUDGET_NAMES, and the two cost weights
 GRF_PARAMETERS = ("f_min", "mu", "tau_max", "mu_impact", "w_margin", "w_effort")
+# elastic budgets: how far the torque and normal-force budgets may be exceeded (bounded to 0 when they are
+# hard), each excess penalized in the cost with this weight per unit of the budget's own scale
+ELASTIC_VARIABLES = ("tau_excess", "fn_excess")
 
 
 def _limit_cycle_demands(D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p):
@@ -36,14 +39,21 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) 
     """Budget constraints (path and impact) and the margin / effort cost terms."""
     f_min, mu, tau_max, mu_imp, w_margin, w_effort = (ocp.parameter(n) for n in GRF_PARAMETERS)
     s_margin = ocp.variable("margin", lb=0.0)
+    tau_excess, fn_excess = (ocp.variable(n, lb=0.0) for n in ELASTIC_VARIABLES)
+    w_elastic, tau_scale, fn_scale = ocp.parameter("w_elastic"), ocp.parameter("tau_scale"), ocp.parameter("fn_scale")
+    # a cone without a budget is switched off by an offset: a huge mu instead would still force Fn >= 0
+    cone_off, impact_off = ocp.parameter("cone_off"), ocp.parameter("impact_cone_off")
     hip_torque, force = _limit_cycle_demands(D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p)
-    ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin, 0.0, np.inf)
-    ocp.subject_to("path", "friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]), 0.0, np.inf)
-    ocp.subject_to("path", "torque budget", ca.vertcat(tau_max - hip_torque, tau_max + hip_torque), 0.0, np.inf)
+    ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin + fn_excess, 0.0, np.inf)
+    ocp.subject_to("path", "friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]) + cone_off,
+                   0.0, np.inf)
+    ocp.subject_to("path", "torque budget", ca.vertcat(tau_max + tau_excess - hip_torque, tau_max + tau_excess + hip_torque),
+                   0.0, np.inf)
     _, impulse = symbolic()["impact"](qm, ep["dsigma_b"], p)  # the cone is homogeneous in theta_dot_b > 0
-    ocp.subject_to("scalar", "impact friction cone", ca.vertcat(impulse[1], mu_imp * impulse[1] - impulse[0],
-                                                                 mu_imp * impulse[1] + impulse[0]), 0.0, np.inf)
-    return w_effort * hip_torque**2, w_margin * s_margin
+    ocp.subject_to("scalar", "impact friction cone", ca.vertcat(impulse[1], mu_imp * impulse[1] - impulse[0] + impact_off,
+                                                                 mu_imp * impulse[1] + impulse[0] + impact_off), 0.0, np.inf)
+    elastic = w_elastic * (tau_excess / tau_scale + fn_excess / fn_scale)
+    return w_effort * hip_torque**2, w_margin * s_margin - elastic
 
 
 @functools.cache

@@ -16,7 +16,7 @@ from walkover.gait.checks import check_gait
 from walkover.gait.gait import Gait
 from walkover.gait.specs import DEFAULT_BUDGETS, NO_BUDGETS, Budgets, Margins, budget_violations
 from walkover.synthesis.ocp import SCHEMES
-from walkover.synthesis.problem import GRF_PARAMETERS, transcription
+from walkover.synthesis.problem import ELASTIC_VARIABLES, GRF_PARAMETERS, transcription
 from walkover.theory.cycle import demands
 from walkover.theory.model import RELABELS
 from walkover.theory.params import Params
@@ -29,6 +29,8 @@ BUDGET_CONSTRAINTS = {"normal-force budget": "min_normal", "friction cone": "fri
                       "impact friction cone": "impact_cone"}
 NO_LIMIT = 1e6  # stands for "no budget" inside the NLP
 TIGHTEN = 0.98
+FN_MARGIN = 0.15  # of the weight: the normal force's cushion, as the smoothed curve dips ~0.5 N below its nodes
+ELASTIC_WEIGHT = 100.0  # per budget's worth of excess: far above any J1 or J2, so the excess goes to its least
 MIN_NODES = 10
 MAX_NODES = 400  # a 400-interval NLP already takes minutes to build; more is a typo, not a finer gait
 N_SAMPLES = 801
@@ -140,10 +142,17 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
             return NO_LIMIT if x is None else TIGHTEN * float(x)
 
         weight = 2 * params.m * params.g
-        f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + (1 - TIGHTEN) * weight
-        values.update(zip(GRF_PARAMETERS, [f_min, lim(budgets.friction), lim(budgets.max_torque),
-                                           lim(budgets.impact_cone), 1.0 if cost == "margin" else 0.0,
+        f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + FN_MARGIN * weight
+        def cone(x):  # no budget: mu 0 and the cone's rows offset out of reach (cone_off below)
+            return 0.0 if x is None else TIGHTEN * float(x)
+
+        values.update(zip(GRF_PARAMETERS, [f_min, cone(budgets.friction), lim(budgets.max_torque),
+                                           cone(budgets.impact_cone), 1.0 if cost == "margin" else 0.0,
                                            1e-3 if cost == "effort" else 0.0]))
+        # elastic budgets: each excess costs ELASTIC_WEIGHT per budget's worth (unused when the excess is held at 0)
+        values.update(w_elastic=ELASTIC_WEIGHT, tau_scale=max(float(budgets.max_torque or 1.0), 1e-3), fn_scale=weight,
+                      cone_off=0.0 if budgets.friction is not None else NO_LIMIT,
+                      impact_cone_off=0.0 if budgets.impact_cone is not None else NO_LIMIT)
     return values
 
 
@@ -160,7 +169,7 @@ def _warm_guess(sol):
 
 
 def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None, warm=None,
-           warm_only=False, beta_bounds=None):
+           warm_only=False, beta_bounds=None, elastic=None):
     """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
     solution, first if given); returns (solution, attempts)."""
     attempts, sol = [], None
@@ -178,6 +187,8 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
             start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
         if grf:
             start["margin"], bounds["margin"] = 0.0, (0.0, np.inf if cost == "margin" else 0.0)
+            for name in ELASTIC_VARIABLES:  # hard budgets hold the excess at 0; elastic ones start where `elastic` says
+                start[name], bounds[name] = (elastic[name], (0.0, np.inf)) if elastic else (0.0, (0.0, 0.0))
         if beta_bounds is not None:
             start["beta_free"], bounds["beta_free"] = beta, beta_bounds
         if progress:
@@ -215,7 +226,7 @@ def synthesize(
 
 
 def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme="legendre", degree=3,
-                progress=None, warm=None, warm_only=False, beta_range=None):
+                progress=None, warm=None, warm_only=False, beta_range=None, elastic=None):
     """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution.
     `beta_range` (degrees): the aperture is a decision variable there, started from `beta_deg`."""
     _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
@@ -242,7 +253,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         bounds_phi = (math.radians(90.0), math.radians(270.0)) if bounds_phi is not None else None
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme, beta_bounds is not None)
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
-                           warm, warm_only, beta_bounds)
+                           warm, warm_only, beta_bounds, elastic)
     if not sol.success:
         unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
         worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
@@ -264,6 +275,9 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         "objective": sol.cost,
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
+    if elastic:  # a nearest gait claims no budget (its file names none); `unmet_budgets` says how far it is
+        gait.solver["excess"] = {k: sol.z[k] for k in ELASTIC_VARIABLES}
+        return _rechecked(gait, NO_BUDGETS), sol
     return _rechecked(gait, budgets), sol
 
 
@@ -358,7 +372,6 @@ def _gait_name(params, beta_deg, cost, relabel) -> str:
 
 EASED_EPSILONS = (0.3, 0.1)  # (34)'s energy margin where 1.0 cannot be met (beta = 65 solves at 0.1)
 RETRY_NODES = 80  # finer collocation where the smoothed curve misses a re-check or a budget
-BUDGET_STAGES = 3  # continuation from the unbudgeted gait's demands to the budgets, in this many steps
 BUDGET_UNITS = {"max_torque": "N m", "min_normal": "N", "friction": "", "impact_cone": ""}
 ACHIEVED = {"max_torque": "tau_peak", "min_normal": "grf_min_normal", "friction": "grf_max_friction_ratio",
             "impact_cone": "impact_friction_ratio"}
@@ -415,26 +428,6 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
     raise first
 
 
-def _budget_stages(needed: dict, budgets: Budgets, n: int) -> list[Budgets]:
-    """Budgets from what the unbudgeted gait needs to the asked ones: torque geometrically, the normal
-    force linearly, the friction cones as asked throughout."""
-    out = []
-    tau_need, fn_need = needed["tau_peak"], needed["grf_min_normal"]
-    for k in range(1, n + 1):
-        if k == n:
-            out.append(budgets)
-            break
-        f = k / n
-        tau = budgets.max_torque
-        if tau is not None and tau_need > tau:
-            tau = tau * (tau_need / tau) ** (1 - f)
-        fn = budgets.min_normal
-        if fn is not None and fn_need < fn:
-            fn = fn_need + (fn - fn_need) * f
-        out.append(replace(budgets, max_torque=tau, min_normal=fn))
-    return out
-
-
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                               nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
@@ -446,8 +439,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     in (34) lets the step slow down, which lower torques need (beta = 50 failed at epsilon = 1 and
     solved at 0.3); more nodes keep the smoothed curve inside a budget its spline overshot (beta = 20).
     `hard`: budgets no retry meets raise SynthesisError(4) naming the binding constraint. Otherwise
-    the nearest gait is returned: the continuation from the unbudgeted gait's demands towards the
-    budgets (`BUDGET_STAGES` warm-started steps) as far as it converges, with `solver["budgets_met"]
+    the nearest gait is returned (`_nearest`: the budgets made elastic), with `solver["budgets_met"]
     = False` and, per budget not met, what was asked and what was achieved.
     """
     if progress:
@@ -479,20 +471,25 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 
 
 def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress) -> Gait:
-    """Continuation from the unbudgeted gait towards the budgets, each stage warm-started from the last
-    one that converged; the last converged stage (or the unbudgeted gait) is the nearest gait."""
-    needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
-    best, warm = plain, plain_sol
-    for k, stage in enumerate(_budget_stages(needed, budgets, BUDGET_STAGES)[:-1], 1):
+    """The gait nearest to budgets that cannot be met: the budgets made elastic (each excess a decision
+    variable, penalized by ELASTIC_WEIGHT per budget's worth), started from the unbudgeted solution,
+    where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
+    weight = 2 * params.m * params.g
+    need_tau, need_fn = plain.budgets["tau_peak"], plain.budgets["grf_min_normal"]
+    excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, 1.01 * need_tau - TIGHTEN * budgets.max_torque),
+              "fn_excess": 0.0 if budgets.min_normal is None else
+              max(0.0, budgets.min_normal + FN_MARGIN * weight - need_fn + 0.01 * weight)}
+    if progress:
+        progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess {excess['tau_excess']:.4g} "
+                 f"N m, {excess['fn_excess']:.4g} N)")
+    try:
+        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress=progress,
+                              warm=plain_sol, warm_only=True, elastic=excess)
+    except SynthesisError as e:
         if progress:
-            progress(f"  nearest gait, stage {k}/{BUDGET_STAGES - 1}: {_budgets_text(stage)} (warm start)")
-        try:
-            gait, warm = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, stage,
-                                     progress=progress, warm=warm, warm_only=True)
-        except SynthesisError:
-            break
-        best = gait
-    return best
+            progress(f"  the elastic solve failed too ({e}); the nearest gait is the unbudgeted one")
+        return plain
+    return gait
 
 
 def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int, relabel: str,
