@@ -38,7 +38,7 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     assert s["budgets_met"] is False and "nearest" in s["file_name"]
     unmet = s["unmet_budgets"]["max_torque"]
     assert unmet["asked"] == 20.0 and unmet["achieved"] == s["tau_peak"] > 20.0 and unmet["unit"] == "N m"
-    assert s["tau_peak"] <= s["unbudgeted_tau_peak"] + 1e-9
+    assert s["tau_peak"] < 0.5 * s["unbudgeted_tau_peak"]  # the elastic solve is far nearer than the plain gait
     assert "budget not met: max_torque asked 20 N m" in r.stdout
     assert check_gait(Gait.load(str(out))).passed
     hard = tmp_path / "h.json"
