@@ -187,8 +187,9 @@ def add_parser(sub) -> None:
     s = sub.add_parser("synth", help="synthesize a gait (Sections VIII-IX) and write a gait file",
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
-                                   "aperture (Proposition 1 or 2 fails); 4: the solver did not converge or the budgets "
-                                   "cannot be met (the binding constraint is named).")
+                                   "aperture (Proposition 1 or 2 fails); 4: the solver did not converge, or budgets you gave "
+                                   "cannot be met (the binding constraint is named); the default budgets give the "
+                                   "nearest gait instead, with budgets_met false.")
     s.add_argument("--beta", type=beta_arg, default=None,
                    help="leg aperture at impact, degrees, in [5, 170]; or 'auto': a decision variable in --beta-range, "
                         "chosen on the paper's problem (the budgets are then met at that aperture)")
