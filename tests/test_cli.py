@@ -1,5 +1,6 @@
 """The command-line contract: exit codes, JSON last line, no half-written files, no tracebacks."""
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -100,6 +101,7 @@ def test_disturb_reports_fall_with_exit_1(gait_file):
     assert r.returncode == 1 and out["fell"] and out["fall_reason"] and "Traceback" not in r.stderr
     text = r.stdout.rsplit("\n", 2)[0]  # the report, without the JSON line
     assert "None" not in text and "nan" not in text and " inf" not in text  # n/a where there is no number
+    assert not re.search(r"n/a (N|rad/s)\b", text)  # and no unit after it
     lines = text.splitlines()
     why = next(k for k, line in enumerate(lines) if line.strip().startswith("why it failed:"))
     assert why < next(k for k, line in enumerate(lines) if "[FAIL]" in line)  # the reason comes first

@@ -62,11 +62,13 @@ def _stepprogress(steps_total: int, predicted: float):
     return report
 
 
-def _number(v, fmt: str = ".4g") -> str:
-    """A number as text, or n/a where there is none (a run too short to measure it, a ratio with Fn <= 0)."""
+def _number(v, fmt: str = ".4g", unit: str = "") -> str:
+    """A number (with its unit) as text, or a bare n/a where there is none (a run too short to measure
+    it, a ratio with Fn <= 0)."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "n/a"
-    return format(v, fmt) if isinstance(v, float) else str(v)
+    text = format(v, fmt) if isinstance(v, float) else str(v)
+    return f"{text} {unit}" if unit else text
 
 
 def _friction_ratio(r) -> str:
@@ -131,8 +133,8 @@ def _report_physics(out: dict, res) -> None:
         print(f"  {k:14s} {_number(p[k], '12.5f'):>12s} {_number(m[k], '12.5f'):>12s}")
     g, c = out["grf"], out["contact"]
     who = "contact" if c["mode"] == "friction" else "pin"
-    print(f"  stance-foot normal force ({who}): min {_number(g['min_normal'], '.3f')} N (predicted "
-          f"{_number(g['predicted_min_normal'], '.3f')} N, weight {g['weight']:.3f} N); max |Ft|/Fn "
+    print(f"  stance-foot normal force ({who}): min {_number(g['min_normal'], '.3f', 'N')} (predicted "
+          f"{_number(g['predicted_min_normal'], '.3f', 'N')}, weight {g['weight']:.3f} N); max |Ft|/Fn "
           f"{_friction_ratio(g['max_friction_ratio'])}", end="")
     if c["mode"] == "friction":
         print(f"\n  frictional contact, mu = {c['mu']:g}: stance foot slip <= {c['max_slip'] * 1e3:.3f} mm/step (rolling "
@@ -176,7 +178,7 @@ def cmd_disturb(a) -> int:
     after = (f"after {out['recovery_steps']} step(s)" if out["recovery_steps"] is not None
              else "(theta_dot at impact never came back within 1 % of the fixed point)")
     print(f"  recovered: {out['recovered']} {after}; min theta_dot after the push "
-          f"{_number(out['min_theta_dot_after_push'], '.3f')} rad/s; peak |h| {_number(out['peak_constraint_error'], '.3g')}")
+          f"{_number(out['min_theta_dot_after_push'], '.3f', 'rad/s')}; peak |h| {_number(out['peak_constraint_error'], '.3g')}")
     if a.json:
         emit_json(out)
     return EXIT_OK if out["recovered"] else EXIT_CHECK
