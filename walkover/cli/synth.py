@@ -71,6 +71,8 @@ def cmd_synth(a) -> int:
 
 
 def _write_gait(a, gait) -> int:
+    from walkover.synthesis.synthesize import describe_unmet
+
     gait.save(a.output)
     summary = synth_summary(gait)
     print(f"wrote {a.output}")
@@ -79,10 +81,9 @@ def _write_gait(a, gait) -> int:
             print(f"  {k:16s} n/a")  # e.g. no friction ratio where the normal force is not positive throughout
         elif not isinstance(v, (dict, list)):
             print(f"  {k:16s} {v}")
-    for k, v in summary.get("unmet_budgets", {}).items():
-        unit = f" {v['unit']}" if v["unit"] else ""
-        print(f"  budget not met: {k} asked {v['asked']:g}{unit}, achieved {v['achieved']:.4g}{unit} (the nearest gait: "
-              "the least excess the solver could reach; pass looser budgets to meet them)")
+    for text in describe_unmet(summary.get("unmet_budgets", {})):
+        print(f"  budget not met: {text} (the nearest gait: the least excess the solver could reach; pass looser "
+              "budgets to meet them)")
     if "eased" in gait.solver:
         print(f"  note: {gait.solver['eased']}")
     if a.json:

@@ -65,15 +65,24 @@ DEFAULT_BUDGETS = Budgets(max_torque=20.0, min_normal=-3.0)
 BUDGET_NAMES = ("max_torque", "min_normal", "friction", "impact_cone")
 
 
-def budget_violations(measured: dict, budgets: Budgets) -> list[str]:
-    """Which budgets a gait's measured limit-cycle demands exceed (empty: all honoured)."""
-    out = []
-    if budgets.max_torque is not None and measured["tau_peak"] > budgets.max_torque:
-        out.append(f"torque budget: peak {measured['tau_peak']:.3g} > {budgets.max_torque:g} N m")
-    if budgets.min_normal is not None and measured["grf_min_normal"] < budgets.min_normal:
-        out.append(f"normal-force budget: min {measured['grf_min_normal']:.3g} < {budgets.min_normal:g} N")
-    if budgets.friction is not None and measured["grf_max_friction_ratio"] > budgets.friction:
-        out.append(f"friction cone: |Ft|/Fn {measured['grf_max_friction_ratio']:.3g} > {budgets.friction:g}")
-    if budgets.impact_cone is not None and measured["impact_friction_ratio"] > budgets.impact_cone:
-        out.append(f"impact friction cone: {measured['impact_friction_ratio']:.3g} > {budgets.impact_cone:g}")
+# each budget: the demand it bounds (a `demands()` key), its unit, whether it is a floor, and its label
+BUDGET_DEMANDS = {"max_torque": ("tau_peak", "N m", False, "torque budget: peak"),
+                  "min_normal": ("grf_min_normal", "N", True, "normal-force budget: min"),
+                  "friction": ("grf_max_friction_ratio", "", False, "friction cone: |Ft|/Fn"),
+                  "impact_cone": ("impact_friction_ratio", "", False, "impact friction cone:")}
+
+
+def unmet_budgets(measured: dict, budgets: Budgets) -> dict:
+    """Per budget a gait's measured limit-cycle demands miss: what was asked, what was achieved, the unit."""
+    out = {}
+    for key, asked in budgets.to_dict().items():
+        demand, unit, floor, _ = BUDGET_DEMANDS[key]
+        if asked is not None and ((measured[demand] < asked) if floor else (measured[demand] > asked)):
+            out[key] = {"asked": asked, "achieved": measured[demand], "unit": unit}
     return out
+
+
+def budget_violations(measured: dict, budgets: Budgets) -> list[str]:
+    """Which budgets a gait's measured limit-cycle demands exceed, as text (empty: all honoured)."""
+    return [f"{BUDGET_DEMANDS[k][3]} {v['achieved']:.3g} {'<' if BUDGET_DEMANDS[k][2] else '>'} {v['asked']:g}"
+            + (f" {v['unit']}" if v["unit"] else "") for k, v in unmet_budgets(measured, budgets).items()]

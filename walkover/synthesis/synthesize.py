@@ -14,7 +14,15 @@ from scipy.interpolate import CubicSpline
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.checks import check_gait
 from walkover.gait.gait import Gait
-from walkover.gait.specs import DEFAULT_BUDGETS, NO_BUDGETS, Budgets, Margins, budget_violations
+from walkover.gait.specs import (
+    BUDGET_DEMANDS,
+    DEFAULT_BUDGETS,
+    NO_BUDGETS,
+    Budgets,
+    Margins,
+    budget_violations,
+    unmet_budgets,
+)
 from walkover.synthesis.ocp import SCHEMES
 from walkover.synthesis.problem import ELASTIC_VARIABLES, GRF_PARAMETERS, transcription
 from walkover.theory.cycle import demands
@@ -138,22 +146,31 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
               "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
               "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0, "transversality": margins.transversality}
     if budgets.active or cost in ("margin", "effort"):
-        def lim(x):  # 2 % inside the budget, so the smoothed curve still honours it
-            return NO_LIMIT if x is None else TIGHTEN * float(x)
-
-        weight = 2 * params.m * params.g
-        f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + FN_MARGIN * weight
         def cone(x):  # no budget: mu 0 and the cone's rows offset out of reach (cone_off below)
             return 0.0 if x is None else TIGHTEN * float(x)
 
-        values.update(zip(GRF_PARAMETERS, [f_min, cone(budgets.friction), lim(budgets.max_torque),
+        tau_max, f_min = _nlp_limits(params, budgets)
+        values.update(zip(GRF_PARAMETERS, [f_min, cone(budgets.friction), tau_max,
                                            cone(budgets.impact_cone), 1.0 if cost == "margin" else 0.0,
                                            1e-3 if cost == "effort" else 0.0]))
         # elastic budgets: each excess costs ELASTIC_WEIGHT per budget's worth (unused when the excess is held at 0)
-        values.update(w_elastic=ELASTIC_WEIGHT, tau_scale=max(float(budgets.max_torque or 1.0), 1e-3), fn_scale=weight,
-                      cone_off=0.0 if budgets.friction is not None else NO_LIMIT,
+        values.update(w_elastic=ELASTIC_WEIGHT, tau_scale=max(float(budgets.max_torque or 1.0), 1e-3),
+                      fn_scale=_nlp_weight(params), cone_off=0.0 if budgets.friction is not None else NO_LIMIT,
                       impact_cone_off=0.0 if budgets.impact_cone is not None else NO_LIMIT)
     return values
+
+
+def _nlp_weight(params) -> float:
+    """The weight the NLP's normal-force cushion and elastic scale are measured in (2 m g)."""
+    return 2 * params.m * params.g
+
+
+def _nlp_limits(params, budgets: Budgets) -> tuple[float, float]:
+    """The torque bound and normal-force floor the NLP imposes: inside the budgets by a cushion, so the
+    smoothed curve still honours them (2 % of the torque, FN_MARGIN of the weight); unbounded if unset."""
+    tau_max = NO_LIMIT if budgets.max_torque is None else TIGHTEN * float(budgets.max_torque)
+    f_min = -NO_LIMIT if budgets.min_normal is None else float(budgets.min_normal) + FN_MARGIN * _nlp_weight(params)
+    return tau_max, f_min
 
 
 def _warm_guess(sol):
@@ -372,9 +389,6 @@ def _gait_name(params, beta_deg, cost, relabel) -> str:
 
 EASED_EPSILONS = (0.3, 0.1)  # (34)'s energy margin where 1.0 cannot be met (beta = 65 solves at 0.1)
 RETRY_NODES = 80  # finer collocation where the smoothed curve misses a re-check or a budget
-BUDGET_UNITS = {"max_torque": "N m", "min_normal": "N", "friction": "", "impact_cone": ""}
-ACHIEVED = {"max_torque": "tau_peak", "min_normal": "grf_min_normal", "friction": "grf_max_friction_ratio",
-            "impact_cone": "impact_friction_ratio"}
 
 
 def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
@@ -461,12 +475,11 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                                 "either; pass looser budgets, or --no-budgets for the paper's unconstrained gait.",
                              first.details)
     best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress)
-    best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=_unmet(best, budgets))
+    best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets))
     best.name = _gait_name(params, beta_deg, cost, relabel) + "-nearest" + _budget_suffix(budgets)  # never a plain name
     if progress:
-        progress("  the budgets cannot all be met; the nearest gait reached: " + "; ".join(
-            f"{k} asked {v['asked']:g} {v['unit']}, achieved {v['achieved']:.4g} {v['unit']}"
-            for k, v in best.solver["unmet_budgets"].items()))
+        progress("  the budgets cannot all be met; the nearest gait reached: "
+                 + "; ".join(describe_unmet(best.solver["unmet_budgets"])))
     return best
 
 
@@ -474,11 +487,11 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
     """The gait nearest to budgets that cannot be met: the budgets made elastic (each excess a decision
     variable, penalized by ELASTIC_WEIGHT per budget's worth), started from the unbudgeted solution,
     where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
-    weight = 2 * params.m * params.g
+    tau_max, f_min = _nlp_limits(params, budgets)
     need_tau, need_fn = plain.budgets["tau_peak"], plain.budgets["grf_min_normal"]
-    excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, 1.01 * need_tau - TIGHTEN * budgets.max_torque),
+    excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, 1.01 * need_tau - tau_max),
               "fn_excess": 0.0 if budgets.min_normal is None else
-              max(0.0, budgets.min_normal + FN_MARGIN * weight - need_fn + 0.01 * weight)}
+              max(0.0, f_min - need_fn + 0.01 * _nlp_weight(params))}
     if progress:
         progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess {excess['tau_excess']:.4g} "
                  f"N m, {excess['fn_excess']:.4g} N)")
@@ -541,10 +554,8 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
     def attempt(slope):
         p = replace(params, slope_deg=round(slope, 6))
         try:
-            if budgets.active:
-                g = synthesize_within_budgets(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, hard=True)
-            else:
-                g = synthesize_robust(p, beta_deg, cost, tangent, nodes, relabel, margins, ease=False)[0]
+            g = synthesize_as_asked(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, defaults=False,
+                                    ease=False)
         except SynthesisError as e:
             tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
             if progress:
@@ -583,19 +594,16 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
     return best
 
 
+def describe_unmet(unmet: dict) -> list[str]:
+    """`unmet_budgets` as text, one budget each: what was asked and what was achieved, with units."""
+    def unit(v):
+        return f" {v['unit']}" if v["unit"] else ""
+
+    return [f"{k} asked {v['asked']:g}{unit(v)}, achieved {v['achieved']:.4g}{unit(v)}" for k, v in unmet.items()]
+
+
 def _budgets_text(budgets: Budgets) -> str:
-    return ", ".join(f"{k} {v:g} {BUDGET_UNITS[k]}".strip() for k, v in budgets.to_dict().items() if v is not None)
-
-
-def _unmet(gait: Gait, budgets: Budgets) -> dict:
-    out = {}
-    for key, asked in budgets.to_dict().items():
-        if asked is None:
-            continue
-        got = gait.budgets[ACHIEVED[key]]
-        if (got < asked) if key == "min_normal" else (got > asked):
-            out[key] = {"asked": asked, "achieved": got, "unit": BUDGET_UNITS[key]}
-    return out
+    return ", ".join(f"{k} {v:g} {BUDGET_DEMANDS[k][1]}".strip() for k, v in budgets.to_dict().items() if v is not None)
 
 
 __all__ = ["SynthesisError", "synthesize", "synthesize_pin_free", "synthesize_within_budgets", "synthesize_robust",

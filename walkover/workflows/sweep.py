@@ -207,16 +207,16 @@ def sweep_figure(rows: list[dict], out_dir: str, params=None, relabel: str = "ph
             a1.plot(xs, [steep[b] for b in xs], "-", color="k", lw=0.8, label="steepest slope with a gait")
         a1.set_ylabel("slope (deg, uphill > 0)")
     else:
-        for b in betas:
-            adm = admissible_tangents(params, math.radians(b), relabel)
+        bands = {b: admissible_tangents(params, math.radians(b), relabel) for b in betas}
+        for b, adm in bands.items():
             for lo, hi in ([] if adm.empty else adm.degrees()):
                 a1.bar(b, hi - lo, bottom=lo, width=0.8 * width, color="#d5e8d4", edgecolor="none",
                        label="Prop. 2 admissible tangents" if b == betas[0] else None, zorder=0)
 
-        def y(r):
+        def y(r):  # a point without a tangent sits mid-band (where its gait was sought)
             if r["tangent_deg"] is not None:
                 return r["tangent_deg"]
-            adm = admissible_tangents(params, math.radians(r["beta_deg"]), relabel)
+            adm = bands[r["beta_deg"]]
             return float(np.mean(adm.degrees()[0])) if not adm.empty else 0.0
         a1.set_ylabel("tangent of $t(\\theta_b)$ (deg from $+q_1$)")
     if met:
