@@ -166,9 +166,10 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
 
 def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
     """What `add_problem_arguments` gave, checked: robot, margins, budgets, and whether the defaults apply."""
-    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, Budgets, Margins, check_arguments
+    from walkover.common.values import integer
+    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, MAX_NODES, MIN_NODES, Budgets, Margins
 
-    check_arguments(30.0, a.nodes)
+    integer("nodes", a.nodes, low=MIN_NODES, high=MAX_NODES)
     try:
         params = Params(slope_deg=slope_deg).with_overrides(a.params)
     except ParamsError as e:
