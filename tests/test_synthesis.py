@@ -90,3 +90,56 @@ def test_legendre_and_radau_transcriptions_give_the_same_gait(gait_j1):
     assert abs(radau.theta_dot_b / gait_j1.theta_dot_b - 1) < 1e-3
     assert abs(radau.eigenvalue - gait_j1.eigenvalue) < 1e-3
     assert np.abs(radau.curve.sigma(gait_j1.theta) - gait_j1.q).max() < 5e-3
+
+
+@pytest.fixture(scope="module")
+def gait_spline():
+    return synthesize(Params(), 45.0, "J1", scheme="spline")
+
+
+def test_graph_formulation_on_bsplines_gives_the_same_gait(gait_j1, gait_spline):
+    """Two formulations (the extended VCG (38) collocated; q2(theta) in the commuting coordinates as a B-spline,
+    with theta_b and q1 in closed form) and two transcriptions, one problem: one optimum."""
+    s = gait_spline
+    assert s.solver["transcription"] == "B-splines of the graph formulation" and check_gait(s).passed
+    assert abs(s.tangent_deg - gait_j1.tangent_deg) < 0.05
+    assert abs(s.eigenvalue - gait_j1.eigenvalue) < 1e-3
+    assert abs(s.solver["objective"] / gait_j1.solver["objective"] - 1) < 5e-3  # J1 + J_reg
+    assert abs(s.theta_dot_b / gait_j1.theta_dot_b - 1) < 5e-3
+    assert np.abs(s.curve.sigma(gait_j1.theta) - gait_j1.q).max() < 2e-2
+
+
+def test_spline_transcription_needs_integrator_chains():
+    from walkover.synthesis.ocp import Spline, integrator_chains
+    from walkover.synthesis.problem import gait_problem, graph_problem
+
+    chains, quadratures = integrator_chains(graph_problem("physical", True))
+    assert chains == [([0, 1], 0)] and quadratures == [2]  # q2' = w, w' = a; V a quadrature
+    # (38): q' = f + g(q) u is no chain of integrators
+    with pytest.raises(ValueError, match="neither in a chain of integrators nor quadratures"):
+        gait_problem("physical", True).method(Spline(10))
+
+
+def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch):
+    """The disk cache restores the expression graph the build made: the same solution to the last bit, and an
+    unreadable entry is rebuilt."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis import nlp_cache
+    from walkover.synthesis.ocp import Spline
+    from walkover.synthesis.problem import graph_problem
+
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    ocp, method = graph_problem("physical", True), Spline(10, 3, 3, 2)
+    built = nlp_cache.build(ocp, method, ("test",))
+    [entry] = list(tmp_path.iterdir())
+    restored = nlp_cache.build(ocp, method, ("test",))
+    assert restored is not built and type(restored) is type(built)
+    sols = []
+    for nlp in (built, restored):
+        monkeypatch.setattr(S, "transcription", lambda *a, nlp=nlp: nlp)
+        sols.append(S._synthesize(Params(), 45.0, "J1", "auto", 10, "physical", S.Margins(), S.NO_BUDGETS,
+                                  "spline")[1])
+    assert np.array_equal(sols[0].x, sols[1].x) and sols[0].cost == sols[1].cost
+    entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
+    again = nlp_cache.build(ocp, method, ("test",))
+    assert again.n_w == built.n_w and entry.stat().st_size > 1000

@@ -6,6 +6,7 @@ import sys
 
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
 from walkover.common.outputs import Output, plan_outputs
+from walkover.synthesis import DEFAULT_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
 from walkover.theory.params import Params, ParamsError
 
 
@@ -27,6 +28,7 @@ def cmd_synth(a) -> int:
                          "--slope max or a fixed --tangent")
     beta_range = _beta_range(a.beta_range) if auto else None
     a.beta = 30.0 if a.beta is None else (0.5 * sum(beta_range) if auto else a.beta)
+    resolve_nodes(a)
     check_arguments(a.beta, a.nodes)
     steepest = a.slope == "max"
     if steepest and a.no_pin:
@@ -38,7 +40,8 @@ def cmd_synth(a) -> int:
     if a.no_pin:
         progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
         try:
-            gait = synthesize_pin_free(params, a.friction or 0.6, progress, nodes=a.nodes, relabel=a.relabel)
+            gait = synthesize_pin_free(params, a.friction or 0.6, progress, nodes=a.nodes, relabel=a.relabel,
+                                       scheme=a.transcription)
         except SynthesisError as e:
             print(f"walkover synth: {e}", file=sys.stderr)
             if a.json:
@@ -46,22 +49,24 @@ def cmd_synth(a) -> int:
             return e.code
         return _write_gait(a, gait)
     progress(f"synthesizing beta={a.beta:g} deg, slope={'steepest uphill' if steepest else f'{params.slope_deg:g} deg'}, "
-             f"cost {a.cost}, tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} intervals, budgets "
+             f"cost {a.cost}, tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} "
+             f"{'B-spline spans' if a.transcription == 'spline' else a.transcription + ' collocation intervals'}, budgets "
              f"{budgets.to_dict()} ...")
     try:
         if auto:  # the aperture is chosen on the paper's problem, then the budgets are met at it as synth does
-            best = synthesize_best_aperture(params, beta_range, a.cost, a.nodes, a.relabel, margins, progress)
+            best = synthesize_best_aperture(params, beta_range, a.cost, a.nodes, a.relabel, margins, progress,
+                                            a.transcription)
             progress(f"  the optimizer chose beta = {best.beta_deg:.4f} deg in [{beta_range[0]:g}, {beta_range[1]:g}]")
             gait = best if not budgets.active else synthesize_as_asked(
                 params, best.beta_deg, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets, problem["defaults"],
-                problem["ease"], progress)
+                problem["ease"], progress, a.transcription)
             gait.solver["beta_range_deg"] = list(beta_range)
         elif steepest:  # margins and budgets are hard here: a slope counts only if the gait meets them all
             gait = synthesize_steepest(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                       progress)
+                                       progress, scheme=a.transcription)
         else:
             gait = synthesize_as_asked(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                       problem["defaults"], problem["ease"], progress)
+                                       problem["defaults"], problem["ease"], progress, a.transcription)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -152,7 +157,12 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
     s.add_argument("--no-budgets", action="store_true",
                    help="the paper's unconstrained OCP; by default |tau| <= 20 N m and Fn >= -3 N apply when no budget "
                         "option is given (a plain J1 gait needs ~220 N m and a 32 N pin pull at beta = 45)")
-    s.add_argument("--nodes", type=int, default=40, help="collocation intervals (default 40, at least 10)")
+    s.add_argument("--transcription", choices=list(TRANSCRIPTIONS), default=SCHEME,
+                   help=f"how the OCP becomes an NLP: collocation of the extended VCG (38) on Legendre or Radau points, "
+                        f"or B-splines of q2(theta) in the commuting coordinates (default {SCHEME})")
+    s.add_argument("--nodes", type=int, default=None,
+                   help="collocation intervals or B-spline spans (default "
+                        + ", ".join(f"{n} for {k}" for k, n in DEFAULT_NODES.items()) + f"; at least {MIN_NODES})")
     s.add_argument("--params", default=None, help="robot parameters, e.g. m=0.3,l=1,lc=0.4,Iz=0.025 (Table I default)")
     s.add_argument("--clearance", type=finite_float, default=0.05,
                    help="swing-foot clearance c (m): height >= c sin^2(pi theta/theta_b) (default 0.05)")
@@ -164,11 +174,18 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
                    help="velocity relabelling at impact: physical (correct, default) or the paper's (11)")
 
 
+def resolve_nodes(a) -> None:
+    """--nodes defaults to the transcription's own resolution."""
+    if a.nodes is None:
+        a.nodes = DEFAULT_NODES[a.transcription]
+
+
 def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
     """What `add_problem_arguments` gave, checked: robot, margins, budgets, and whether the defaults apply."""
     from walkover.common.values import integer
-    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, MAX_NODES, MIN_NODES, Budgets, Margins
+    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, MAX_NODES, Budgets, Margins
 
+    resolve_nodes(a)
     integer("nodes", a.nodes, low=MIN_NODES, high=MAX_NODES)
     try:
         params = Params(slope_deg=slope_deg).with_overrides(a.params)
@@ -182,7 +199,7 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
         raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
     defaults = not budgets.active and not a.no_budgets
     return {"params": params, "margins": margins, "budgets": DEFAULT_BUDGETS if defaults else budgets,
-            "defaults": defaults, "ease": ease}
+            "defaults": defaults, "ease": ease, "scheme": a.transcription}
 
 
 def add_parser(sub) -> None:

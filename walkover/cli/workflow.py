@@ -7,6 +7,7 @@ import sys
 from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, finite_float, load_gait, progress
 from walkover.common.outputs import Output, plan_outputs, usable_folder
 from walkover.common.values import integer, real
+from walkover.synthesis import SCHEME
 
 MAX_POINTS = 10_000  # a sweep grid; each point is a solve of about a second
 
@@ -51,6 +52,8 @@ def cmd_sweep(a) -> int:
     usable_folder("--output", a.output)
     problem = {"params": a.params, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
                "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
+    if pb["scheme"] != SCHEME:  # only then, so the keys of sweeps on the default transcription stay as they were
+        problem["scheme"] = pb["scheme"]
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
     if a.executor == "ray":

@@ -84,10 +84,10 @@ def check_gait(gait, claim_rtol: float = 2e-3) -> Report:
     I = safe_set(q)
     w = I[inner].max()
     r.add("G.A", "inside safe set W (36): max I_j", w, "<= 1e-9", w <= 1e-9)
-    heights = np.array([model.swing_foot_height(x) for x in q[inner]])
+    heights = model.swing_foot_heights(q[inner])
     r.add("G.A", "swing foot above ground: min height (m)", heights.min(), "> 0", heights.min() > 0)
     f = gait.f_sign * F_ACR
-    vcg_res = max(np.linalg.norm(dq[i] - f - model.g(q[i]) * u[i]) / np.linalg.norm(dq[i]) for i in range(len(th)))
+    vcg_res = float(np.max(np.linalg.norm(dq - f - model.g_rows(q) * u[:, None], axis=1) / np.linalg.norm(dq, axis=1)))
     r.add("G.A", "VCG residual |sigma' - f - g u| / |sigma'| (29)", vcg_res, "<= 1e-3", vcg_res <= 1e-3)
     PO = velocity_relabel(gait.relabel) @ model.Omega(qm)
     post = PO @ dq[-1]

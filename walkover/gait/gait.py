@@ -42,11 +42,13 @@ class Curve:
     t_plus: float
     S: CubicSpline
     theta_b: float
+    samples: tuple = ()  # (theta, q2) the curve was built from: Newton's start when inverting s = G(q2)
 
     def sigma(self, theta) -> np.ndarray:
         """q = sigma(theta), rows."""
         theta = np.atleast_1d(np.asarray(theta, float))
-        return self.coords.q_of_ts(self.t_plus + theta, self.S(theta))
+        guess = np.interp(theta, *self.samples) if self.samples else None
+        return self.coords.q_of_ts(self.t_plus + theta, self.S(theta), guess)
 
     def u(self, theta) -> np.ndarray:
         """Virtual control u(theta) = S'(theta) of the VCG (20)."""
@@ -105,7 +107,7 @@ def build_curve(params: Params, f_sign: float, theta, q, u) -> Curve:
     theta, q, u = np.asarray(theta, float), np.asarray(q, float), np.asarray(u, float)
     t_plus = float(coords.t(q[0])[0])
     S = CubicSpline(theta, coords.s(q), bc_type=((1, u[0]), (1, u[-1])))
-    return Curve(coords, t_plus, S, float(theta[-1]))
+    return Curve(coords, t_plus, S, float(theta[-1]), (theta, q[:, 1]))
 
 
 @dataclass

@@ -9,15 +9,18 @@ point and interior node, so they hold between nodes too.
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from scipy.interpolate import BSpline
 
 from walkover.common.values import choice, integer
 
 SCHEMES = ("legendre", "radau")
+REPORT_PER_SPAN = 8  # a spline solution's states are reported this many times per span (and at the Gauss points)
 
 
 @dataclass
@@ -32,7 +35,7 @@ class Constraint:
 
 @dataclass
 class Ocp:
-    """dx/dtheta = ode(x, v, z, par) on theta in [0, horizon]; tau = theta / horizon is the normalised phase."""
+    """dx/dtheta = ode(x, v, z, par, tau) on theta in [0, horizon]; tau = theta / horizon is the normalised phase."""
 
     tau: ca.SX = field(default_factory=lambda: ca.SX.sym("tau"))
     ode: ca.SX | None = None
@@ -43,9 +46,10 @@ class Ocp:
     scalar: list[Constraint] = field(default_factory=list)  # in z, par only
     lagrange: ca.SX | float = 0.0  # integrand, integrated over theta
     mayer: ca.SX | float = 0.0  # in x (at the end), z, par
-    smoothing: ca.SX | float = 0.0  # weight on the integral of (dv/dtheta)^2
+    smoothing: ca.SX | float = 0.0  # J_reg's integrand over theta, in x, v, control_rate, z, par
     _decl: dict = field(default_factory=lambda: {"state": [], "control": [], "variable": [], "parameter": []})
     _bounds: dict = field(default_factory=dict)
+    _rate: ca.SX | None = None
 
     # --- declarations ---
     def _declare(self, kind: str, name: str, n: int) -> ca.SX:
@@ -88,6 +92,13 @@ class Ocp:
         return ca.vertcat(*[s for _, s in decls]) if decls else ca.SX(0, 1)
 
     @property
+    def control_rate(self) -> ca.SX:
+        """dv/dtheta, for the smoothing integrand (the controls are then continuous, or differenced)."""
+        if self._rate is None:
+            self._rate = ca.SX.sym("dv", self.v.numel())
+        return self._rate
+
+    @property
     def x(self) -> ca.SX:
         return self.stacked("state")
 
@@ -124,9 +135,9 @@ class Ocp:
         return (self.pack("variable", {k: lo for k, (lo, _) in b.items()}),
                 self.pack("variable", {k: hi for k, (_, hi) in b.items()}))
 
-    def method(self, transcription: Collocation) -> CollocationNlp:
+    def method(self, transcription: Collocation | Spline) -> TranscribedNlp:
         """Transcribe the problem; returns the built NLP, solved with `.solve(...)`."""
-        return CollocationNlp(self, transcription)
+        return transcription.build(self)
 
 
 @dataclass(frozen=True)
@@ -142,6 +153,12 @@ class Collocation:
         integer("intervals", self.intervals, low=2, high=2000)
         integer("degree", self.degree, low=1, high=9)
         choice("scheme", self.scheme, SCHEMES)
+
+    def build(self, ocp: Ocp) -> CollocationNlp:
+        return CollocationNlp(ocp, self)
+
+    def restore(self, ocp: Ocp, objects: list) -> CollocationNlp:
+        return CollocationNlp.from_objects(ocp, self, objects)
 
     def coefficients(self):
         """Collocation points tc (with 0), derivative matrix C, end-point weights D and quadrature weights B."""
@@ -159,6 +176,32 @@ class Collocation:
                 C[j, r] = dp(tc[r])
             B[j] = np.polyint(poly)(1.0)
         return np.array(tc), C, Dend, B
+
+
+@dataclass(frozen=True)
+class Spline:
+    """B-splines for an `Ocp` whose dynamics are chains of integrators ending in the controls, plus
+    quadratures (states whose rate involves no quadrature): each chain's head is a clamped B-spline of
+    `degree` on `intervals` uniform spans, so the chain's dynamics hold exactly; quadratures are integrated
+    on `points` Gauss-Legendre points per span, where the path constraints hold too (and at the span ends)."""
+
+    intervals: int = 20
+    degree: int = 3
+    points: int = 3
+    extra: int = 0  # path constraints also at this many evenly spaced points inside each span
+    ipopt: tuple = ()
+
+    def __post_init__(self):
+        integer("intervals", self.intervals, low=2, high=2000)
+        integer("degree", self.degree, low=2, high=9)
+        integer("points", self.points, low=1, high=9)
+        integer("extra", self.extra, low=0, high=20)
+
+    def build(self, ocp: Ocp) -> SplineNlp:
+        return SplineNlp(ocp, self)
+
+    def restore(self, ocp: Ocp, objects: list) -> SplineNlp:
+        return SplineNlp.from_objects(ocp, self, objects)
 
 
 @dataclass
@@ -240,8 +283,122 @@ class _IterationReport(ca.Callback):
         return [0]
 
 
-class CollocationNlp:
-    """An `Ocp` transcribed by `Collocation`: one IPOPT problem, built once, solved many times."""
+def _f(name, args, expr) -> ca.Function:
+    return ca.Function(name, args, [expr])
+
+
+def _boundary(ocp, Z, par, build, Xend):
+    """Terminal and scalar constraints; returns the Mayer term (one function with the terminal rows, so
+    the two share their subexpressions as the NLP's derivatives see them)."""
+    term = ca.Function("term", [ocp.x, ocp.z, ocp.par], [ca.vertcat(*[c.expr for c in ocp.terminal]), ocp.mayer])
+    rows, mayer = term(Xend, Z, par)
+    build.add_all(ocp.terminal, rows)
+    if ocp.scalar:
+        sc = ca.Function("sc", [ocp.z, ocp.par], [ca.vertcat(*[c.expr for c in ocp.scalar])])
+        build.add_all(ocp.scalar, sc(Z, par))
+    return mayer
+
+
+class TranscribedNlp:
+    """One IPOPT problem built from an `Ocp`, solved many times; subclasses lay out the decision variables.
+
+    What a solve needs besides the `Ocp` (the NLP's expression graph, bounds, layout) can be saved as a list
+    of CasADi objects and restored without rebuilding (see nlp_cache)."""
+
+    ocp: Ocp
+    tau: np.ndarray  # the phases where solutions report their states
+    N: int
+    _arrays: tuple = ("lbg", "ubg", "tau", "_zi")  # numeric layout, saved as DMs
+    _functions: tuple = ("_nlp",)  # CasADi Functions
+    _meta: tuple = ("N", "n_w", "_g_groups")  # plain values, saved as JSON
+
+    def _finish(self, build: _Builder, w: ca.SX, par: ca.SX, J: ca.SX) -> None:
+        # the robot's parameters enter every point alike: common subexpressions shrink the graphs IPOPT evaluates
+        f, g = ca.cse([J, ca.vertcat(*build.g)])
+        self._nlp = ca.Function("nlp", [w, par], [f, g], ["x", "p"], ["f", "g"])
+        self.n_w = w.numel()
+        self._g_groups = build.groups
+        self.lbg, self.ubg = np.concatenate(build.lbg), np.concatenate(build.ubg)
+        self._make_solver()
+
+    def _make_solver(self) -> None:
+        self._progress = _IterationReport(self.n_w, len(self.lbg), self._nlp.numel_in(1), self.lbg, self.ubg)
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
+                "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
+                **dict(self.method.ipopt)}
+        self.solver = ca.nlpsol("gait", "ipopt", self._nlp, opts)
+
+    def to_objects(self) -> list:
+        """The built NLP as CasADi-serializable objects (restored by `from_objects`)."""
+        meta = {k: getattr(self, k) for k in self._meta}
+        return ([json.dumps(meta)] + [getattr(self, k) for k in self._functions]
+                + [ca.DM(np.asarray(getattr(self, k), float)) for k in self._arrays])
+
+    @classmethod
+    def from_objects(cls, ocp: Ocp, method, objects: list) -> TranscribedNlp:
+        self = cls.__new__(cls)
+        self.ocp, self.method = ocp, method
+        meta, rest = json.loads(objects[0]), objects[1:]
+        for k in cls._meta:
+            setattr(self, k, meta[k])
+        for k, f in zip(cls._functions, rest):
+            setattr(self, k, f)
+        for k, a in zip(cls._arrays, rest[len(cls._functions):]):
+            arr = np.array(a)
+            setattr(self, k, arr.reshape(-1) if arr.shape[1:] == (1,) and k in ("lbg", "ubg", "tau", "_zi") else arr)
+        self._zi = self._zi.astype(int)
+        self._restore()
+        self._make_solver()
+        return self
+
+    def _restore(self) -> None:
+        """Derived attributes after `from_objects`."""
+
+    def _initial(self, w0: np.ndarray, z0: np.ndarray, par: np.ndarray, x_guess, v_guess) -> None:
+        """Fill the trajectory part of the start w0 from the guesses."""
+        raise NotImplementedError
+
+    def _trajectory(self, wv: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States at self.tau (rows) and controls at the interval midpoints from a solution vector."""
+        raise NotImplementedError
+
+    def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
+              progress=None) -> Solution:
+        """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
+
+        `progress(text)`, if given, hears from IPOPT every 25 iterations.
+        """
+        ocp = self.ocp
+        par = ocp.pack("parameter", parameters)
+        w0 = np.zeros(self.n_w)
+        w0[self._zi] = ocp.pack("variable", variables)
+        self._initial(w0, w0[self._zi], par, x_guess, v_guess)
+        lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
+        lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
+        t0 = time.perf_counter()
+        self._progress.start(progress)
+        try:
+            r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
+        finally:
+            self._progress.start(None)
+        wall = time.perf_counter() - t0
+        st = self.solver.stats()
+        wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
+        viol = np.maximum(self.lbg - gv, 0.0) + np.maximum(gv - self.ubg, 0.0)
+        x, v = self._trajectory(wv, par)
+        return Solution(
+            success=bool(st["success"]), status=str(st["return_status"]), iterations=int(st["iter_count"]),
+            solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", wv[self._zi]),
+            cost=float(r["f"]),
+            violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},
+            multipliers={n: float(np.abs(lam[i]).max()) for n, i in self._g_groups.items()},
+        )
+
+
+class CollocationNlp(TranscribedNlp):
+    """An `Ocp` transcribed by `Collocation`: states and controls at the points are the decision variables."""
+
+    _arrays = (*TranscribedNlp._arrays, "_xi", "_vi")
 
     def __init__(self, ocp: Ocp, method: Collocation):
         self.ocp, self.method = ocp, method
@@ -249,34 +406,23 @@ class CollocationNlp:
         self.tc, C, Dend, B = method.coefficients()
         Z, par = ca.SX.sym("Z", ocp.z.numel()), ca.SX.sym("P", ocp.par.numel())
         build = _Builder()
-        w, J, Xend, Vs = self._intervals(ocp, Z, par, build, C, Dend, B)
-        J = J + self._boundary(ocp, Z, par, build, Xend)
-        J = self._smoothing(ocp, Z, par, Vs, J)
-        self.w = ca.vertcat(*w)
-        self._g_groups = build.groups
-        self.lbg, self.ubg = np.concatenate(build.lbg), np.concatenate(build.ubg)
-        self._progress = _IterationReport(self.w.numel(), len(self.lbg), par.numel(), self.lbg, self.ubg)
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
-                "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
-                **dict(method.ipopt)}
-        self.solver = ca.nlpsol("gait", "ipopt", {"x": self.w, "p": par, "f": J, "g": ca.vertcat(*build.g)}, opts)
+        w, J, Xend, Vs, Xs = self._intervals(ocp, Z, par, build, C, Dend, B)
+        J = J + _boundary(ocp, Z, par, build, Xend)
+        J = self._smoothing(ocp, Z, par, Vs, Xs, J)
         self._index_maps(ocp)
-
-    @staticmethod
-    def _f(name, args, expr) -> ca.Function:
-        return ca.Function(name, args, [expr])
+        self._finish(build, ca.vertcat(*w), par, J)
 
     def _intervals(self, ocp, Z, par, build, C, Dend, B):
         """Decision variables and collocation equations interval by interval, in the NLP's variable order."""
         nx, nv, d, N = ocp.x.numel(), ocp.v.numel(), self.d, self.N
         args = [ocp.x, ocp.v, ocp.z, ocp.par]
-        f_ode = ca.Function("ode", args, [ocp.ode, ocp.lagrange])
+        f_ode = ca.Function("ode", args + [ocp.tau], [ocp.ode, ocp.lagrange])
         f_path = ca.Function("path", args + [ocp.tau], [ca.vertcat(*[c.expr for c in ocp.path])])
-        T = self._f("T", [ocp.z, ocp.par], ocp.horizon)(Z, par)
+        T = _f("T", [ocp.z, ocp.par], ocp.horizon)(Z, par)
         h = 1.0 / N
         Xk = ca.SX.sym("X0", nx)
-        w, J, Vs = [Z, Xk], 0.0, []
-        build.add("initial state", Xk - self._f("x0", [ocp.z, ocp.par], ocp.x_initial)(Z, par), 0.0, 0.0)
+        w, J, Vs, Xs = [Z, Xk], 0.0, [], [Xk]
+        build.add("initial state", Xk - _f("x0", [ocp.z, ocp.par], ocp.x_initial)(Z, par), 0.0, 0.0)
 
         def add_path(xx, vv, tau_val):
             build.add_all(ocp.path, f_path(xx, vv, Z, par, tau_val))
@@ -290,7 +436,7 @@ class CollocationNlp:
             Xend = Dend[0] * Xk
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * pts[r] for r in range(d + 1))
-                fj, qj = f_ode(pts[j], Vk, Z, par)
+                fj, qj = f_ode(pts[j], Vk, Z, par, (k + self.tc[j]) * h)
                 build.add("dynamics", h * T * fj - xp, 0.0, 0.0)
                 J = J + B[j] * qj * h * T
                 Xend = Xend + Dend[j] * pts[j]
@@ -299,28 +445,18 @@ class CollocationNlp:
                 add_path(Xk, Vk, k * h)
             Xk = ca.SX.sym(f"X{k + 1}", nx)
             w.append(Xk)
+            Xs.append(Xk)
             build.add("dynamics", Xend - Xk, 0.0, 0.0)
         self._T = T
-        return w, J, Xk, Vs
+        return w, J, Xk, Vs, Xs
 
-    def _boundary(self, ocp, Z, par, build, Xend):
-        """Terminal and scalar constraints; returns the Mayer term (one function with the terminal rows, so
-        the two share their subexpressions as the NLP's derivatives see them)."""
-        term = ca.Function("term", [ocp.x, ocp.z, ocp.par], [ca.vertcat(*[c.expr for c in ocp.terminal]), ocp.mayer])
-        rows, mayer = term(Xend, Z, par)
-        build.add_all(ocp.terminal, rows)
-        if ocp.scalar:
-            sc = ca.Function("sc", [ocp.z, ocp.par], [ca.vertcat(*[c.expr for c in ocp.scalar])])
-            build.add_all(ocp.scalar, sc(Z, par))
-        return mayer
-
-    def _smoothing(self, ocp, Z, par, Vs, J):
-        """J + the weighted integral of (dv/dtheta)^2, added term by term."""
-        wsm = self._f("sm", [ocp.par], ocp.smoothing)(par)
+    def _smoothing(self, ocp, Z, par, Vs, Xs, J):
+        """J + the integral of the smoothing integrand, the controls' rate differenced between intervals."""
+        sm = ca.Function("sm", [ocp.x, ocp.v, ocp.control_rate, ocp.z, ocp.par], [ocp.smoothing])
         h = 1.0 / self.N
         for k in range(self.N - 1):
             dv = (Vs[k + 1] - Vs[k]) / (h * self._T)
-            J = J + wsm * ca.sumsqr(dv) * h * self._T
+            J = J + sm(Xs[k + 1], Vs[k], dv, Z, par) * h * self._T
         return J
 
     def _index_maps(self, ocp):
@@ -339,33 +475,181 @@ class CollocationNlp:
         self.tau = np.array(taus)
         self._xi, self._vi, self._zi = np.array(xs), np.array(vs), np.arange(nz)
 
-    def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
-              progress=None) -> Solution:
-        """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
-
-        `progress(text)`, if given, hears from IPOPT every 25 iterations.
-        """
-        ocp = self.ocp
-        w0 = np.zeros(self.w.numel())
-        w0[self._zi] = ocp.pack("variable", variables)
+    def _initial(self, w0, z0, par, x_guess, v_guess) -> None:
         w0[self._xi.reshape(-1)] = np.asarray(x_guess(self.tau)).reshape(-1)
         w0[self._vi.reshape(-1)] = np.asarray(v_guess((np.arange(self.N) + 0.5) / self.N)).reshape(-1)
-        lbx, ubx = np.full(self.w.numel(), -np.inf), np.full(self.w.numel(), np.inf)
-        lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
-        t0 = time.perf_counter()
-        self._progress.start(progress)
-        try:
-            r = self.solver(x0=w0, p=ocp.pack("parameter", parameters), lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
-        finally:
-            self._progress.start(None)
-        wall = time.perf_counter() - t0
-        st = self.solver.stats()
-        wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
-        viol = np.maximum(self.lbg - gv, 0.0) + np.maximum(gv - self.ubg, 0.0)
-        return Solution(
-            success=bool(st["success"]), status=str(st["return_status"]), iterations=int(st["iter_count"]),
-            solve_seconds=wall, tau=self.tau, x=wv[self._xi], v=wv[self._vi], z=ocp.unpack("variable", wv[self._zi]),
-            cost=float(r["f"]),
-            violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},
-            multipliers={n: float(np.abs(lam[i]).max()) for n, i in self._g_groups.items()},
-        )
+
+    def _restore(self) -> None:
+        self._xi, self._vi = self._xi.astype(int), self._vi.astype(int)
+
+    def _trajectory(self, wv, par):
+        return wv[self._xi], wv[self._vi]
+
+
+def integrator_chains(ocp: Ocp) -> tuple[list[tuple[list[int], int]], list[int]]:
+    """The Ocp's dynamics as chains x_a' = x_b, ..., x_c' = v_k (states in order, control index) and the
+    remaining quadrature states, whose rates must not involve one another; ValueError otherwise."""
+    x, v, ode = ocp.x, ocp.v, ocp.ode
+    nx, nv = x.numel(), v.numel()
+    succ = {}
+    for i in range(nx):
+        for kind, sym, n in (("x", x, nx), ("v", v, nv)):
+            for j in range(n):
+                if ca.is_equal(ode[i], sym[j]):
+                    succ[i] = (kind, j)
+    targets = {j for kind, j in succ.values() if kind == "x"}
+    chains = []
+    for head in (i for i in succ if i not in targets):
+        states, i = [head], head
+        while succ[i][0] == "x":
+            i = succ[i][1]
+            if i not in succ:
+                raise ValueError(f"state {ocp.names('state')} #{i} ends a chain without reaching a control")
+            states.append(i)
+        chains.append((states, succ[i][1]))
+    quadratures = [i for i in range(nx) if i not in succ]
+    if sorted(k for _, k in chains) != list(range(nv)):
+        raise ValueError("the spline transcription needs each control at the end of exactly one chain of integrators")
+    coupled = [i for i in quadratures if ca.depends_on(ode[i], x[quadratures])]
+    if coupled:
+        raise ValueError(f"state(s) {coupled} are neither in a chain of integrators nor quadratures (their rates "
+                         "depend on such states): the spline transcription cannot carry them; use Collocation")
+    return chains, quadratures
+
+
+class SplineNlp(TranscribedNlp):
+    """An `Ocp` transcribed by `Spline`: the decision variables are the free variables and the chains'
+    B-spline coefficients; states, controls and quadratures at the points are expressions of them."""
+
+    _functions = (*TranscribedNlp._functions, "_traj", "_Tf")
+    _meta = (*TranscribedNlp._meta, "chains", "quadratures")
+
+    def __init__(self, ocp: Ocp, method: Spline):
+        self.ocp, self.method = ocp, method
+        self.N, p, d = method.intervals, method.degree, method.points
+        self.chains, self.quadratures = integrator_chains(ocp)
+        if any(len(states) >= p for states, _ in self.chains):
+            raise ValueError(f"a B-spline of degree {p} cannot carry a chain of {max(len(s) for s, _ in self.chains)} "
+                             "integrators and the derivative of its control: raise the degree")
+        nx, nv, N = ocp.x.numel(), ocp.v.numel(), self.N
+        gauss = np.array(ca.collocation_points(d, "legendre"))
+        _, B = _gauss_integration(gauss)
+        self.tau = np.r_[0.0, np.concatenate([np.r_[(k + gauss) / N, (k + 1) / N] for k in range(N)])]
+        mid = (np.arange(N) + 0.5) / N
+        self._restore()
+        basis = self._basis
+
+        def design(tau, r):
+            return ca.DM(basis(tau, nu=r))
+
+        Z, par = ca.SX.sym("Z", ocp.z.numel()), ca.SX.sym("P", ocp.par.numel())
+        coef = [ca.SX.sym(f"c{k}", self._nc) for k in range(len(self.chains))]
+        T = _f("T", [ocp.z, ocp.par], ocp.horizon)(Z, par)
+        self._Tf = ca.Function("T", [Z, par], [T])
+
+        def chain_values(tau):
+            """States (chains only; quadratures zero) and controls at phases tau, as matrices (rows)."""
+            X, Vc = ca.SX.zeros(len(tau), nx), ca.SX.zeros(len(tau), nv)
+            for (states, k), c in zip(self.chains, coef):
+                for r, i in enumerate(states):
+                    X[:, i] = ca.mtimes(design(tau, r), c) / T**r
+                Vc[:, k] = ca.mtimes(design(tau, len(states)), c) / T ** len(states)
+            return X, Vc
+
+        f_ode = ca.Function("ode", [ocp.x, ocp.v, ocp.z, ocp.par, ocp.tau], [ocp.ode, ocp.lagrange])
+        f_path = ca.Function("path", [ocp.x, ocp.v, ocp.z, ocp.par, ocp.tau],
+                             [ca.vertcat(*[c.expr for c in ocp.path])])
+        sm = ca.Function("sm", [ocp.x, ocp.v, ocp.control_rate, ocp.z, ocp.par], [ocp.smoothing])
+        x0 = _f("x0", [ocp.z, ocp.par], ocp.x_initial)(Z, par)
+        h, quad = 1.0 / N, self.quadratures
+        # each span: the rates of the quadratures and the integrands at its Gauss points, and the quadratures'
+        # values at its start
+        g_tau = np.concatenate([(k + gauss) / N for k in range(N)])
+        Xg, Vg = chain_values(g_tau)
+        starts, rates, J = [x0[quad]], [], 0.0
+        for k in range(N):
+            rk, lk = [], []
+            for j in range(d):
+                i = k * d + j
+                f_i, l_i = f_ode(Xg[i, :].T, Vg[i, :].T, Z, par, g_tau[i])
+                rk.append(f_i[quad])
+                lk.append(l_i)
+            rates.append(rk)
+            starts.append(starts[-1] + h * T * sum(B[r] * rk[r] for r in range(d)))
+            J = J + h * T * sum(B[r] * lk[r] for r in range(d))
+
+        def states(tau):
+            """All states and controls at phases tau: chains from the splines, quadratures integrated on the
+            Gauss points' interpolant of their rates."""
+            X, Vc = chain_values(tau)
+            for i, t in enumerate(tau):
+                k = min(int(t * N), N - 1)
+                a = _gauss_integration(gauss, np.array([t * N - k]))[0][0]
+                X[i, quad] = (starts[k] + h * T * sum(a[r] * rates[k][r] for r in range(d))).T
+            return X, Vc
+
+        build = _Builder()
+        chain_states = [i for chain, _ in self.chains for i in chain]
+        X, Vc = states(self.tau)
+        build.add("initial state", X[0, chain_states].T - x0[chain_states], 0.0, 0.0)
+        path_tau = np.unique(np.r_[self.tau, np.linspace(0.0, 1.0, (method.extra + 1) * N + 1)])[1:-1]
+        Xp, Vp = states(path_tau)
+        for i in range(len(path_tau)):
+            build.add_all(ocp.path, f_path(Xp[i, :].T, Vp[i, :].T, Z, par, path_tau[i]))
+        J = J + _boundary(ocp, Z, par, build, X[-1, :].T)
+        # the smoothing integrand on the Gauss points: exact where the control's rate is a polynomial of degree
+        # below d on each span
+        Xg, _ = states(g_tau)
+        rate = ca.SX.zeros(len(g_tau), nv)
+        for (chain, k), c in zip(self.chains, coef):
+            rate[:, k] = ca.mtimes(design(g_tau, len(chain) + 1), c) / T ** (len(chain) + 1)
+        for m in range(N):
+            J = J + h * T * sum(B[j] * sm(Xg[m * d + j, :].T, Vg[m * d + j, :].T, rate[m * d + j, :].T, Z, par)
+                                for j in range(d))
+        w = ca.vertcat(Z, *coef)
+        self._zi = np.arange(Z.numel())
+        # solutions report on a finer grid than the constraints' points, so smoothing them loses nothing
+        self.tau = np.unique(np.r_[self.tau, np.linspace(0.0, 1.0, REPORT_PER_SPAN * N + 1)])
+        X, _ = states(self.tau)
+        _, Vmid = chain_values(mid)
+        self._traj = ca.Function("trajectory", [w, par], [X, Vmid])
+        self._finish(build, w, par, J)
+
+    def _restore(self) -> None:
+        p = self.method.degree
+        knots = np.r_[np.zeros(p), np.linspace(0.0, 1.0, self.N + 1), np.ones(p)]
+        self._nc = self.N + p
+        self._basis = BSpline(knots, np.eye(self._nc), p)
+
+    def _initial(self, w0, z0, par, x_guess, v_guess) -> None:
+        """Each chain's coefficients by least squares on the guessed head and its first derivative."""
+        T = float(self._Tf(z0, par))
+        tau = np.linspace(0.0, 1.0, 8 * self.N + 1)
+        xg = np.asarray(x_guess(tau))
+        o = self._zi.size
+        for states, _ in self.chains:
+            rows = [self._basis(tau, nu=r) / T**r for r in range(min(2, len(states)))]
+            rhs = [xg[:, i] for i in states[:len(rows)]]
+            w0[o:o + self._nc] = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
+            o += self._nc
+
+    def _trajectory(self, wv, par):
+        X, Vmid = self._traj(wv, par)
+        return np.array(X), np.array(Vmid)
+
+
+def _gauss_integration(points: np.ndarray, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A[j, r] = integral from 0 to at[j] (default: the points) and B[r] = integral from 0 to 1 of the r-th
+    Lagrange basis polynomial on the points: a quadrature's values there and at the span's end."""
+    d = len(points)
+    at = points if at is None else at
+    A, B = np.zeros((len(at), d)), np.zeros(d)
+    for r in range(d):
+        poly = np.poly1d([1.0])
+        for m in range(d):
+            if m != r:
+                poly *= np.poly1d([1.0, -points[m]]) / (points[r] - points[m])
+        integral = np.polyint(poly)
+        A[:, r] = integral(at) - integral(0.0)
+        B[r] = integral(1.0) - integral(0.0)
+    return A, B

@@ -1,8 +1,10 @@
-"""The gait problem (28)-(36) on the extended VCG (38), stated once in the OCP language.
+"""The gait problem (28)-(36), stated in the OCP language in two formulations with one set of specifications.
 
-States q, u and V; control v = u'; free theta_b, V(theta_b) and, for an automatic tangent, the
-tangent angle phi of t(theta_b). Aperture, robot, margins and cost weights are named parameters,
-so one built NLP serves every aperture, robot and margin of the same structure.
+`gait_problem`: the extended VCG (38), states q, u and V, control v = u', free theta_b. `graph_problem`:
+the commuting coordinates, where every VHC is the graph of q2(theta) and theta_b is known, states q2, q2'
+and V, control q2''. Both free V(theta_b) and, for an automatic tangent, the tangent angle phi of
+t(theta_b). Aperture, robot, margins and cost weights are named parameters, so one built NLP serves
+every aperture, robot and margin of the same structure.
 """
 from __future__ import annotations
 
@@ -12,12 +14,16 @@ import math
 import casadi as ca
 import numpy as np
 
-from walkover.synthesis.ocp import Collocation, CollocationNlp, Ocp
+from walkover.synthesis import nlp_cache
+from walkover.synthesis.ocp import Collocation, Ocp, Spline, TranscribedNlp
 from walkover.theory.cycle import demands_expr
 from walkover.theory.model import control_field, symbolic
 from walkover.theory.reduced import mass_ratio, potential_rate
-from walkover.theory.vcg import F_ACR, endpoint_function, endpoints, safe_set
+from walkover.theory.vcg import F_ACR, coordinate_functions, endpoint_function, endpoints, safe_set
 
+# path constraints at two evenly spaced points inside each span besides its Gauss points: the swing foot's
+# clearance leaked between points without them (0.2 mm at beta = 65.5 deg, 10 spans)
+SPLINE_EXTRA = 2
 # names of the budget parameters, in the order of gait.specs.BUDGET_NAMES, and the two cost weights
 GRF_PARAMETERS = ("f_min", "mu", "tau_max", "mu_impact", "w_margin", "w_effort")
 # elastic budgets: how far the torque and normal-force budgets may be exceeded (bounded to 0 when they are
@@ -25,17 +31,15 @@ GRF_PARAMETERS = ("f_min", "mu", "tau_max", "mu_impact", "w_margin", "w_effort")
 ELASTIC_VARIABLES = ("tau_excess", "fn_excess")
 
 
-def _limit_cycle_demands(D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p):
+def _limit_cycle_demands(D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p):
     """Hip torque and stance-foot force at a path point of the limit cycle (Section X), as SX."""
     w2 = -2 * V_b / (M_b - delta**2)  # theta_dot_b*^2 on the limit cycle
-    g_vec = control_field(D)
-    ddq = ca.mtimes(ca.jacobian(g_vec, q), dq) * u + g_vec * v  # sigma'' from the extended VCG
     speed2 = (delta**2 * w2 - 2 * V) / mass_ratio(D[0, 0], d11_plus)  # theta_dot^2 from the energy of (18)
     tau, force, _, _ = demands_expr(D, q, dq, ddq, speed2, p)
     return tau, force
 
 
-def _budgets(ocp: Ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) -> tuple:
+def _budgets(ocp: Ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) -> tuple:
     """Budget constraints (path and impact) and the margin / effort cost terms."""
     f_min, mu, tau_max, mu_imp, w_margin, w_effort = (ocp.parameter(n) for n in GRF_PARAMETERS)
     s_margin = ocp.variable("margin", lb=0.0)
@@ -43,7 +47,7 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) 
     w_elastic, tau_scale, fn_scale = ocp.parameter("w_elastic"), ocp.parameter("tau_scale"), ocp.parameter("fn_scale")
     # a cone without a budget is switched off by an offset: a huge mu instead would still force Fn >= 0
     cone_off, impact_off = ocp.parameter("cone_off"), ocp.parameter("impact_cone_off")
-    hip_torque, force = _limit_cycle_demands(D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p)
+    hip_torque, force = _limit_cycle_demands(D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p)
     ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin + fn_excess, 0.0, np.inf)
     ocp.subject_to("path", "friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]) + cone_off,
                    0.0, np.inf)
@@ -56,6 +60,52 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) 
     return w_effort * hip_torque**2, w_margin * s_margin - elastic
 
 
+def _declared(ocp: Ocp, tangent_free: bool, beta_free: bool) -> dict:
+    """The aperture, tangent, robot and margins every formulation of the gait problem names."""
+    names = ("f_sign", "epsilon", "epsilon1", "epsilon2", "clearance", "gamma", "w_j1", "w_j2")
+    c = {"beta": ocp.variable("beta_free") if beta_free else ocp.parameter("beta"), "p": ocp.parameter("p", 6)}
+    c.update({n: ocp.parameter(n) for n in names})
+    phi_fixed, c["kappa"] = ocp.parameter("phi"), ocp.parameter("transversality")
+    c["phi"] = ocp.variable("phi_free") if tangent_free else phi_fixed
+    return c
+
+
+def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V_b) -> None:
+    """(31)-(36), (19) and the costs along a VCG curve given as q, dq = sigma', ddq = sigma'' and V at a path point."""
+    sym, p = symbolic(), c["p"]
+    ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=p)
+    delta = ep["delta"]
+    qp, qm = endpoints(c["beta"])
+    D = sym["D"](q, p)
+    d11_plus = sym["D"](qp, p)[0, 0]
+    M_b = mass_ratio(sym["D"](qm, p)[0, 0], d11_plus)  # closed-form M(theta_b) (16a)
+    barrier = delta**2 * V_b / (M_b - delta**2)
+    ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0)
+    ocp.subject_to("path", "swing-foot clearance",
+                   sym["swing_foot"](q, p)[1] - c["clearance"] * ca.sin(math.pi * ocp.tau) ** 2, 0.0, np.inf)
+    ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0)
+    ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + c["epsilon"],
+                   -np.inf, 0.0)
+    effort_term, margin_term = (_budgets(ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) if grf
+                                else (0.0, 0.0))
+    # (35) and Proposition 2 with the transversality margin: constant rows when the tangent is fixed (checked
+    # before solving, with a message), constraints on phi when it is free
+    ocp.subject_to("scalar", "eigenvalue bounds (35)", delta**2 / M_b - ca.vertcat(c["epsilon1"], 1 - c["epsilon2"]),
+                   [0, -np.inf], [np.inf, 0])
+    ocp.subject_to("scalar", "Proposition 2 (23)-(24) with transversality margin",
+                   ep["cond"] - ca.vertcat(0, 0, c["kappa"], c["kappa"]), [1e-6, 1e-6, 0, 0], np.inf)
+    ocp.lagrange = c["w_j1"] * ca.norm_2(dq) + effort_term  # J1: path length
+    ocp.mayer = c["w_j2"] * delta**2 / M_b - margin_term  # J2: the eigenvalue
+
+
+
+def _potential_rate(c: dict, q):
+    """dV/dtheta (16b) at q."""
+    sym, p = symbolic(), c["p"]
+    qp, _ = endpoints(c["beta"])
+    return potential_rate(c["f_sign"], sym["gradP"](q, p)[0], sym["D"](q, p)[0, 0], sym["D"](qp, p)[0, 0])
+
+
 @functools.cache
 def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free: bool = False) -> Ocp:
     """(28)-(36) with the extended VCG (38). With `grf`, budgets on the hip torque and the stance-foot force;
@@ -65,49 +115,61 @@ def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free:
     v = ocp.control("v")  # u' (38)
     theta_b = ocp.variable("theta_b")
     V_b = ocp.variable("V_b")  # V(theta_b)
-    beta = ocp.variable("beta_free") if beta_free else ocp.parameter("beta")
-    p, f_sign = ocp.parameter("p", 6), ocp.parameter("f_sign")
-    eps, eps1, eps2 = ocp.parameter("epsilon"), ocp.parameter("epsilon1"), ocp.parameter("epsilon2")
-    clearance, gamma = ocp.parameter("clearance"), ocp.parameter("gamma")
-    w_j1, w_j2 = ocp.parameter("w_j1"), ocp.parameter("w_j2")
-    phi_fixed, kappa = ocp.parameter("phi"), ocp.parameter("transversality")
-    phi = ocp.variable("phi_free") if tangent_free else phi_fixed
-    sym = symbolic()
-    ep = endpoint_function(relabel)(beta=beta, phi=phi, p=p)
-    delta = ep["delta"]
-    qp, qm = endpoints(beta)
-    D = sym["D"](q, p)
-    d11_plus = sym["D"](qp, p)[0, 0]
-    M_b = mass_ratio(sym["D"](qm, p)[0, 0], d11_plus)  # closed-form M(theta_b) (16a)
-    dq = f_sign * ca.DM(F_ACR) + control_field(D) * u  # VCG (29)
-    dV = potential_rate(f_sign, sym["gradP"](q, p)[0], D[0, 0], d11_plus)  # (16b) in closed form
-    barrier = delta**2 * V_b / (M_b - delta**2)
-    ocp.ode, ocp.horizon, ocp.x_initial = ca.vertcat(dq, v, dV), theta_b, ca.vertcat(qp, ep["u_a"], 0.0)  # (30), (32)
+    c = _declared(ocp, tangent_free, beta_free)
+    ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=c["p"])
+    qp, qm = endpoints(c["beta"])
+    g_vec = control_field(symbolic()["D"](q, c["p"]))
+    dq = c["f_sign"] * ca.DM(F_ACR) + g_vec * u  # VCG (29)
+    ddq = ca.mtimes(ca.jacobian(g_vec, q), dq) * u + g_vec * v  # sigma'' from the extended VCG
+    ocp.ode, ocp.horizon, ocp.x_initial = ca.vertcat(dq, v, _potential_rate(c, q)), theta_b, ca.vertcat(qp, ep["u_a"], 0.0)
     ocp.subject_to("terminal", "final configuration q- (31)", q - qm, 0.0, 0.0)
     ocp.subject_to("terminal", "final control u_b (33)", u - ep["u_b"], 0.0, 0.0)
     ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
-    ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0)
-    ocp.subject_to("path", "swing-foot clearance",
-                   sym["swing_foot"](q, p)[1] - clearance * ca.sin(math.pi * ocp.tau) ** 2, 0.0, np.inf)
-    ocp.subject_to("path", "stability (34)", barrier + V + eps, -np.inf, 0.0)
-    ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + eps, -np.inf, 0.0)
-    effort_term, margin_term = (_budgets(ocp, D, d11_plus, q, dq, u, v, V, V_b, delta, M_b, p, qm, ep) if grf else (0.0, 0.0))
-    # (35) and Proposition 2 with the transversality margin: constant rows when the tangent is fixed (checked
-    # before solving, with a message), constraints on phi when it is free
-    ocp.subject_to("scalar", "eigenvalue bounds (35)", delta**2 / M_b - ca.vertcat(eps1, 1 - eps2), [0, -np.inf],
-                   [np.inf, 0])
-    ocp.subject_to("scalar", "Proposition 2 (23)-(24) with transversality margin",
-                   ep["cond"] - ca.vertcat(0, 0, kappa, kappa), [1e-6, 1e-6, 0, 0], np.inf)
-    ocp.lagrange = w_j1 * ca.norm_2(dq) + effort_term  # J1: path length
-    ocp.mayer = w_j2 * delta**2 / M_b - margin_term  # J2: the eigenvalue
-    ocp.smoothing = gamma  # J_reg
+    _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
+    ocp.smoothing = c["gamma"] * ca.sumsqr(ocp.control_rate)  # J_reg: u''^2
+    return ocp
+
+
+@functools.cache
+def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free: bool = False) -> Ocp:
+    """The same problem in the commuting coordinates (FIELD-NOTES §1): t = theta, so the stance angle and
+    theta_b = t(q-) - t(q+) follow from q2 in closed form, q1 = F(q2) - F(q2+) + q1+ - f_sign theta, and every
+    VHC is the graph of one function q2(theta): the dynamics are the chain q2' = w, w' = a, with u = G'(q2) w."""
+    ocp = Ocp()
+    q2, w, V = ocp.state("q2"), ocp.state("w"), ocp.state("V")
+    a = ocp.control("a")  # q2''
+    V_b = ocp.variable("V_b")
+    c = _declared(ocp, tangent_free, beta_free)
+    ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=c["p"])
+    qp, qm = endpoints(c["beta"])
+    F, G = coordinate_functions()["F"], coordinate_functions()["G"]
+    F_q, dF, ddF = F(q2, c["p"])
+    _, dG, ddG = G(q2, c["p"])
+    theta_b = c["f_sign"] * ((F(qm[1], c["p"])[0] - qm[0]) - (F(qp[1], c["p"])[0] - qp[0]))
+    q = ca.vertcat(F_q - F(qp[1], c["p"])[0] + qp[0] - c["f_sign"] * ocp.tau * theta_b, q2)
+    dq = ca.vertcat(dF * w - c["f_sign"], w)  # sigma' = f_sign f + g u, exactly
+    ddq = ca.vertcat(ddF * w**2 + dF * a, a)
+    ocp.ode, ocp.horizon = ca.vertcat(w, a, _potential_rate(c, q)), theta_b
+    ocp.x_initial = ca.vertcat(qp[1], ep["u_a"] / G(qp[1], c["p"])[1], 0.0)
+    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0)
+    ocp.subject_to("terminal", "final control u_b (33)", w - ep["u_b"] / G(qm[1], c["p"])[1], 0.0, 0.0)
+    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
+    _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
+    ddd_g = ca.jacobian(ddG, q2)
+    ocp.smoothing = c["gamma"] * (ddd_g * w**3 + 3 * ddG * w * a + dG * ocp.control_rate) ** 2  # J_reg: u''^2
     return ocp
 
 
 @functools.cache
 def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3, grf: bool = False,
-                  scheme: str = "legendre", beta_free: bool = False) -> CollocationNlp:
-    """The built NLP for one problem structure; reused across apertures, robots and margins."""
-    # second derivatives of the force and torque expressions cost more than they save: quasi-Newton there
-    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) if grf else ()
-    return gait_problem(relabel, tangent_free, grf, beta_free).method(Collocation(nodes, degree, scheme, ipopt))
+                  scheme: str = "legendre", beta_free: bool = False) -> TranscribedNlp:
+    """The built NLP for one problem structure; reused across apertures, robots and margins, and kept on disk."""
+    # in the collocation's many variables, second derivatives of the force and torque expressions cost more
+    # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian
+    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) if grf and scheme != "spline" \
+        else ()
+    if scheme == "spline":
+        ocp, method = graph_problem(relabel, tangent_free, grf, beta_free), Spline(nodes, degree, 3, SPLINE_EXTRA, ipopt)
+    else:
+        ocp, method = gait_problem(relabel, tangent_free, grf, beta_free), Collocation(nodes, degree, scheme, ipopt)
+    return nlp_cache.build(ocp, method, (scheme, relabel, tangent_free, grf, beta_free))

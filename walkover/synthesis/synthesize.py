@@ -23,7 +23,7 @@ from walkover.gait.specs import (
     budget_violations,
     unmet_budgets,
 )
-from walkover.synthesis.ocp import SCHEMES
+from walkover.synthesis import DEFAULT_NODES, MAX_NODES, MIN_NODES, NODES, SCHEME, TRANSCRIPTIONS
 from walkover.synthesis.problem import ELASTIC_VARIABLES, GRF_PARAMETERS, transcription
 from walkover.theory.cycle import demands
 from walkover.theory.model import RELABELS
@@ -39,8 +39,9 @@ NO_LIMIT = 1e6  # stands for "no budget" inside the NLP
 TIGHTEN = 0.98
 FN_MARGIN = 0.15  # of the weight: the normal force's cushion, as the smoothed curve dips ~0.5 N below its nodes
 ELASTIC_WEIGHT = 100.0  # per budget's worth of excess: far above any J1 or J2, so the excess goes to its least
-MIN_NODES = 10
-MAX_NODES = 400  # a 400-interval NLP already takes minutes to build; more is a typo, not a finer gait
+# where a smoothed curve missed a check: finer collocation intervals (the paper's problem, with budgets)
+# or B-spline spans
+RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (32, 32)}
 N_SAMPLES = 801
 
 
@@ -52,8 +53,9 @@ class SynthesisError(Exception):
         self.code, self.details = code, details or {}
 
 
-def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float):
-    """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates."""
+def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float, graph: bool = False):
+    """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates; as the
+    states (q, u, V) of (38) and control u', or with `graph` as (q2, w = q2', V) and control q2''."""
     c = Coordinates(params, f_sign)
     t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
     S = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
@@ -64,9 +66,20 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
         # the potential is a running integral, so each phase enters it once (Radau repeats the nodes)
         ths, first, back = np.unique(th, return_index=True, return_inverse=True)
         V = virtual_potential(params, ths, q[first], f_sign)[back] if len(ths) > 2 else np.zeros_like(th)
+        if graph:
+            return np.column_stack([q[:, 1], S(th, 1) / c.G(q[:, 1])[1], V])
         return np.column_stack([q, S(th, 1), V])
 
-    return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
+    def control(tau):
+        th = np.asarray(tau) * theta_b
+        if not graph:
+            return S(th, 2)
+        q2 = c.q2_of_s(S(th))
+        _, dG, ddG = c.G(q2)
+        w = S(th, 1) / dG
+        return (S(th, 2) - ddG * w**2) / dG
+
+    return state, control
 
 
 def _angle_deg(phi: float) -> float:
@@ -76,7 +89,7 @@ def _angle_deg(phi: float) -> float:
 BETA_RANGE = (5.0, 170.0)  # degrees: beyond, steps are under 9 % of a leg or the hip is within 9 % of the ground
 
 
-def check_arguments(beta_deg, nodes: int = 40) -> None:
+def check_arguments(beta_deg, nodes: int = NODES) -> None:
     """The aperture and the interval count, as the command line and the library both check them."""
     b = real("beta_deg", beta_deg)
     if not BETA_RANGE[0] <= b <= BETA_RANGE[1]:
@@ -94,7 +107,7 @@ def _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins,
     if tangent != "auto":
         real("tangent", tangent)
     choice("relabel", relabel, RELABELS)
-    choice("scheme", scheme, SCHEMES)
+    choice("scheme", scheme, TRANSCRIPTIONS)
     instance("margins", margins, Margins)
     instance("budgets", budgets, Budgets)
     weight = 2 * params.m * params.g * math.cos(params.slope)
@@ -194,12 +207,16 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
         if phi0 is None:
             phi0 = warm.z.get("phi_free", starts[0])
             x_g, v_g = _warm_guess(warm)
-            start = {"theta_b": warm.z["theta_b"], "V_b": warm.z["V_b"]}
+            start = {k: warm.z[k] for k in ("theta_b", "V_b") if k in warm.z}
         else:
             ep0 = endpoint_data(params, beta, phi0, relabel)
-            x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b)
-            start = {"theta_b": pr.theta_b, "V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, 3])}
-        bounds = {"theta_b": (0.5 * pr.theta_b, 2.0 * pr.theta_b)}
+            x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b,
+                                      graph="q2" in nlp.ocp.names("state"))
+            start = {"V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, -1])}
+        bounds = {}
+        if "theta_b" in nlp.ocp.names("variable"):  # the collocation of (38) finds theta_b; the graph knows it
+            start.setdefault("theta_b", pr.theta_b)
+            bounds["theta_b"] = (0.5 * pr.theta_b, 2.0 * pr.theta_b)
         if bounds_phi is not None:
             start["phi_free"], bounds["phi_free"] = phi0, bounds_phi
         if grf:
@@ -225,24 +242,32 @@ def synthesize(
     beta_deg: float,
     cost: str = "J1",
     tangent: float | str = "auto",
-    nodes: int = 40,
+    nodes: int | None = None,
     relabel: str = "physical",
     margins: Margins = Margins(),
     budgets: Budgets = NO_BUDGETS,
-    scheme: str = "legendre",
+    scheme: str = SCHEME,
     degree: int = 3,
     progress=None,
 ) -> Gait:
     """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks.
 
     `budgets` bound the hip torque and stance-foot forces on the limit cycle (Section X); the
-    default is the paper's problem without them. `scheme` and `degree` choose the collocation.
+    default is the paper's problem without them. `scheme` chooses the transcription: "spline", B-splines
+    of the graph formulation (`nodes` spans), or "legendre" / "radau" collocation of the extended VCG (38)
+    (`nodes` intervals); None takes DEFAULT_NODES. `degree` is the polynomials'.
     `progress(text)`, if given, hears each stage and IPOPT's progress.
     """
+    nodes = _resolution(scheme, nodes)
     return _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree, progress)[0]
 
 
-def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme="legendre", degree=3,
+def _resolution(scheme: str, nodes: int | None) -> int:
+    """The intervals or spans asked for, or the transcription's default."""
+    return DEFAULT_NODES[choice("scheme", scheme, TRANSCRIPTIONS)] if nodes is None else nodes
+
+
+def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme=SCHEME, degree=3,
                 progress=None, warm=None, warm_only=False, beta_range=None, elastic=None):
     """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution.
     `beta_range` (degrees): the aperture is a decision variable there, started from `beta_deg`."""
@@ -262,7 +287,8 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         starts, bounds_phi = [_fixed_tangent(params, beta, tangent, relabel, adm, margins)], None
     grf = budgets.active or cost in ("margin", "effort")
     if progress:
-        progress(f"  the collocation NLP: {nodes} intervals, {scheme} degree {degree}"
+        progress(f"  the NLP: {nodes} " + (f"B-spline spans of degree {degree}" if scheme == "spline" else
+                                            f"intervals of {scheme} collocation, degree {degree}")
                  + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
     beta_bounds = None
     if beta_range is not None:  # the tangent's band moves with beta: Proposition 2's rows in the NLP bound it
@@ -288,7 +314,8 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     gait.solver = {
         "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
         "solve_seconds": sum(a["solve_seconds"] for a in attempts), "attempts": attempts, "nodes": nodes,
-        "degree": degree, "transcription": f"{scheme} collocation", "theta_b_optimizer": sol.z["theta_b"],
+        "degree": degree, "theta_b_optimizer": sol.z.get("theta_b", pr.theta_b),
+        "transcription": "B-splines of the graph formulation" if scheme == "spline" else f"{scheme} collocation",
         "objective": sol.cost,
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
@@ -348,11 +375,11 @@ def synthesize_pin_free(params: Params, friction: float = 0.6, progress=None, **
 
 
 def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Gait:
-    """Footnote 8: clamped spline through the collocation states, reparametrized by the exact clock t."""
+    """Footnote 8: clamped spline through the solution's points, reparametrized by the exact clock t."""
     beta = math.radians(beta_deg)
     ep = endpoint_data(params, beta, phi, relabel)
     c = Coordinates(params, pr.f_sign)
-    q = sol.x[:, :2]
+    q = _configurations(sol, c, pr)
     t = c.t(q) - c.t(pr.q_plus)[0]
     # the ends are the exact q+ and q-; between them each abscissa once (Radau's last collocation point is
     # the next node), strictly inside (0, theta_b)
@@ -362,7 +389,7 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     s = np.r_[c.s(pr.q_plus)[0], c.s(q[inner]), c.s(pr.q_minus)[0]]
     if np.any(np.diff(t) <= 0):
         raise SynthesisError(4, f"the optimizer's curve for beta={beta_deg:g} runs backwards in the VCG clock t between "
-                                "collocation points, so it cannot be smoothed; try more --nodes or a larger --epsilon",
+                                "solution points, so it cannot be smoothed; try more --nodes or a larger --epsilon",
                              {"after_smoothing": True})
     S = CubicSpline(t, s, bc_type=((1, ep.u_a), (1, ep.u_b)))
     theta = np.linspace(0.0, pr.theta_b, N_SAMPLES)
@@ -380,6 +407,14 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     return gait
 
 
+def _configurations(sol, c: Coordinates, pr) -> np.ndarray:
+    """q at the solution's points: its first two states, or for the graph formulation q1 from q2 and theta."""
+    if sol.x.shape[1] == 4:
+        return sol.x[:, :2]
+    q2 = sol.x[:, 0]
+    return np.column_stack([c.F(q2)[0] - c.F(pr.q_plus[1])[0] + pr.q_plus[0] - c.f_sign * sol.tau * pr.theta_b, q2])
+
+
 def _gait_name(params, beta_deg, cost, relabel) -> str:
     """The problem in a gait's name (budgets are appended), which is also its default file name."""
     return (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
@@ -388,7 +423,6 @@ def _gait_name(params, beta_deg, cost, relabel) -> str:
 
 
 EASED_EPSILONS = (0.3, 0.1)  # (34)'s energy margin where 1.0 cannot be met (beta = 65 solves at 0.1)
-RETRY_NODES = 80  # finer collocation where the smoothed curve misses a re-check or a budget
 
 
 def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
@@ -396,19 +430,22 @@ def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
 
 
 def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
-                      nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(), ease: bool = True,
-                      progress=None):
+                      nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
+                      ease: bool = True, progress=None, scheme: str = SCHEME):
     """The paper's problem (no budgets) with retries: a smaller energy margin epsilon of (34) where the
     asked one cannot be met (if `ease`), and finer nodes where the smoothed curve misses a re-check.
     Returns (gait, solution); the gait's `margins` say which epsilon it was solved with."""
-    tries = [(m, [nodes, max(nodes, RETRY_NODES)]) for m in _margin_ladder(margins, ease)]
+    nodes = _resolution(scheme, nodes)
+    finer = max(nodes, RETRY_NODES[scheme][0])
+    tries = [(m, [nodes, finer]) for m in _margin_ladder(margins, ease)]
     try:
-        gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, tries, progress)
+        gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, tries, progress,
+                                      scheme=scheme)
     except SynthesisError as first:
         if first.code != 4:
             raise
         tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
-        raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {max(nodes, RETRY_NODES)} intervals)",
+        raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {finer} {_unit(scheme)})",
                              first.details) from None
     if m is not margins:
         gait.solver["eased"] = f"epsilon {margins.epsilon:g} of (34) could not be met; solved with {m.epsilon:g}"
@@ -417,7 +454,11 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     return gait, sol
 
 
-def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None):
+def _unit(scheme: str) -> str:
+    return "spans" if scheme == "spline" else "intervals"
+
+
+def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None, scheme=SCHEME):
     """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
     or raises the first failure. More intervals are tried only where a smoothed curve missed a check.
     `warm`: start every solve from this neighbouring solution alone."""
@@ -425,16 +466,16 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
     for m, counts in tries:
         for k in dict.fromkeys(counts):
             if progress:
-                progress(f"  epsilon {m.epsilon:g}, {k} intervals" + (", with budgets:" if budgets.active else ":"))
+                progress(f"  epsilon {m.epsilon:g}, {k} {_unit(scheme)}" + (", with budgets:" if budgets.active else ":"))
             try:
-                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, progress=progress,
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, scheme, progress=progress,
                                         warm=warm, warm_only=warm is not None)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
                 first = first or e
                 if progress:
-                    progress(f"  epsilon {m.epsilon:g}, {k} intervals: {e}")
+                    progress(f"  epsilon {m.epsilon:g}, {k} {_unit(scheme)}: {e}")
                 if not e.details.get("after_smoothing"):
                     break  # more intervals only help a smoothed curve that missed a check or a budget
                 continue
@@ -443,9 +484,9 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
 
 
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
-                              nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
+                              nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
-                              ease: bool = False) -> Gait:
+                              ease: bool = False, scheme: str = SCHEME) -> Gait:
     """The gait problem under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
     The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
@@ -458,23 +499,28 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     """
     if progress:
         progress("  first without budgets, for comparison:")
-    plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)
+    nodes = _resolution(scheme, nodes)
+    finer = max(nodes, RETRY_NODES[scheme][1])
+    plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress,
+                                         scheme)
     needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
     eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
-    tries = [(m, [nodes, max(nodes, 60)]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
+    tries = [(m, [nodes, finer]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
                                                                    eased])]
     try:
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
-        gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol)
+        gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
+                                    scheme=scheme)
         gait.solver.update(unbudgeted=needed, budgets_met=True)
         return gait
     except SynthesisError as e:
         first = e
     if hard:
-        raise SynthesisError(4, f"{first} No retry (epsilon 0.3; 60 intervals) met the budgets {_budgets_text(budgets)} "
+        raise SynthesisError(4, f"{first} No retry (epsilon 0.3; {finer} {_unit(scheme)}) met the budgets "
+                                f"{_budgets_text(budgets)} "
                                 "either; pass looser budgets, or --no-budgets for the paper's unconstrained gait.",
                              first.details)
-    best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress)
+    best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme)
     best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets))
     best.name = _gait_name(params, beta_deg, cost, relabel) + "-nearest" + _budget_suffix(budgets)  # never a plain name
     if progress:
@@ -483,7 +529,8 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     return best
 
 
-def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress) -> Gait:
+def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress,
+             scheme=SCHEME) -> Gait:
     """The gait nearest to budgets that cannot be met: the budgets made elastic (each excess a decision
     variable, penalized by ELASTIC_WEIGHT per budget's worth), started from the unbudgeted solution,
     where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
@@ -496,7 +543,7 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
         progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess {excess['tau_excess']:.4g} "
                  f"N m, {excess['fn_excess']:.4g} N)")
     try:
-        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress=progress,
+        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, progress=progress,
                               warm=plain_sol, warm_only=True, elastic=excess)
     except SynthesisError as e:
         if progress:
@@ -505,23 +552,25 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
     return gait
 
 
-def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int, relabel: str,
-                        margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None) -> Gait:
+def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int | None, relabel: str,
+                        margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None,
+                        scheme: str = SCHEME) -> Gait:
     """What `walkover synth` and every point of `walkover sweep` solve: under budgets, the defaults
     yielding the nearest gait where they cannot be met and budgets given staying hard; without
     budgets, the paper's problem. `ease`: the default epsilon may be eased."""
     if budgets.active:
         return synthesize_within_budgets(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress,
-                                         hard=not defaults, ease=ease)
-    return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress)[0]
+                                         hard=not defaults, ease=ease, scheme=scheme)
+    return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress, scheme)[0]
 
 
 def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float], cost: str = "J1",
-                             nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
-                             progress=None) -> Gait:
+                             nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
+                             progress=None, scheme: str = SCHEME) -> Gait:
     """The aperture as a decision variable in [lo, hi] degrees (with the tangent), for the paper's problem:
     the optimizer starts at the middle of the range, where Propositions 1 and 2 must admit a gait."""
     lo, hi = (real("beta range", b) for b in beta_range_deg)
+    nodes = _resolution(scheme, nodes)
     check_arguments(lo, nodes)
     check_arguments(hi, nodes)
     if not lo < hi:
@@ -529,8 +578,8 @@ def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float]
     signs = {_feasibility(params, b, relabel)[0].f_sign for b in (lo, 0.5 * (lo + hi), hi)}
     if len(signs) > 1:
         raise SynthesisError(3, f"the orientation of f (step 3) changes within beta {lo:g}:{hi:g}; split the range")
-    gait, _ = _synthesize(params, 0.5 * (lo + hi), cost, "auto", nodes, relabel, margins, NO_BUDGETS, progress=progress,
-                          beta_range=(lo, hi))
+    gait, _ = _synthesize(params, 0.5 * (lo + hi), cost, "auto", nodes, relabel, margins, NO_BUDGETS, scheme,
+                          progress=progress, beta_range=(lo, hi))
     gait.solver["beta_range_deg"] = [lo, hi]
     return gait
 
@@ -540,8 +589,9 @@ SLOPE_LIMIT = 29.0  # degrees: Params refuses |slope| >= 30
 
 
 def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
-                        nodes: int = 40, relabel: str = "physical", margins: Margins = Margins(),
-                        budgets: Budgets = NO_BUDGETS, progress=None, resolution: float = SLOPE_RESOLUTION) -> Gait:
+                        nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
+                        budgets: Budgets = NO_BUDGETS, progress=None, resolution: float = SLOPE_RESOLUTION,
+                        scheme: str = SCHEME) -> Gait:
     """The steepest uphill slope with a stable gait at this aperture, under these margins and budgets
     (all hard), to `resolution` degrees: doubling from 1 degree until a slope fails, then bisection.
 
@@ -555,7 +605,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
         p = replace(params, slope_deg=round(slope, 6))
         try:
             g = synthesize_as_asked(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, defaults=False,
-                                    ease=False)
+                                    ease=False, scheme=scheme)
         except SynthesisError as e:
             tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
             if progress:

@@ -203,6 +203,10 @@ class Acrobot:
         """Control vector field g = D^-1 B of the VCG (20)."""
         return _np(symbolic()["g"](q, self.p))
 
+    def g_rows(self, qs) -> np.ndarray:
+        """g at each row of qs, in one CasADi call (rows)."""
+        return np.array(symbolic()["g"](np.asarray(qs, float).T, self.p)).T
+
     def coriolis(self, q, qd) -> np.ndarray:
         """C(q, qd) qd."""
         return _np(symbolic()["coriolis"](q, qd, self.p))

@@ -125,22 +125,27 @@ class Coordinates:
         q = np.asarray(q, float)
         return np.array([0.0, self.G(q[1])[1][0]])
 
-    def q2_of_s(self, s) -> np.ndarray:
-        """Invert s = G(q2) (G is strictly increasing) by Newton's method."""
+    def q2_of_s(self, s, guess=None) -> np.ndarray:
+        """Invert s = G(q2) (G is strictly increasing) by Newton's method, from `guess` if given."""
         s = np.atleast_1d(np.asarray(s, float))
-        G0, dG0, _ = self.G(np.array([0.0, 2 * math.pi]))
-        q2 = s / ((G0[1] - G0[0]) / (2 * math.pi))  # G = linear + periodic
+        if guess is None:
+            G0, dG0, _ = self.G(np.array([0.0, 2 * math.pi]))
+            q2 = s / ((G0[1] - G0[0]) / (2 * math.pi))  # G = linear + periodic
+        else:
+            q2 = np.broadcast_to(np.asarray(guess, float), s.shape).copy()
         for _ in range(50):
             Gv, dGv, _ = self.G(q2)
             step = (Gv - s) / dGv
             q2 = q2 - step
-            if np.max(np.abs(step)) < 1e-15:
-                break
+            # quadratic convergence: once a step is this small the next one is round-off
+            if np.max(np.abs(step)) < 1e-9:
+                Gv, dGv, _ = self.G(q2)
+                return q2 - (Gv - s) / dGv
         return q2
 
-    def q_of_ts(self, t, s) -> np.ndarray:
+    def q_of_ts(self, t, s, q2_guess=None) -> np.ndarray:
         """Configuration at coordinates (t, s): the inverse of the coordinate map."""
-        q2 = self.q2_of_s(s)
+        q2 = self.q2_of_s(s, q2_guess)
         q1 = self.F(q2)[0] - np.asarray(t, float) * self.f_sign
         return np.column_stack([q1, q2])
 

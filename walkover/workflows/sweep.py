@@ -20,6 +20,7 @@ import numpy as np
 
 from walkover.common.files import atomic_output, write_atomic
 from walkover.common.values import BadValue
+from walkover.synthesis import NODES, SCHEME
 
 COLUMNS = ["key", "beta_deg", "slope_deg", "tangent", "cost", "status", "exit_code", "tangent_deg", "delta",
            "eigenvalue", "theta_dot_b", "period", "solve_seconds", "epsilon", "budgets_met", "tau_peak", "grf_min_normal",
@@ -73,9 +74,10 @@ def sweep_point(spec: dict) -> dict:
     pb = spec.get("problem", {})
     try:
         g = synthesize_as_asked(Params(slope_deg=spec["slope_deg"]).with_overrides(pb.get("params")), spec["beta_deg"],
-                                spec["cost"], tangent, pb.get("nodes", 40), pb.get("relabel", "physical"),
+                                spec["cost"], tangent, pb.get("nodes", NODES), pb.get("relabel", "physical"),
                                 Margins(**pb.get("margins", {})), Budgets(**pb["budgets"]) if "budgets" in pb else
-                                NO_BUDGETS, pb.get("defaults", False), pb.get("ease", False))
+                                NO_BUDGETS, pb.get("defaults", False), pb.get("ease", False),
+                                scheme=pb.get("scheme", SCHEME))
     except SynthesisError as e:
         # exit 3: Proposition 1 or 2 says no gait exists; exit 4: IPOPT did not converge (or budgets given failed)
         row.update(status="no_gait" if e.code == 3 else "not_converged", exit_code=e.code, message=str(e))
