@@ -161,10 +161,31 @@ def test_gait_walks_and_converges_to_prediction(runs, name):
 def test_physics_identities_along_the_run(runs, name):
     g, res, ev = runs[name]
     assert ev["mass_matrix_error"] < 1e-9
-    assert ev["impact_map_error"] < 1e-3
+    # MuJoCo's impact and (9) on the same measured extended state: round-off; the paper's map assumes the stance
+    # foot at rest and is off by the weld's creep
+    assert ev["impact_map_error"] < 1e-9 < ev["impact_map_error_still_foot"] < 1e-3
     assert max(i.foot_drift for i in res.impacts) < 1e-6
     assert ev["grf"]["trailing_foot_lifts_every_impact"]  # the physical relabelling lifts the trailing foot
     assert res.penetrations == 0
+
+
+@pytest.mark.parametrize("name", ["J1", "J2"])
+def test_every_impact_is_listed_and_scales_theta_dot_by_delta(runs, name):
+    """validate's `impacts`: on the constraint, theta_dot+ = delta theta_dot- at every impact (17)."""
+    g, res, ev = runs[name]
+    assert [i["step"] for i in ev["impacts"]] == list(range(1, 21))
+    for i in ev["impacts"][1:]:  # the first lands from the perturbed start, off the converged cycle
+        assert i["theta_dot_plus"] == pytest.approx(g.delta * i["theta_dot_minus"], rel=1e-4)
+        assert abs(i["h_plus"]) < 1e-5 and i["impulse"][1] > 0
+
+
+def test_the_stance_foot_is_the_root_so_every_step_measures_the_same_force(runs):
+    """With the landing leg renamed MuJoCo's root at every touchdown, no leg-to-leg alternation is left in the
+    step's minimum normal force (on the pin at the end of the chain it alternated by 0.15 N)."""
+    g, res, _ = runs["J2"]
+    assert {i.stance_before for i in res.impacts} == {1}
+    fn = np.array([i.grf_min_normal for i in res.impacts[10:]])
+    assert fn.max() - fn.min() < 1e-3
 
 
 def test_reduced_model_grf_and_torque_equal_mujoco_on_the_converged_cycle(runs):

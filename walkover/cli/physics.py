@@ -15,6 +15,7 @@ from walkover.cli.common import (
     progress,
     serve_until_interrupted,
 )
+from walkover.physics import KD, KP
 from walkover.theory.params import ParamsError
 
 
@@ -193,8 +194,8 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     p.add_argument("--robot-params", default=None,
                    help="simulate a robot with other parameters than the gait's (model mismatch), e.g. m=0.33")
-    p.add_argument("--kp", type=finite_float, default=1e4, help="controller gain Kp (default 1e4)")
-    p.add_argument("--kd", type=finite_float, default=200.0, help="controller gain Kd (default 200)")
+    p.add_argument("--kp", type=finite_float, default=KP, help=f"controller gain Kp (default {KP:g})")
+    p.add_argument("--kd", type=finite_float, default=KD, help=f"controller gain Kd (default {KD:g})")
     p.add_argument("--torque-limit", type=finite_float, default=None, help="saturate the hip torque (N m)")
     p.add_argument("--timestep", type=finite_float, default=None,
                    help="MuJoCo timestep in s (default 5e-4 pinned, 1e-4 with --contact friction)")

@@ -8,6 +8,7 @@ import math
 
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
+from walkover.physics import KD, KP
 from walkover.physics.values import Push
 from walkover.theory.params import Params
 
@@ -21,7 +22,7 @@ TIMESTEP_RANGE = (1e-5, 5e-3)  # s: below, a step takes minutes; above, RK4 miss
 MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
 
 
-def check_run_arguments(gait, steps, *, robot=None, kp=1e4, kd=200.0, torque_limit=None, timestep=None,
+def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=None, timestep=None,
                         integrator=None, pushes=None, initial_theta_dot=None, sample_every=4, max_step_time=None,
                         contact="pin", mu=0.6, **_others):
     """The run's arguments, checked at the boundary (the command line reports these as exit 2).

@@ -14,6 +14,7 @@ import casadi as ca
 
 from walkover.common.values import real
 from walkover.gait.gait import Gait, implicit_function
+from walkover.physics import KD, KP
 from walkover.physics.compiled import Compiled
 from walkover.theory.model import control_field, symbolic
 from walkover.theory.params import Params
@@ -81,7 +82,7 @@ def _compiled() -> tuple[Compiled, Compiled]:
 class VHCController:
     """tau* for one gait; `params` is the controller's model (defaults to the gait's robot)."""
 
-    def __init__(self, gait: Gait, kp: float = 1e4, kd: float = 200.0, torque_limit: float | None = None,
+    def __init__(self, gait: Gait, kp: float = KP, kd: float = KD, torque_limit: float | None = None,
                  params: Params | None = None):
         kp, kd = real("kp", kp, low=0.0), real("kd", kd, low=0.0)
         torque_limit = real("torque_limit", torque_limit, low=0.0, allow_none=True)

@@ -2,7 +2,7 @@
 
 The touchdown is found by rolling back the last step and searching its length (Illinois) so the foot
 lands on the ground; the impact is the rigid plastic map from MuJoCo's own mass matrix and foot
-Jacobian, and the pins (or, on frictional contact, the legs' names) swap.
+Jacobian, and the legs' names swap so the stance foot is always the root of MuJoCo's chain.
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 
 from walkover.physics.scene import FOOT_RADIUS, Walker
 from walkover.physics.values import Impact
+from walkover.theory.model import velocity_relabel
 
 
 def locate_touchdown(walker: Walker, prev_state: np.ndarray) -> None:
@@ -66,9 +67,9 @@ def stance_slip(walker: Walker, foot_start: np.ndarray, st: np.ndarray | None = 
 def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> Impact:
     """The exact plastic impact at the landing foot, from MuJoCo's own M and foot Jacobian.
 
-    Pinned: the pins swap. Frictional contact: the landing leg becomes MuJoCo's leg 1 (see
-    Walker.swap_legs) and the impact is applied if its impulse lies in the cone, else left to
-    MuJoCo's contact, which then slides. MuJoCo's own soft impact would spread it over one physics
+    The landing leg becomes MuJoCo's leg 1, the root of the chain (see Walker.swap_legs). Pinned: the
+    landing foot's pin takes over. Frictional contact: the impact is applied if its impulse lies in
+    the cone, else left to MuJoCo's contact, which then slides. MuJoCo's own soft impact would spread it over one physics
     step, during which the controller sees half pre-, half post-impact velocities (26 N m for
     0.25 ms); the transient that followed needed mu = 0.8 where the gait needs 0.6. The trailing
     foot's contact waits until it clears SWING_CONTACT_CLEARANCE: MuJoCo's convex contact pushes a
@@ -80,19 +81,20 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
     q_minus, qd_minus = walker.coordinates()
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
     old = walker.stance
+    # the extended state the impact acts on: the stance foot is soft-pinned and moves a little (up to 4e-5 m/s)
+    foot_v = walker.R.T @ (walker.foot_jacobian(old) @ d.qvel)
     friction = walker.contact == "friction"
     if friction:
         moved = stance_slip(walker, foot_start)
-        walker.swap_legs()
-        landing, trailing = 1, 2
     else:
         moved = float(np.linalg.norm(walker.stance_foot() - foot_start[:2]))
-        landing, trailing = walker.swing, old
         lift = lost = 0.0  # frictional quantities
+        d.eq_active[walker.eq[old]] = 0  # the impact frees the trailing foot
+    walker.swap_legs()  # the landing leg becomes the root of MuJoCo's chain
+    landing, trailing = 1, 2
     qvel, impulse = walker.plastic_impact(landing)
     trailing_vz = float((walker.R.T @ (walker.foot_jacobian(trailing) @ qvel))[1])
     if not friction:
-        d.eq_active[walker.eq[old]] = 0
         walker.set_anchor(landing)
         d.eq_active[walker.eq[landing]] = 1
     if not friction or (impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]):
@@ -100,6 +102,9 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
     mujoco.mj_forward(m, d)
     q_plus, qd_plus = walker.coordinates()
     hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
-    _, predicted = analytic.delta_map(q_minus, qd_minus, "physical")
+    qed_plus, _ = analytic.impact_ext(q_minus, np.r_[qd_minus, foot_v])
+    predicted = velocity_relabel("physical") @ qed_plus[:2]  # (9) on the measured extended state, relabelled
+    _, still = analytic.delta_map(q_minus, qd_minus, "physical")  # (9)-(11) with the stance foot at rest
     return Impact(step, float(d.time), old, q_minus, qd_minus, q_plus, qd_plus, impulse, thd_minus, hp, hdp,
-                  trailing_vz, predicted, moved, stats.fn_min, stats.ratio_max, stats.h_max, float(lift), float(lost))
+                  trailing_vz, predicted, moved, stats.fn_min, stats.ratio_max, stats.h_max, float(lift), float(lost),
+                  still)

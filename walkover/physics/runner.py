@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from walkover.gait.gait import Gait
+from walkover.physics import KD, KP
 from walkover.physics.arguments import DEFAULT_STEPPING, MAX_STEPS, check_run_arguments
 from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
@@ -64,14 +65,6 @@ def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True)
         yield last
     finally:
         mujoco.set_mjcb_control(None)
-
-
-def _mass_matrix_error(walker: Walker, De) -> float:
-    """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
-    q, _ = walker.coordinates()
-    M = walker.mass_matrix()
-    T = walker.extended_velocity_map(q)
-    return float(np.abs(T.T @ M @ T - De(q)).max())
 
 
 def _mass_matrix_error(walker: Walker, De) -> float:
@@ -208,6 +201,8 @@ class Episode:
             sw, st, x, theta = self._state()
             if self._touchdown_due(sw, st, theta):
                 self._land()
+                if len(self.impacts) == self.steps:
+                    break  # the run ends at its last impact
                 sw, st, x, theta = self._state()
             if self.friction and not w.foot_contact(w.swing) and sw[1] > SWING_CONTACT_CLEARANCE:
                 w.set_foot_contact(w.swing, True)
@@ -246,8 +241,8 @@ def run(
     gait: Gait,
     steps: int = 20,
     robot: Params | None = None,
-    kp: float = 1e4,
-    kd: float = 200.0,
+    kp: float = KP,
+    kd: float = KD,
     torque_limit: float | None = None,
     timestep: float | None = None,
     integrator: str | None = None,

@@ -229,11 +229,12 @@ class Walker:
     def swap_legs(self) -> None:
         """Make the swing leg MuJoCo's leg 1, the root of the chain, with the same physical state.
 
-        Frictional contact only: MuJoCo's contact acceleration leaves out dJ/dt qd, exact for the
-        root foot (its position is the slide joints) but not for the foot at the end of the chain,
-        which crept up at (dJ/dt qd)_n / b (~1 mm/s) under load and lost contact on 12 % of the
-        physics steps (leg 2 stance, pin-free gait). The legs are identical: renaming them changes
-        no physics.
+        At every touchdown, so the stance foot is always the root. A weld or contact on the root foot acts
+        on the slide joints directly; on the foot at the end of the chain it is softer: pinned, that
+        foot crept at 4e-5 m/s against 6e-7 m/s for the root, which showed as a leg-to-leg alternation
+        of the step's minimum normal force (-2.60 N against -2.45 N); on frictional contact it crept
+        up at (dJ/dt qd)_n / b (~1 mm/s) under load and lost contact on 12 % of the physics steps. The
+        legs are identical: renaming them changes no physics. Pins are left to the caller.
         """
         a1, r, w1, wr = (float(x) for x in (self.qpos["q1"], self.qpos["q2"], self.qvel["q1"], self.qvel["q2"]))
         foot = self.point("foot2")
@@ -241,8 +242,9 @@ class Walker:
         a, r, w, wr = other_leg(a1, r, w1, wr)
         self.qpos[JOINTS] = [foot[0], foot[1], _wrap(a, -math.pi), r]
         self.qvel[JOINTS] = [v[0], v[1], w, wr]
-        self.set_foot_contact(1, True)
-        self.set_foot_contact(2, False)
+        if self.contact == "friction":
+            self.set_foot_contact(1, True)
+            self.set_foot_contact(2, False)
         mujoco.mj_forward(self.model, self.data)
 
     def set_anchor(self, leg: int) -> None:

@@ -76,7 +76,7 @@ class Impact:
 
     step: int
     time: float
-    stance_before: int  # MuJoCo leg standing before the impact (always 1 on frictional contact)
+    stance_before: int  # MuJoCo leg standing before the impact (1: the legs are renamed at every touchdown)
     q_minus: np.ndarray
     qd_minus: np.ndarray
     q_plus: np.ndarray
@@ -86,13 +86,14 @@ class Impact:
     h_plus: float
     hdot_plus: float
     trailing_foot_vz: float  # old stance foot's normal velocity just after impact (> 0: it lifts)
-    predicted_qd_plus: np.ndarray  # the analytic physical Delta applied to (q-, qd-)
+    predicted_qd_plus: np.ndarray  # the analytic plastic impact (9) on the measured extended state, relabelled by P
     foot_drift: float  # pinned: how far the stance foot moved in the step; frictional: its slip (m)
     grf_min_normal: float  # over the step that ended here
     grf_max_ratio: float  # max |Ft|/Fn over the step (inf if Fn <= 0)
     max_abs_h: float  # peak constraint error over the step
     stance_lift: float = 0.0  # frictional contact: highest the stance foot rose above the ground over the step (m)
     contact_lost: float = 0.0  # frictional contact: fraction of the step's physics steps without stance contact force
+    still_foot_qd_plus: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # (9)-(11), stance foot at rest
 
 
 @dataclass

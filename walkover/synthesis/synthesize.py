@@ -41,7 +41,7 @@ FN_MARGIN = 0.15  # of the weight: the normal force's cushion, as the smoothed c
 ELASTIC_WEIGHT = 100.0  # per budget's worth of excess: far above any J1 or J2, so the excess goes to its least
 # where a smoothed curve missed a check: finer collocation intervals (the paper's problem, with budgets)
 # or B-spline spans
-RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (32, 32)}
+RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (24, 24)}
 N_SAMPLES = 801
 
 

@@ -79,11 +79,10 @@ def _christoffel(D, q, qd):
     return C
 
 
-def _impact(De, E, qd, pin):
+def _impact(De, E, qed_minus, pin):
     """(9): post-impact extended velocity and impulse when the swing foot, E = d(foot2)/d(qe), is pinned."""
     Dinv_Et = ca.solve(De, E.T)
     Lam_gain = -ca.inv(ca.mtimes(E, Dinv_Et))  # impulse = Lam_gain E qed-
-    qed_minus = ca.vertcat(qd, ca.DM.zeros(2))
     impulse = pin(ca.mtimes(Lam_gain, ca.mtimes(E, qed_minus)))
     return qed_minus + pin(ca.mtimes(Dinv_Et, impulse)), impulse
 
@@ -136,7 +135,9 @@ def symbolic() -> dict[str, ca.Function]:
     grf = pin(ca.mtimes(De[2:, :2], qdd) + bias_e[2:])
     # impact (9): swing foot becomes pinned; E = d(foot2)/d(qe)
     E = ca.jacobian(foot2, qe)
-    qed_plus, impulse = _impact(De, E, qd, pin)
+    qed_plus, impulse = _impact(De, E, ca.vertcat(qd, ca.DM.zeros(2)), pin)  # (9): the stance foot at rest
+    qed_any = ca.SX.sym("qed", 4)
+    qed_plus_any, impulse_any = _impact(De, E, qed_any, pin)  # any extended velocity, e.g. a measured one
     Omega = ca.jacobian(qed_plus[:2], qd)
     Ee = pin(E)
     # angular momentum of the whole robot about a world point r (slope frame), unpinned velocities
@@ -165,6 +166,7 @@ def symbolic() -> dict[str, ca.Function]:
         "E": ca.Function("E", [q, p], [Ee]),
         "Omega": ca.Function("Omega", [q, p], [pin(Omega)]),
         "impact": ca.Function("impact", [q, qd, p], [qed_plus, impulse]),
+        "impact_ext": ca.Function("impact_ext", [q, qed_any, p], [qed_plus_any, impulse_any]),
         "hip": ca.Function("hip", [q, p], [hipp]),
         "swing_foot": ca.Function("swing_foot", [q, p], [foot2p]),
         "swing_foot_jac": ca.Function("swing_foot_jac", [q, p], [ca.jacobian(foot2p, q)]),
@@ -236,6 +238,11 @@ class Acrobot:
     def impact(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """Unpinned post-impact velocities (qd1, qd2, old stance foot vx, vy) and the impulse (N s)."""
         a, b = symbolic()["impact"](q, qd, self.p)
+        return _np(a), _np(b)
+
+    def impact_ext(self, q, qed) -> tuple[np.ndarray, np.ndarray]:
+        """The plastic impact (9) on any extended velocity (qd1, qd2, stance foot vx, vz): (qed+, impulse)."""
+        a, b = symbolic()["impact_ext"](q, qed, self.p)
         return _np(a), _np(b)
 
     def delta_map(self, q, qd, relabel: str = "physical") -> tuple[np.ndarray, np.ndarray]:

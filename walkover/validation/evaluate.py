@@ -20,10 +20,11 @@ class Thresholds:
     period_rtol: float = 0.01
     invariance: float = 0.01  # sin(angle) of post-impact velocity off the curve's tangent
     h_plus: float = 1e-3  # |h| right after impact
-    impact_map: float = 1e-3  # |qd+ measured - P Omega qd-| (rad/s)
-    # on frictional contact the 0.2 mm foot rolls at r * omega before impact, which the pinned Delta
-    # leaves out: 7.6e-4 rad/s on the pin-free cycle, 1.5e-3 right after a 15 % perturbation
-    impact_map_friction: float = 3e-3
+    # |qd+ measured - P qed+[:2]|, qed+ the plastic impact (9) on the measured extended state (the stance
+    # foot's creep included): round-off, 1e-13 rad/s measured. The paper's still-foot map is off by the creep
+    # (5e-5 rad/s pinned), reported as impact_map_error_still_foot
+    impact_map: float = 1e-9
+    impact_map_friction: float = 1e-9
     mass_matrix: float = 1e-9
     grf_rtol: float = 0.02  # measured vs predicted min normal force, relative to max(|pred|, weight)
     pin_drift: float = 1e-6  # m per step
@@ -59,19 +60,21 @@ def measured_cycle(result, skip: int = 0) -> dict:
     return out
 
 
-def _invariance(result, gait, controller_params=None) -> tuple[float, float]:
-    """Largest |h+| and sin(angle) between qd+ and the constraint's tangent line after each impact."""
+def _invariance(result, gait, controller_params=None) -> tuple[float, float, list]:
+    """Largest |h+| and sin(angle) between qd+ and the constraint's tangent line after each impact, and the
+    controller's reading (theta_dot, h) right after each."""
     from walkover.physics.controller import VHCController
 
     ctrl = VHCController(gait, params=controller_params)
-    worst_angle, worst_h = 0.0, 0.0
+    worst_angle, worst_h, after = 0.0, 0.0, []
     for imp in result.impacts:
         out = ctrl(imp.q_plus, imp.qd_plus)
+        after.append(out)
         _, dh, _ = gait.curve.h(imp.q_plus)
         n = np.linalg.norm(dh) * np.linalg.norm(imp.qd_plus)
         worst_angle = max(worst_angle, abs(float(dh @ imp.qd_plus)) / n if n > 0 else 0.0)
         worst_h = max(worst_h, abs(out.h))
-    return worst_angle, worst_h
+    return worst_angle, worst_h, after
 
 
 def start_speed(gait, perturb: float) -> float:
@@ -120,8 +123,9 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     fn_min, ratio = _settled_grf(result)
     friction = result.contact == "friction"
     imp_err = max((float(np.abs(i.qd_plus - i.predicted_qd_plus).max()) for i in result.impacts), default=math.nan)
+    still_err = max((float(np.abs(i.qd_plus - i.still_foot_qd_plus).max()) for i in result.impacts), default=math.nan)
     drift = max((i.foot_drift for i in result.impacts), default=math.nan)
-    angle, hplus = _invariance(result, gait) if result.impacts else (math.nan, math.nan)
+    angle, hplus, after = _invariance(result, gait) if result.impacts else (math.nan, math.nan, [])
     trailing = [i.trailing_foot_vz for i in result.impacts]
     checks = []
 
@@ -141,7 +145,8 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
           angle <= th.invariance)
     check("hybrid invariance: |h| after impact", hplus, f"<= {th.h_plus}", hplus <= th.h_plus)
     lim = th.impact_map_friction if friction else th.impact_map
-    check("impact vs analytic physical Delta (rad/s)", imp_err, f"<= {lim}", imp_err <= lim)
+    check("impact vs analytic plastic impact (9) on the same extended state (rad/s)", imp_err, f"<= {lim}",
+          imp_err <= lim)
     check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
           result.mass_matrix_error <= th.mass_matrix)
     contact = _contact(result, th, check)
@@ -155,7 +160,8 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     return {
         "gait": gait.name, "contact": contact, "steps_completed": result.steps_completed, "fell": result.fell,
         "fall_reason": result.fall_reason, "predicted": predicted, "measured": measured,
-        "impact_map_error": imp_err, "mass_matrix_error": result.mass_matrix_error,
+        "impact_map_error": imp_err, "impact_map_error_still_foot": still_err,
+        "mass_matrix_error": result.mass_matrix_error,
         "hybrid_invariance": {"max_velocity_off_constraint": angle, "max_h_plus": hplus},
         "grf": {
             "min_normal": fn_min, "max_friction_ratio": ratio, "predicted_min_normal": fn_pred,
@@ -166,6 +172,9 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
         "swing_foot_penetrations": result.penetrations, "min_swing_height": result.min_swing_height,
         "pin_drift_max": drift, "real_time_factor": result.real_time_factor, "sim_seconds": result.sim_seconds,
         "wall_seconds": result.wall_seconds, "integrator": result.integrator, "timestep": result.timestep,
+        "impacts": [{"step": i.step, "time": i.time, "theta_dot_minus": i.theta_dot_minus,
+                     "theta_dot_plus": float(out.theta_dot), "impulse": [float(x) for x in i.impulse],
+                     "h_plus": float(out.h)} for i, out in zip(result.impacts, after)],
         "checks": checks, "passed": all(c["passed"] for c in checks),
     }
 

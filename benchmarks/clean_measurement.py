@@ -1,0 +1,45 @@
+"""How clean a pinned measurement is: the converged cycle's step-to-step wander against gains and timestep.
+
+Run: .venv/bin/python benchmarks/clean_measurement.py [--steps 24] [--beta 45]
+The beta = 45 deg J1 gait (the paper's problem) walks from a +15 % start; over the second half of
+the steps each row gives the largest step-to-step change of theta_dot at impact (relative), the
+measured eigenvalue's error, the impact map's error against (9) on the same extended state and
+against the paper's still-foot map, and the spread of the step's minimum normal force.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from walkover.physics.runner import run
+from walkover.synthesis.synthesize import synthesize
+from walkover.theory.params import Params
+from walkover.validation.evaluate import evaluate, start_speed
+
+CASES = [(1e3, 63.25, 5e-4), (1e4, 200.0, 5e-4), (1e4, 200.0, 2.5e-4), (1e5, 632.5, 5e-4)]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--steps", type=int, default=24)
+    ap.add_argument("--beta", type=float, default=45.0)
+    a = ap.parse_args()
+    g = synthesize(Params(), a.beta, "J1")
+    print(f"| kp | kd | timestep (s) | step-to-step change of theta_dot at impact (rel.) | eigenvalue error "
+          f"(predicted {g.eigenvalue:.5f}) | impact vs (9), same extended state (rad/s) | impact vs still-foot map "
+          "(rad/s) | spread of the steps' min Fn (N) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for kp, kd, dt in CASES:
+        r = run(g, steps=a.steps, initial_theta_dot=start_speed(g, 0.15), kp=kp, kd=kd, timestep=dt)
+        ev = evaluate(g, r)
+        tail = r.impacts[len(r.impacts) // 2:]
+        w = np.array([i.theta_dot_minus for i in tail])
+        fn = np.array([i.grf_min_normal for i in tail])
+        print(f"| {kp:g} | {kd:g} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | "
+              f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} | "
+              f"{ev['impact_map_error_still_foot']:.1e} | {fn.max() - fn.min():.1e} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
