@@ -120,16 +120,18 @@ def test_spline_transcription_needs_integrator_chains():
         gait_problem("physical", True).method(Spline(10))
 
 
-def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch):
+@pytest.mark.parametrize("scheme", ["spline", "legendre"])
+def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch, scheme):
     """The disk cache restores the expression graph the build made: the same solution to the last bit, and an
     unreadable entry is rebuilt."""
     import walkover.synthesis.synthesize as S
     from walkover.synthesis import nlp_cache
-    from walkover.synthesis.ocp import Spline
-    from walkover.synthesis.problem import graph_problem
+    from walkover.synthesis.ocp import Collocation, Spline
+    from walkover.synthesis.problem import gait_problem, graph_problem
 
     monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
-    ocp, method = graph_problem("physical", True), Spline(10, 3, 3, 2)
+    ocp, method = ((graph_problem("physical", True), Spline(10, 3, 3, 2)) if scheme == "spline" else
+                   (gait_problem("physical", True), Collocation(10)))
     built = nlp_cache.build(ocp, method, ("test",))
     [entry] = list(tmp_path.iterdir())
     restored = nlp_cache.build(ocp, method, ("test",))
@@ -138,7 +140,7 @@ def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch):
     for nlp in (built, restored):
         monkeypatch.setattr(S, "transcription", lambda *a, nlp=nlp: nlp)
         sols.append(S._synthesize(Params(), 45.0, "J1", "auto", 10, "physical", S.Margins(), S.NO_BUDGETS,
-                                  "spline")[1])
+                                  scheme)[1])
     assert np.array_equal(sols[0].x, sols[1].x) and sols[0].cost == sols[1].cost
     entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
     again = nlp_cache.build(ocp, method, ("test",))

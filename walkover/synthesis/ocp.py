@@ -330,9 +330,10 @@ class TranscribedNlp:
 
     def to_objects(self) -> list:
         """The built NLP as CasADi-serializable objects (restored by `from_objects`)."""
-        meta = {k: getattr(self, k) for k in self._meta}
-        return ([json.dumps(meta)] + [getattr(self, k) for k in self._functions]
-                + [ca.DM(np.asarray(getattr(self, k), float)) for k in self._arrays])
+        arrays = [np.asarray(getattr(self, k)) for k in self._arrays]
+        meta = {**{k: getattr(self, k) for k in self._meta},
+                "_layout": [[list(a.shape), a.dtype.kind == "i"] for a in arrays]}
+        return [json.dumps(meta)] + [getattr(self, k) for k in self._functions] + [ca.DM(a.astype(float)) for a in arrays]
 
     @classmethod
     def from_objects(cls, ocp: Ocp, method, objects: list) -> TranscribedNlp:
@@ -343,10 +344,9 @@ class TranscribedNlp:
             setattr(self, k, meta[k])
         for k, f in zip(cls._functions, rest):
             setattr(self, k, f)
-        for k, a in zip(cls._arrays, rest[len(cls._functions):]):
-            arr = np.array(a)
-            setattr(self, k, arr.reshape(-1) if arr.shape[1:] == (1,) and k in ("lbg", "ubg", "tau", "_zi") else arr)
-        self._zi = self._zi.astype(int)
+        for k, a, (shape, integral) in zip(cls._arrays, rest[len(cls._functions):], meta["_layout"]):
+            arr = np.array(a).reshape(shape)  # DMs are matrices: back to the saved shape and kind
+            setattr(self, k, arr.astype(int) if integral else arr)
         self._restore()
         self._make_solver()
         return self
@@ -478,9 +478,6 @@ class CollocationNlp(TranscribedNlp):
     def _initial(self, w0, z0, par, x_guess, v_guess) -> None:
         w0[self._xi.reshape(-1)] = np.asarray(x_guess(self.tau)).reshape(-1)
         w0[self._vi.reshape(-1)] = np.asarray(v_guess((np.arange(self.N) + 0.5) / self.N)).reshape(-1)
-
-    def _restore(self) -> None:
-        self._xi, self._vi = self._xi.astype(int), self._vi.astype(int)
 
     def _trajectory(self, wv, par):
         return wv[self._xi], wv[self._vi]
