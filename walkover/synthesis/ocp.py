@@ -1,11 +1,12 @@
-"""An optimal control problem written in its own words, and direct-collocation transcriptions of it.
+"""An optimal control problem written in its own words, and its transcriptions: collocation and B-splines.
 
 `Ocp` declares named states, controls, free variables (such as a free horizon) and parameters,
 then the dynamics, boundary conditions, path constraints and costs as CasADi SX expressions over a
 normalised phase tau in [0, 1]. The transcription is chosen separately, as in rockit:
-`ocp.method(Collocation(intervals=40, degree=3, scheme="legendre"))` builds one IPOPT problem that
-is solved many times with different parameter values. Path constraints hold at every collocation
-point and interior node, so they hold between nodes too.
+`ocp.method(Collocation(intervals=40, degree=3, scheme="legendre"))` or, for dynamics that are chains
+of integrators with quadratures, `ocp.method(Spline(intervals=12))` builds one IPOPT problem that is
+solved many times with different parameter values. Path constraints hold at every collocation or
+Gauss point and interior node, so they hold between nodes too.
 """
 from __future__ import annotations
 
