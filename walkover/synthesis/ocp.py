@@ -532,7 +532,7 @@ class SplineNlp(TranscribedNlp):
         nx, nv, N = ocp.x.numel(), ocp.v.numel(), self.N
         gauss = np.array(ca.collocation_points(d, "legendre"))
         _, B = _gauss_integration(gauss)
-        self.tau = np.r_[0.0, np.concatenate([np.r_[(k + gauss) / N, (k + 1) / N] for k in range(N)])]
+        points = np.r_[0.0, np.concatenate([np.r_[(k + gauss) / N, (k + 1) / N] for k in range(N)])]
         mid = (np.arange(N) + 0.5) / N
         self._restore()
         basis = self._basis
@@ -546,13 +546,14 @@ class SplineNlp(TranscribedNlp):
         self._Tf = ca.Function("T", [Z, par], [T])
 
         def chain_values(tau):
-            """States (chains only; quadratures zero) and controls at phases tau, as matrices (rows)."""
-            X, Vc = ca.SX.zeros(len(tau), nx), ca.SX.zeros(len(tau), nv)
+            """States (chains only; quadratures zero), controls and the controls' rates at phases tau (rows)."""
+            X, Vc, rate = ca.SX.zeros(len(tau), nx), ca.SX.zeros(len(tau), nv), ca.SX.zeros(len(tau), nv)
             for (states, k), c in zip(self.chains, coef):
                 for r, i in enumerate(states):
                     X[:, i] = ca.mtimes(design(tau, r), c) / T**r
                 Vc[:, k] = ca.mtimes(design(tau, len(states)), c) / T ** len(states)
-            return X, Vc
+                rate[:, k] = ca.mtimes(design(tau, len(states) + 1), c) / T ** (len(states) + 1)
+            return X, Vc, rate
 
         f_ode = ca.Function("ode", [ocp.x, ocp.v, ocp.z, ocp.par, ocp.tau], [ocp.ode, ocp.lagrange])
         f_path = ca.Function("path", [ocp.x, ocp.v, ocp.z, ocp.par, ocp.tau],
@@ -563,7 +564,7 @@ class SplineNlp(TranscribedNlp):
         # each span: the rates of the quadratures and the integrands at its Gauss points, and the quadratures'
         # values at its start
         g_tau = np.concatenate([(k + gauss) / N for k in range(N)])
-        Xg, Vg = chain_values(g_tau)
+        Xg, Vg, rate_g = chain_values(g_tau)
         starts, rates, J = [x0[quad]], [], 0.0
         for k in range(N):
             rk, lk = [], []
@@ -577,9 +578,9 @@ class SplineNlp(TranscribedNlp):
             J = J + h * T * sum(B[r] * lk[r] for r in range(d))
 
         def states(tau):
-            """All states and controls at phases tau: chains from the splines, quadratures integrated on the
+            """All states and the controls at phases tau: chains from the splines, quadratures integrated on the
             Gauss points' interpolant of their rates."""
-            X, Vc = chain_values(tau)
+            X, Vc, _ = chain_values(tau)
             for i, t in enumerate(tau):
                 k = min(int(t * N), N - 1)
                 a = _gauss_integration(gauss, np.array([t * N - k]))[0][0]
@@ -588,9 +589,9 @@ class SplineNlp(TranscribedNlp):
 
         build = _Builder()
         chain_states = [i for chain, _ in self.chains for i in chain]
-        X, Vc = states(self.tau)
+        X, Vc = states(points)
         build.add("initial state", X[0, chain_states].T - x0[chain_states], 0.0, 0.0)
-        path_tau = np.unique(np.r_[self.tau, np.linspace(0.0, 1.0, (method.extra + 1) * N + 1)])[1:-1]
+        path_tau = np.unique(np.r_[points, np.linspace(0.0, 1.0, (method.extra + 1) * N + 1)])[1:-1]
         Xp, Vp = states(path_tau)
         for i in range(len(path_tau)):
             build.add_all(ocp.path, f_path(Xp[i, :].T, Vp[i, :].T, Z, par, path_tau[i]))
@@ -598,18 +599,15 @@ class SplineNlp(TranscribedNlp):
         # the smoothing integrand on the Gauss points: exact where the control's rate is a polynomial of degree
         # below d on each span
         Xg, _ = states(g_tau)
-        rate = ca.SX.zeros(len(g_tau), nv)
-        for (chain, k), c in zip(self.chains, coef):
-            rate[:, k] = ca.mtimes(design(g_tau, len(chain) + 1), c) / T ** (len(chain) + 1)
         for m in range(N):
-            J = J + h * T * sum(B[j] * sm(Xg[m * d + j, :].T, Vg[m * d + j, :].T, rate[m * d + j, :].T, Z, par)
+            J = J + h * T * sum(B[j] * sm(Xg[m * d + j, :].T, Vg[m * d + j, :].T, rate_g[m * d + j, :].T, Z, par)
                                 for j in range(d))
         w = ca.vertcat(Z, *coef)
         self._zi = np.arange(Z.numel())
         # solutions report on a finer grid than the constraints' points, so smoothing them loses nothing
-        self.tau = np.unique(np.r_[self.tau, np.linspace(0.0, 1.0, REPORT_PER_SPAN * N + 1)])
+        self.tau = np.unique(np.r_[points, np.linspace(0.0, 1.0, REPORT_PER_SPAN * N + 1)])
         X, _ = states(self.tau)
-        _, Vmid = chain_values(mid)
+        _, Vmid, _ = chain_values(mid)
         self._traj = ca.Function("trajectory", [w, par], [X, Vmid])
         self._finish(build, w, par, J)
 

@@ -54,8 +54,9 @@ class SynthesisError(Exception):
 
 
 def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float, graph: bool = False):
-    """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates; as the
-    states (q, u, V) of (38) and control u', or with `graph` as (q2, w = q2', V) and control q2''."""
+    """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates, as the
+    states (q, u, V) of (38) and control u', or with `graph` as the states (q2, w = q2', V) that the
+    B-splines are fitted to (their controls follow from the splines, so the control guess is u' either way)."""
     c = Coordinates(params, f_sign)
     t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
     S = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
@@ -70,16 +71,7 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
             return np.column_stack([q[:, 1], S(th, 1) / c.G(q[:, 1])[1], V])
         return np.column_stack([q, S(th, 1), V])
 
-    def control(tau):
-        th = np.asarray(tau) * theta_b
-        if not graph:
-            return S(th, 2)
-        q2 = c.q2_of_s(S(th))
-        _, dG, ddG = c.G(q2)
-        w = S(th, 1) / dG
-        return (S(th, 2) - ddG * w**2) / dG
-
-    return state, control
+    return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
 
 
 def _angle_deg(phi: float) -> float:
