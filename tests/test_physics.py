@@ -260,3 +260,25 @@ def test_native_callback_equals_python_callback(gait_j2):
     assert len(a.t) == len(b.t)
     assert np.allclose(a.tau, b.tau, rtol=0, atol=1e-7) and np.allclose(a.h, b.h, rtol=0, atol=1e-12)
     assert all(abs(x.theta_dot_minus - y.theta_dot_minus) < 1e-9 for x, y in zip(a.impacts, b.impacts))
+
+
+def test_native_step_loop_takes_the_python_loops_steps(gait_j2):
+    """The C step loop and the Python loop (same native controller) take the same physics steps and measure the
+    same things, through a push window and a fall."""
+    from walkover.physics.native import library
+
+    if library() is None or not library().stepping:
+        pytest.skip("no C compiler or no libmujoco to link: the Python loop is the only one")
+    push = Push((-0.9, 0.3), 1.1 * gait_j2.period, 0.4)
+    for kw in ({"pushes": [push], "initial_theta_dot": 1.1 * gait_j2.delta * gait_j2.theta_dot_b},
+               {"initial_theta_dot": 0.3 * gait_j2.delta * gait_j2.theta_dot_b}):
+        a, b = run(gait_j2, steps=3, native=True, **kw), run(gait_j2, steps=3, native="callback", **kw)
+        assert a.physics_steps == b.physics_steps and (a.fell, a.fall_reason) == (b.fell, b.fall_reason)
+        assert [i.theta_dot_minus for i in a.impacts] == [i.theta_dot_minus for i in b.impacts]
+        assert [(i.grf_min_normal, i.grf_max_ratio, i.max_abs_h, i.time) for i in a.impacts] == \
+            [(i.grf_min_normal, i.grf_max_ratio, i.max_abs_h, i.time) for i in b.impacts]
+        for f in ("q", "qd", "tau", "h", "grf", "hip", "swing_foot"):
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
+        assert np.allclose(a.theta, b.theta, rtol=0, atol=1e-12)
+        assert (a.penetrations, a.min_swing_height) == (b.penetrations, b.min_swing_height)
+    assert b.fell and "rolled back" in b.fall_reason

@@ -53,6 +53,9 @@ def _same(a: str, b: str) -> bool:
     return ia is not None and ia == ib
 
 
+same_file = _same
+
+
 def _is_kind(path: str, kind: str) -> bool:
     magic, marker = SIGNATURES[kind]
     try:

@@ -9,7 +9,7 @@ import math
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
 from walkover.physics import KD, KP
-from walkover.physics.values import Push
+from walkover.physics.values import Push, Sensing
 from walkover.theory.params import Params
 
 # (timestep, integrator) by contact. Pinned: RK4 with tau* in its stages. Frictional: MuJoCo's
@@ -24,7 +24,7 @@ MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
 
 def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=None, timestep=None,
                         integrator=None, pushes=None, initial_theta_dot=None, sample_every=4, max_step_time=None,
-                        contact="pin", mu=0.6, **_others):
+                        contact="pin", mu=0.6, initial_offset=(0.0, 0.0), sensing=None, **_others):
     """The run's arguments, checked at the boundary (the command line reports these as exit 2).
 
     Returns the robot, timestep and integrator with their defaults filled in.
@@ -47,6 +47,12 @@ def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=N
     for k, p in enumerate(pushes or []):
         instance(f"pushes[{k}]", p, Push)
     real("initial_theta_dot", initial_theta_dot, low=0.0, allow_none=True)
+    if not isinstance(initial_offset, (tuple, list)) or len(initial_offset) != 2:
+        raise BadValue(f"initial_offset must be a pair (hip angle offset in rad, hip rate offset in rad/s), got "
+                       f"{initial_offset!r}")
+    real("initial_offset[0]", initial_offset[0], low=-1.0, high=1.0)
+    real("initial_offset[1]", initial_offset[1], low=-50.0, high=50.0)
+    instance("sensing", sensing, Sensing, allow_none=True)
     integer("sample_every", sample_every, low=1, high=1_000_000)
     real("max_step_time", max_step_time, low=0.0, allow_none=True)
     samples = steps * gait.period / (timestep * sample_every)

@@ -28,7 +28,7 @@ def _flat(f: ca.Function) -> ca.Function:
 
 
 def build_library(name: str, functions: list[ca.Function], extra_source: str = "", include: tuple = (),
-                  key_extra: str = "") -> ctypes.CDLL | None:
+                  key_extra: str = "", link: tuple = ()) -> ctypes.CDLL | None:
     """Generate C for `functions` (plus `extra_source`), compile once into CACHE keyed by content, load it.
 
     None when there is no C compiler or the build fails: callers then use the CasADi functions.
@@ -36,7 +36,7 @@ def build_library(name: str, functions: list[ca.Function], extra_source: str = "
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         return None
-    digest = "".join(f.serialize() for f in functions) + extra_source + key_extra + ca.__version__
+    digest = "".join(f.serialize() for f in functions) + extra_source + key_extra + ca.__version__ + "".join(link)
     path = os.path.join(CACHE, f"{name}-{hashlib.sha256(digest.encode()).hexdigest()[:16]}.so")
     if not os.path.exists(path):
         try:
@@ -51,7 +51,7 @@ def build_library(name: str, functions: list[ca.Function], extra_source: str = "
                     fh.write(extra_source)
                 out = os.path.join(tmp, f"{name}.so")
                 flags = [x for d in include for x in ("-I", d)]
-                subprocess.run([cc, "-O2", "-shared", "-fPIC", *flags, src, "-o", out, "-lm"], check=True,
+                subprocess.run([cc, "-O2", "-shared", "-fPIC", *flags, src, "-o", out, *link, "-lm"], check=True,
                                capture_output=True)
                 os.replace(out, path)  # atomic: concurrent processes never load a half-written library
         except (subprocess.CalledProcessError, OSError):

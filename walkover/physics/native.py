@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import glob
 import os
 
 import mujoco
@@ -65,6 +66,96 @@ void walkover_control(const mjModel* m, mjData* d) {
   walkover_last[0] = tau; walkover_last[1] = out_tau[1]; walkover_last[2] = out_tau[2];
   walkover_last[3] = th; walkover_last[4] = out_tau[3];
 }
+
+/* The run loop's physics steps (runner.Episode.loop, pinned, leg 1 standing) without leaving C: the same
+   checks and measurements in the same order. It returns to Python for everything else. */
+#define MAXPUSH 8
+typedef struct {
+  int sw_site, st_site, hip_site, eq, qa1, euler, sample_every, npush, state_size;
+  double cs, sn, theta_b, max_step_time, step_start;
+  int push_body[MAXPUSH], push_site[MAXPUSH], push_state[MAXPUSH];
+  double push_f[MAXPUSH][2], push_t0[MAXPUSH], push_t1[MAXPUSH];
+  double* prev_state;
+  long k, k_step;
+  int have_prev, penetrations, below;
+  double prev_height, fn_min, ratio_max, h_max, stance_lift, min_h;
+  double sw[2], st[2], hip[2], grf[2], q1;  /* at the state of the last return (for a sample) */
+} walkover_loop_t;
+
+enum { LOOP_TOUCHDOWN = 1, LOOP_FALL = 2, LOOP_PUSH = 3, LOOP_SAMPLE = 4, LOOP_BUDGET = 5 };
+
+static void slope_xy(const walkover_loop_t* s, const double* w, double* out) {
+  out[0] = s->cs * w[0] + s->sn * w[2];
+  out[1] = -s->sn * w[0] + s->cs * w[2];
+}
+
+static void set_pushes(const mjModel* m, mjData* d, const walkover_loop_t* s) {
+  for (int i = 0; i < 6 * m->nbody; i++) d->xfrc_applied[i] = 0;
+  for (int k = 0; k < s->npush; k++) {
+    if (!(s->push_t0[k] <= d->time && d->time < s->push_t1[k])) continue;
+    int b = s->push_body[k];
+    double f[3] = {s->cs * s->push_f[k][0] - s->sn * s->push_f[k][1], 0.0,
+                   s->sn * s->push_f[k][0] + s->cs * s->push_f[k][1]};
+    const double* pt = s->push_site[k] >= 0 ? d->site_xpos + 3 * s->push_site[k] : d->xipos + 3 * b;
+    double r[3] = {pt[0] - d->xipos[3 * b], pt[1] - d->xipos[3 * b + 1], pt[2] - d->xipos[3 * b + 2]};
+    double* x = d->xfrc_applied + 6 * b;
+    x[0] += f[0]; x[1] += f[1]; x[2] += f[2];
+    x[3] += r[1] * f[2] - r[2] * f[1]; x[4] += r[2] * f[0] - r[0] * f[2]; x[5] += r[0] * f[1] - r[1] * f[0];
+  }
+}
+
+int walkover_steps(const mjModel* m, mjData* d, walkover_loop_t* s, int entry, long budget) {
+  double sw[2], st[2];
+  for (long n = 0; n < budget; n++) {
+    slope_xy(s, d->site_xpos + 3 * s->sw_site, sw);
+    slope_xy(s, d->site_xpos + 3 * s->st_site, st);
+    double th = walkover_last[3];
+    if (entry == 0) {
+      if (s->have_prev && sw[1] <= 0.0 && 0.0 < s->prev_height && sw[0] > st[0] && th > 0.5 * s->theta_b)
+        return LOOP_TOUCHDOWN;
+      double hip[2], q1 = wrap(d->qpos[s->qa1], -M_PI / 2);
+      slope_xy(s, d->site_xpos + 3 * s->hip_site, hip);
+      int finite = 1;
+      for (int i = 0; i < m->nv; i++) finite &= isfinite(d->qvel[i]);
+      if (!(0.0 <= q1 && q1 <= M_PI) || hip[1] < 0.0 || th < -0.05 * s->theta_b ||
+          d->time - s->step_start > s->max_step_time || !finite)
+        return LOOP_FALL;
+      for (int k = 0; k < s->npush; k++)
+        if ((s->push_t0[k] <= d->time && d->time < s->push_t1[k]) != s->push_state[k]) return LOOP_PUSH;
+    }
+    if (entry <= 1) {
+      double fw[3] = {0, 0, 0}, grf[2];
+      int found = 0;
+      for (int i = 0; i < d->nefc && found < 3; i++)
+        if (d->efc_type[i] == mjCNSTR_EQUALITY && d->efc_id[i] == s->eq) fw[found++] = d->efc_force[i];
+      slope_xy(s, fw, grf);
+      if (found < 3) grf[0] = grf[1] = 0.0;
+      s->stance_lift = fmax(s->stance_lift, st[1]);
+      s->fn_min = fmin(s->fn_min, grf[1]);
+      s->ratio_max = fmax(s->ratio_max, grf[1] > 0 ? fabs(grf[0]) / grf[1] : INFINITY);
+      s->h_max = fmax(s->h_max, fabs(walkover_last[1]));
+      if (0.0 < th && th < 0.98 * s->theta_b) {
+        s->min_h = fmin(s->min_h, sw[1]);
+        if (sw[1] < -1e-4 && !s->below) s->penetrations++;
+        s->below = sw[1] < -1e-4;
+      }
+      if (s->k % s->sample_every == 0) {
+        slope_xy(s, d->site_xpos + 3 * s->hip_site, s->hip);
+        s->sw[0] = sw[0]; s->sw[1] = sw[1]; s->st[0] = st[0]; s->st[1] = st[1]; s->grf[0] = grf[0]; s->grf[1] = grf[1];
+        return LOOP_SAMPLE;
+      }
+    }
+    mj_getState(m, d, s->prev_state, mjSTATE_INTEGRATION);
+    s->prev_height = sw[1];
+    s->have_prev = 1;
+    if (s->euler) mj_Euler(m, d); else mj_RungeKutta(m, d, 4);
+    s->k++;
+    set_pushes(m, d, s);
+    mj_forward(m, d);
+    entry = 0;
+  }
+  return LOOP_BUDGET;
+}
 """
 
 
@@ -76,13 +167,72 @@ def library():
         sizes = f.sz_w(), f.sz_iw(), f.sz_arg(), f.sz_res()
         if sizes[0] > 4096 or sizes[1] > 64 or sizes[2] > 16 or sizes[3] > 16:
             return None
-    include = os.path.join(os.path.dirname(mujoco.__file__), "include")
-    so = build_library("walkover_control", fns, WRAPPER, (include,), mujoco.__version__)
+    folder = os.path.dirname(mujoco.__file__)
+    libmujoco = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")))
+    # the very file the Python bindings loaded: one MuJoCo in the process, so its control callback is ours
+    link = (libmujoco[0], f"-Wl,-rpath,{folder}") if libmujoco else ()
+    so = build_library("walkover_control", fns, WRAPPER, (os.path.join(folder, "include"),), mujoco.__version__,
+                       link)
     if so is None:
         return None
     dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.c_int
     so.walkover_configure.argtypes = [dp, dp, dp, dp, ip, ip, ip, ip, ip, ip, ip, ip, ctypes.c_double]
+    so.stepping = bool(libmujoco)
+    if so.stepping:
+        so.walkover_steps.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(LoopState), ip, ctypes.c_long]
+        so.walkover_steps.restype = ip
     return so
+
+
+MAXPUSH = 8
+TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET = 1, 2, 3, 4, 5  # why walkover_steps returned
+_i, _d = ctypes.c_int, ctypes.c_double
+
+
+class LoopState(ctypes.Structure):
+    """walkover_loop_t: the run loop's configuration and the measurements it carries between calls."""
+
+    _fields_ = [(n, _i) for n in ("sw_site", "st_site", "hip_site", "eq", "qa1", "euler", "sample_every", "npush",
+                                  "state_size")] + \
+               [(n, _d) for n in ("cs", "sn", "theta_b", "max_step_time", "step_start")] + \
+               [("push_body", _i * MAXPUSH), ("push_site", _i * MAXPUSH), ("push_state", _i * MAXPUSH),
+                ("push_f", (_d * 2) * MAXPUSH), ("push_t0", _d * MAXPUSH), ("push_t1", _d * MAXPUSH),
+                ("prev_state", ctypes.POINTER(_d)), ("k", ctypes.c_long), ("k_step", ctypes.c_long)] + \
+               [(n, _i) for n in ("have_prev", "penetrations", "below")] + \
+               [(n, _d) for n in ("prev_height", "fn_min", "ratio_max", "h_max", "stance_lift", "min_h")] + \
+               [(n, _d * 2) for n in ("sw", "st", "hip", "grf")] + [("q1", _d)]
+
+
+class NativeSteps:
+    """Physics steps of a pinned run in C (walkover_steps) until something needs Python: a touchdown, a
+    possible fall, a push starting or ending, a sample, or `budget` steps (so Ctrl-C is seen)."""
+
+    BUDGET_STEPS = 20_000
+
+    def __init__(self, so, walker, prev_state):
+        self.so, self.walker = so, walker
+        s = self.state = LoopState()
+        s.sw_site, s.st_site, s.hip_site = walker.site["foot2"], walker.site["foot1"], walker.site["hip"]
+        s.eq, s.qa1 = walker.eq[1], walker.qpos.address["q1"]
+        s.euler = int(walker.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER)
+        s.cs, s.sn = walker._cs
+        self._prev = prev_state  # the numpy buffer locate_touchdown rolls back to; C writes into it
+        s.prev_state = prev_state.ctypes.data_as(ctypes.POINTER(_d))
+        s.state_size = prev_state.size
+        self._m, self._d = walker.model._address, walker.data._address
+
+    def pushes(self, pushes) -> None:
+        """The push table, resolved for the current stance (leg 1 stands in a native run)."""
+        s, w = self.state, self.walker
+        s.npush = len(pushes)
+        for k, p in enumerate(pushes):
+            s.push_body[k] = w.body["leg2" if p.body == "swing" else "leg1"]
+            s.push_site[k] = w.site["hip"] if p.body == "hip" else -1
+            s.push_f[k][0], s.push_f[k][1] = p.force
+            s.push_t0[k], s.push_t1[k] = p.start, p.start + p.duration
+
+    def __call__(self, entry: int) -> int:
+        return self.so.walkover_steps(self._m, self._d, ctypes.byref(self.state), entry, self.BUDGET_STEPS)
 
 
 class NativeLoop:
@@ -112,4 +262,4 @@ class NativeLoop:
         return ControllerOutput(v[0], v[1], v[2], v[3], v[4])
 
 
-__all__ = ["library", "NativeLoop"]
+__all__ = ["library", "NativeLoop", "NativeSteps", "LoopState", "MAXPUSH"]

@@ -8,6 +8,7 @@ length, then the exact plastic impact is applied from MuJoCo's own mass matrix a
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import math
 import threading
@@ -23,7 +24,7 @@ from walkover.physics.arguments import DEFAULT_STEPPING, MAX_STEPS, check_run_ar
 from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
 from walkover.physics.scene import FORCE, TORQUE, Walker
-from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample
+from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
 
@@ -34,16 +35,43 @@ SLIP_FAILURE = 0.05  # m in one step
 _RUN_LOCK = threading.Lock()
 
 __all__ = ["BODIES", "DEFAULT_STEPPING", "MAX_STEPS", "check_run_arguments", "Impact", "Push", "RunResult", "Sample",
-           "run", "controller_in_loop"]
+           "Sensing", "run", "controller_in_loop"]
+
+
+class SampledController:
+    """tau* as a sampled controller: read the (noisy) joints once per physics step, hold the torque over the
+    step, and apply it `delay` later. Calling it does one sample; it is called once per physics step."""
+
+    def __init__(self, walker: Walker, ctrl: VHCController, sensing: Sensing):
+        self.walker, self.ctrl, self.sensing = walker, ctrl, sensing
+        self.rng = np.random.default_rng(sensing.seed)
+        lag = round(sensing.delay / walker.model.opt.timestep)
+        self.pending: collections.deque = collections.deque([0.0] * lag)  # commands on their way to the motor
+
+    def __call__(self):
+        s, w = self.sensing, self.walker
+        q1, q2, v1, v2 = w.joint_coordinates()
+        nq, nv = (self.rng.normal(0.0, s.noise_q, 2) if s.noise_q > 0 else (0.0, 0.0),
+                  self.rng.normal(0.0, s.noise_qd, 2) if s.noise_qd > 0 else (0.0, 0.0))
+        out = self.ctrl((q1 + nq[0], q2 + nq[1]), (v1 + nv[0], v2 + nv[1]))
+        self.pending.append(out.tau)
+        tau = self.pending.popleft()
+        w.ctrl["hip"] = tau if (w.stance == 1) else -tau
+        return out
 
 
 @contextlib.contextmanager
-def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True):
+def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True, sensing: Sensing | None = None):
     """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
 
     Yields a function returning the controller's latest output. Runs use the native callback
-    (walkover.native) when it can be built; the Python callback computes the same numbers.
+    (walkover.native) when it can be built; the Python callback computes the same numbers. With
+    `sensing` (noise or delay) there is no callback: the yielded function is a SampledController,
+    called once per physics step before the integrator.
     """
+    if sensing is not None and sensing.active:
+        yield SampledController(walker, ctrl, sensing)
+        return
     loop = None
     if native and (walker.contact == "pin" or walker.stance_leg == 1):
         from walkover.physics.native import NativeLoop, library
@@ -194,8 +222,14 @@ class Episode:
         _set_pushes(w, self.pushes, d.time)
         mujoco.mj_forward(m, d)
 
-    def loop(self, last_output) -> None:
-        """Physics steps until `steps` impacts or a fall; every quantity is read at the state the controller saw."""
+    def loop(self, last_output, stepper=None) -> None:
+        """Physics steps until `steps` impacts or a fall; every quantity is read at the state the controller saw.
+
+        With a `stepper` (native.NativeSteps) the physics steps run in C and come back here only for what
+        needs Python; both loops take the same steps and measure the same things (a test holds them equal).
+        """
+        if stepper is not None:
+            return self._native_loop(last_output, stepper)
         w = self.walker
         while len(self.impacts) < self.steps:
             sw, st, x, theta = self._state()
@@ -216,6 +250,50 @@ class Episode:
             if self.k % self.sample_every == 0:
                 self._sample(x, out, theta, grf, hip, sw, st)
             self._advance(sw)
+
+    def _to_native(self, st) -> None:
+        s, n = self.stats, st
+        n.theta_b, n.max_step_time, n.step_start = self.gait.theta_b, self.max_step_time, s.start_time
+        n.sample_every, n.k, n.k_step = self.sample_every, self.k, s.k_step
+        n.have_prev, n.prev_height = self.prev_height is not None, self.prev_height or 0.0
+        n.fn_min, n.ratio_max, n.h_max, n.stance_lift, n.below = s.fn_min, s.ratio_max, s.h_max, s.stance_lift, s.below
+        n.penetrations, n.min_h = self.penetrations, self.min_h
+        for i, on in enumerate(self.push_state):
+            n.push_state[i] = on
+
+    def _from_native(self, n) -> None:
+        s = self.stats
+        self.k, self.prev_height = n.k, n.prev_height if n.have_prev else None
+        s.fn_min, s.ratio_max, s.h_max, s.stance_lift, s.below = n.fn_min, n.ratio_max, n.h_max, n.stance_lift, bool(n.below)
+        self.penetrations, self.min_h = n.penetrations, n.min_h
+
+    def _native_loop(self, last_output, stepper) -> None:
+        from walkover.physics.native import FALL, MAXPUSH, PUSH, SAMPLE, TOUCHDOWN
+
+        if len(self.pushes) > MAXPUSH:
+            raise ValueError(f"a native run takes at most {MAXPUSH} pushes")
+        stepper.pushes(self.pushes)
+        entry = 0
+        while len(self.impacts) < self.steps:
+            self._to_native(stepper.state)
+            code = stepper(entry)
+            self._from_native(stepper.state)
+            entry = 0
+            if code == TOUCHDOWN:
+                self._land()
+                if len(self.impacts) == self.steps:
+                    break
+            elif code in (FALL, PUSH):
+                sw, st, x, theta = self._state()
+                if code == FALL and self._check_fall(x[0], self.walker.point("hip"), theta, st):
+                    break
+                self._report_pushes()
+                entry = 1
+            elif code == SAMPLE:  # the geometry and force as C measured them at this very state
+                n, out = stepper.state, last_output()
+                self._sample(self.walker.joint_coordinates(), out, out.theta, tuple(n.grf), tuple(n.hip),
+                             tuple(n.sw), tuple(n.st))
+                entry = 2
 
     def result(self, wall: float, timestep: float, integrator: str) -> RunResult:
         smp = self.samples
@@ -254,9 +332,16 @@ def run(
     observers=(),
     contact: str = "pin",
     mu: float = 0.6,
-    native: bool = True,
+    native: bool | str = True,
+    initial_offset: tuple[float, float] = (0.0, 0.0),
+    sensing: Sensing | None = None,
 ) -> RunResult:
     """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
+
+    `native`: True runs the controller and (pinned) the physics steps in C, "callback" only the controller,
+    False neither; all three take the same steps. `initial_offset` = (dq2 in rad, dqd2 in rad/s) starts
+    the hip off the constraint manifold by that much (h, hdot != 0); `sensing` gives the controller
+    noisy, delayed readings (a sampled controller).
 
     `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
     model, so a different robot tests model mismatch. Observers (e.g. a `record.mcap.Recorder`) get
@@ -266,7 +351,7 @@ def run(
     robot, timestep, integrator = check_run_arguments(
         gait, steps, robot=robot, kp=kp, kd=kd, torque_limit=torque_limit, timestep=timestep, integrator=integrator,
         pushes=pushes, initial_theta_dot=initial_theta_dot, sample_every=sample_every, max_step_time=max_step_time,
-        contact=contact, mu=mu)
+        contact=contact, mu=mu, initial_offset=initial_offset, sensing=sensing)
     if not _RUN_LOCK.acquire(blocking=False):
         raise RuntimeError("another walkover run is in progress in this process: MuJoCo's control callback and "
                            "warning handler are process-global, so run them one after another or in separate "
@@ -274,7 +359,8 @@ def run(
     try:
         with _mujoco_warnings(observers) as warnings:
             result = _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes, initial_theta_dot,
-                          sample_every, max_step_time, progress, observers, contact, mu, native)
+                          sample_every, max_step_time, progress, observers, contact, mu, native, initial_offset,
+                          sensing)
         result.warnings = warnings
         for text in warnings:
             for o in observers:
@@ -302,22 +388,34 @@ def _mujoco_warnings(observers):
 
 
 def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes, initial_theta_dot, sample_every,
-         max_step_time, progress, observers, contact, mu, native) -> RunResult:
+         max_step_time, progress, observers, contact, mu, native, initial_offset, sensing) -> RunResult:
     walker = Walker.create(robot, timestep, integrator, contact, mu)
     ctrl = VHCController(gait, kp, kd, torque_limit)
     pushes = list(pushes or [])
     wd0 = initial_theta_dot if initial_theta_dot is not None else gait.delta * gait.theta_dot_b
     _, dq, _ = gait.curve.derivatives([0.0])
-    walker.place(gait.q[0], dq[0] * wd0, stance=1, foot_x=0.0)
+    dq2, dqd2 = initial_offset
+    walker.place(gait.q[0] + np.array([0.0, dq2]), dq[0] * wd0 + np.array([0.0, dqd2]), stance=1, foot_x=0.0)
     max_step_time = max_step_time or (8.0 * gait.period if math.isfinite(gait.period) else 20.0)
     ep = Episode(gait, walker, ctrl, steps, pushes, list(observers), progress, max_step_time, sample_every, mu)
     wall0 = time.perf_counter()
-    with controller_in_loop(walker, ctrl, native) as last_output:
+    stepper = _native_steps(walker, ep, native, sensing)
+    with controller_in_loop(walker, ctrl, native, sensing) as last_output:
         _set_pushes(walker, pushes, walker.data.time)
         mujoco.mj_forward(walker.model, walker.data)
         ep.mm_err = _mass_matrix_error(walker, ep.De)
-        ep.loop(last_output)
+        ep.loop(last_output, stepper)
     return ep.result(time.perf_counter() - wall0, timestep, integrator)
+
+
+def _native_steps(walker, ep, native, sensing):
+    """The C step loop for a pinned run under the native controller, or None (then Python steps)."""
+    if native is not True or walker.contact != "pin" or (sensing is not None and sensing.active) or len(ep.pushes) > 8:
+        return None
+    from walkover.physics.native import NativeSteps, library
+
+    so = library()
+    return NativeSteps(so, walker, ep.prev_state) if so is not None and so.stepping else None
 
 
 def _fall(q1, hip, theta, theta_b, d, step_start, max_step_time) -> tuple[bool, str]:

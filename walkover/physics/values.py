@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from walkover.common.values import choice, real
+from walkover.common.values import choice, integer, real
 
 BODIES = ("hip", "stance", "swing")
 
@@ -34,6 +34,31 @@ class Push:
     @property
     def impulse(self) -> np.ndarray:
         return np.asarray(self.force, float) * self.duration
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What the controller sees: the joint readings with Gaussian noise (std, rad and rad/s) and a delay (s).
+
+    Any of them makes the controller a sampled one: it reads the sensors once per physics step and its
+    torque is held over the step (and reaches the motor `delay` later), instead of running inside
+    RK4's stages. Noise draws come from `seed`, so a run repeats exactly.
+    """
+
+    noise_q: float = 0.0
+    noise_qd: float = 0.0
+    delay: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("noise_q", "noise_qd"):
+            object.__setattr__(self, name, real(name, getattr(self, name), low=0.0, strict=False))
+        object.__setattr__(self, "delay", real("delay", self.delay, low=0.0, high=0.5, strict=False))
+        object.__setattr__(self, "seed", integer("seed", self.seed, low=0))
+
+    @property
+    def active(self) -> bool:
+        return self.noise_q > 0 or self.noise_qd > 0 or self.delay > 0
 
 
 @dataclass(frozen=True)

@@ -168,6 +168,7 @@ def symbolic() -> dict[str, ca.Function]:
         "impact": ca.Function("impact", [q, qd, p], [qed_plus, impulse]),
         "impact_ext": ca.Function("impact_ext", [q, qed_any, p], [qed_plus_any, impulse_any]),
         "hip": ca.Function("hip", [q, p], [hipp]),
+        "hip_jac": ca.Function("hip_jac", [q, p], [ca.jacobian(hipp, q)]),
         "swing_foot": ca.Function("swing_foot", [q, p], [foot2p]),
         "swing_foot_jac": ca.Function("swing_foot_jac", [q, p], [ca.jacobian(foot2p, q)]),
         "coms": ca.Function("coms", [q, p], [pin(com1), pin(com2)]),

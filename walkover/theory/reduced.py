@@ -33,6 +33,19 @@ def reduced_terms() -> ca.Function:
     return ca.Function("reduced_terms", [q, dq, ddq, p], [D[0, 0], gradP[0], psi1, psi2])
 
 
+@functools.cache
+def push_terms() -> ca.Function:
+    """(q, sigma', p) -> d(theta_ddot)/dF: the reduced dynamics' response to a force F (slope frame) at the hip.
+
+    On the constraint manifold only the unactuated row of (6) shapes theta: (D sigma')_1 theta_ddot + ... =
+    Q_1 with Q = J_hip^T F, so theta_ddot gains J_hip[:, 0] . F / (D sigma')_1 (the hip torque absorbs row 2).
+    """
+    q, dq, p = ca.SX.sym("q", 2), ca.SX.sym("dq", 2), ca.SX.sym("p", 6)
+    sym = symbolic()
+    den = ca.mtimes(sym["D"](q, p), dq)[0]
+    return ca.Function("push_terms", [q, dq, p], [sym["hip_jac"](q, p)[:, 0] / den])
+
+
 def terms(params: Params, q, dq=None, ddq=None):
     """D11, dP/dq1, Psi1, Psi2 (15) at the rows of q (with sigma', sigma'' for Psi)."""
     q = np.atleast_2d(q)
@@ -132,33 +145,101 @@ class ReducedRun:
     fell: bool
 
 
-def simulate_reduced(theta, psi1, psi2, delta: float, theta_dot_0: float, steps: int = 20) -> ReducedRun:
-    """Integrate theta'' = Psi1 + Psi2 theta'^2 and jump theta_dot <- delta theta_dot at theta_b (18)."""
+def simulate_reduced(theta, psi1, psi2, delta: float, theta_dot_0: float, steps: int = 20,
+                     push=None) -> ReducedRun:
+    """Integrate theta'' = Psi1 + Psi2 theta'^2 and jump theta_dot <- delta theta_dot at theta_b (18).
+
+    `push` = (gain, force, start, duration) adds gain(theta) . force to theta'' during [start, start +
+    duration): a hip force (slope frame) on the constrained robot, with gain the samples of push_terms.
+    """
     from scipy.interpolate import CubicSpline
 
     theta = np.asarray(theta, float)
     p1, p2 = CubicSpline(theta, psi1), CubicSpline(theta, psi2)
     theta_b = theta[-1]
+    if push is not None:
+        gain, force, start, duration = push
+        pg = CubicSpline(theta, np.asarray(gain, float) @ np.asarray(force, float))
+        window = (start, start + duration)
+    else:
+        pg, window = None, (math.inf, math.inf)
 
-    def rhs(_, x):
-        return [x[1], p1(x[0]) + p2(x[0]) * x[1] ** 2]
+    def rhs(_, x, pushed):
+        return [x[1], p1(x[0]) + p2(x[0]) * x[1] ** 2 + (pg(x[0]) if pushed else 0.0)]
 
-    def reach(_, x):
+    def reach(_, x, __):
         return x[0] - theta_b
 
-    def fall_back(_, x):
+    def fall_back(_, x, __):
         return x[1]
 
     reach.terminal, reach.direction = True, 1
     fall_back.terminal, fall_back.direction = True, -1
     t0, wd, out, times = 0.0, theta_dot_0, [], []
     for _ in range(steps):
-        sol = solve_ivp(rhs, (t0, t0 + 60.0), [0.0, wd], events=(reach, fall_back), rtol=1e-11, atol=1e-12)
-        if not sol.t_events[0].size:
+        end = _step(rhs, (reach, fall_back), t0, [0.0, wd], window)
+        if end is None:
             return ReducedRun(np.array(out), np.array(times), True)
-        t0 = float(sol.t_events[0][0])
-        wb = float(sol.y_events[0][0][1])
+        t0, wb = end
         out.append(wb)
         times.append(t0)
         wd = delta * wb
     return ReducedRun(np.array(out), np.array(times), False)
+
+
+def simulate_reduced_batch(theta, psi1, psi2, delta: float, theta_dot_0, steps: int, gain=None, force=None,
+                           start=None, duration=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(18) for many starts and pushes at once: theta_dot^2 = z obeys dz/dtheta = 2 (Psi1 + Psi2 z + gain . F),
+    integrated by RK4 over theta on the samples' grid (an odd count: stages at every other sample), with
+    time from dt/dtheta = 1/theta_dot. Returns (theta_dot at each impact, impact times, fell) per start;
+    a start that rolls back (z reaches 0) has nan from its fall on. simulate_reduced is the reference."""
+    theta = np.asarray(theta, float)
+    if theta.size % 2 == 0:
+        raise ValueError("the theta grid needs an odd number of samples")
+    wd0 = np.atleast_1d(np.asarray(theta_dot_0, float))
+    n = wd0.size
+    pf = np.zeros((theta.size, n)) if gain is None else np.asarray(gain, float) @ np.asarray(force, float).reshape(-1, 2).T
+    t0s = np.full(n, np.inf) if start is None else np.broadcast_to(np.asarray(start, float), (n,))
+    t1s = t0s + (0.0 if duration is None else np.broadcast_to(np.asarray(duration, float), (n,)))
+    p1, p2 = np.asarray(psi1, float)[:, None], np.asarray(psi2, float)[:, None]
+    z, t = wd0**2, np.zeros(n)
+    out, times, fell = np.full((n, steps), np.nan), np.full((n, steps), np.nan), np.zeros(n, bool)
+
+    def f(i, z, t):
+        pushed = (t0s <= t) & (t < t1s)
+        zz = np.maximum(z, 1e-300)
+        return 2 * (p1[i, 0] + p2[i, 0] * z + np.where(pushed, pf[i], 0.0)), 1.0 / np.sqrt(zz)
+
+    for k in range(steps):
+        alive = ~fell
+        for i in range(0, theta.size - 2, 2):
+            hstep = theta[i + 2] - theta[i]
+            k1z, k1t = f(i, z, t)
+            k2z, k2t = f(i + 1, z + 0.5 * hstep * k1z, t + 0.5 * hstep * k1t)
+            k3z, k3t = f(i + 1, z + 0.5 * hstep * k2z, t + 0.5 * hstep * k2t)
+            k4z, k4t = f(i + 2, z + hstep * k3z, t + hstep * k3t)
+            low = np.minimum.reduce([z + 0.5 * hstep * k1z, z + 0.5 * hstep * k2z, z + hstep * k3z])
+            z = z + hstep / 6 * (k1z + 2 * k2z + 2 * k3z + k4z)
+            t = t + hstep / 6 * (k1t + 2 * k2t + 2 * k3t + k4t)
+            fell |= alive & ((z <= 0) | (low <= 0))
+            alive = ~fell
+        out[alive, k] = np.sqrt(z[alive])
+        times[alive, k] = t[alive]
+        z = np.where(alive, delta**2 * z, 1.0)
+    return out, times, fell
+
+
+def _step(rhs, events, t0, x0, window, horizon: float = 60.0):
+    """One step to theta_b: (time, theta_dot) there, or None if it rolls back first. The push window's
+    ends are integration breakpoints, so the solver never steps across the force's jump."""
+    cuts = sorted({t0, *(c for c in window if t0 < c < t0 + horizon), t0 + horizon})
+    x = x0
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        pushed = window[0] <= 0.5 * (a + b) < window[1]
+        sol = solve_ivp(rhs, (a, b), x, events=events, rtol=1e-11, atol=1e-12, args=(pushed,))
+        if sol.t_events[0].size:
+            return float(sol.t_events[0][0]), float(sol.y_events[0][0][1])
+        if sol.t_events[1].size:
+            return None
+        x = sol.y[:, -1]
+    return None

@@ -1,8 +1,5 @@
 """Sweeps over apertures, slopes and tangents: every point synthesized (and optionally validated)
-in parallel processes, resumable, tabulated as CSV/JSON, mapped as a figure.
-
-Each finished point is written atomically to DIR/points/<key>.json, so an interrupted sweep picks
-up where it stopped. Executors: local processes (default) or a Ray cluster (`--executor ray`).
+in parallel processes, resumable (workflows.campaign), tabulated as CSV/JSON, mapped as a figure.
 """
 from __future__ import annotations
 
@@ -12,15 +9,13 @@ import itertools
 import json
 import math
 import os
-import sys
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
 from walkover.common.files import atomic_output, write_atomic
 from walkover.common.values import BadValue
 from walkover.synthesis import NODES, SCHEME
+from walkover.workflows.campaign import run_points
 
 COLUMNS = ["key", "beta_deg", "slope_deg", "tangent", "cost", "status", "exit_code", "tangent_deg", "delta",
            "eigenvalue", "theta_dot_b", "period", "solve_seconds", "epsilon", "budgets_met", "tau_peak", "grf_min_normal",
@@ -100,62 +95,10 @@ def sweep_point(spec: dict) -> dict:
     return row
 
 
-def _bar(done: int, total: int, failed: int, t0: float) -> None:
-    width = 30
-    frac = done / total if total else 1.0
-    eta = (time.perf_counter() - t0) / done * (total - done) if done else float("nan")
-    bar = "#" * int(width * frac) + "." * (width - int(width * frac))
-    print(f"\r[{bar}] {done}/{total} points ({failed} without gait or failed) ETA {eta:5.0f} s", end="",
-          file=sys.stderr, flush=True)
-
-
 def run_sweep(specs: list[dict], out_dir: str, workers: int = 1, executor: str = "local", progress: bool = True) -> list:
     """Run the points not yet on disk; return all rows (finished earlier or now) in spec order."""
-    pdir = os.path.join(out_dir, "points")
-    os.makedirs(pdir, exist_ok=True)
-    todo = [s for s in specs if not os.path.exists(os.path.join(pdir, s["key"] + ".json"))]
-    if progress and len(todo) < len(specs):
-        print(f"resuming: {len(specs) - len(todo)} of {len(specs)} points already done", file=sys.stderr)
-    t0, done, failed = time.perf_counter(), len(specs) - len(todo), 0
-
-    def finish(row):
-        nonlocal done, failed
-        write_atomic(os.path.join(pdir, row["key"] + ".json"), json.dumps(row))
-        done += 1
-        failed += row["status"] != "ok"
-        if progress:
-            _bar(done, len(specs), failed, t0)
-
-    if executor == "ray":
-        import ray
-
-        started = not ray.is_initialized()
-        if started:
-            ray.init(address=os.environ.get("RAY_ADDRESS"), num_cpus=None if os.environ.get("RAY_ADDRESS") else workers,
-                     include_dashboard=False, log_to_driver=False)
-        remote = ray.remote(sweep_point)
-        pending = [remote.remote(s) for s in todo]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            finish(ray.get(ready[0]))
-        if started:
-            ray.shutdown()
-    elif workers <= 1:
-        for s in todo:
-            finish(sweep_point(s))
-    else:
-        import multiprocessing as mp
-
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            for fut in as_completed([pool.submit(sweep_point, s) for s in todo]):
-                finish(fut.result())
-    if progress:
-        print(file=sys.stderr)
-    rows = []
-    for s in specs:
-        with open(os.path.join(pdir, s["key"] + ".json")) as fh:
-            rows.append(json.load(fh))
-    return rows
+    return run_points(specs, out_dir, sweep_point, workers, executor, progress, "points",
+                      lambda row: row["status"] != "ok", "without gait or failed")
 
 
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
