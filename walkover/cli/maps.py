@@ -7,6 +7,7 @@ import os
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, load_gait, progress
 from walkover.common.outputs import usable_folder
 from walkover.common.values import integer, real
+from walkover.physics import KD, KP
 
 MAX_GRID = 100  # points per axis
 
@@ -100,6 +101,53 @@ def cmd_basin(a) -> int:
     return EXIT_OK
 
 
+def cmd_robustness(a) -> int:
+    import json
+
+    from walkover.common.files import write_atomic
+    from walkover.common.values import json_safe
+    from walkover.physics.arguments import MAX_STEPS, check_run_arguments
+    from walkover.workflows.robustness import parse_vary, robustness_figures, run_robustness, specs, summary
+
+    gait = load_gait(a.gait)
+    if not a.vary:
+        raise UsageError("give at least one --vary NAME=A:B:N, e.g. --vary m=0.8:1.2:9")
+    axes = {}
+    for text in a.vary:
+        name, values = parse_vary(text)
+        if name in axes:
+            raise UsageError(f"--vary {name} is given twice; give each axis once")
+        axes[name] = values
+    pair = None
+    if a.map:
+        pair = tuple(x.strip() for x in a.map.split(","))
+        if len(pair) != 2 or pair[0] == pair[1] or not all(x in axes for x in pair):
+            raise UsageError(f"--map '{a.map}' must name two different --vary axes, e.g. --map m,delay")
+    integer("--steps", a.steps, low=4, high=MAX_STEPS)
+    integer("--seed", a.seed, low=0)
+    _executor(a)
+    check_run_arguments(gait, a.steps)
+    _folder_outputs(a.output, ("robustness.json", "robustness.png", "robustness_map.png"), a.gait)
+    real("--kp", a.kp, low=0.0)
+    real("--kd", a.kd, low=0.0)
+    todo = specs(os.path.abspath(a.gait), _digest(a.gait), axes, pair, a.steps, a.seed, (a.kp, a.kd))
+    progress(f"robustness of {a.gait}: {len(todo)} runs of {a.steps} steps ({', '.join(axes)}"
+             f"{'; map ' + ' x '.join(pair) if pair else ''}), {a.workers} worker(s) -> {a.output}/")
+    rows = run_robustness(todo, a.output, a.workers, a.executor)
+    result = summary(gait, axes, pair, rows, a.steps, (a.kp, a.kd))
+    path = os.path.join(a.output, "robustness.json")
+    write_atomic(path, json.dumps(json_safe(result), indent=1, allow_nan=False))
+    figs = robustness_figures(result, a.output)
+    for ax in result["axes"]:
+        t = result["tolerated"][ax["name"]]
+        span = (f"walks from {t['walks_from']:g} to {t['walks_to']:g} {ax['unit']}" if t["walks"] else "never walks")
+        print(f"  {ax['name']:12s} {t['walks']:3d}/{t['of']:<3d} settings walk {a.steps} steps; {span}")
+    print(f"wrote {path} and {', '.join(figs)}")
+    if a.json:
+        emit_json(result)
+    return EXIT_OK
+
+
 def _campaign_args(p) -> None:
     p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
     p.add_argument("--executor", choices=["local", "ray"], default="local",
@@ -132,3 +180,26 @@ def add_parser(sub) -> None:
                    help="converged: theta_dot at impact within this fraction of the fixed point (default 0.01)")
     _campaign_args(b)
     b.set_defaults(func=cmd_basin)
+    r = sub.add_parser("robustness", help="model mismatch, sensor noise, delay, torque limit, slope and friction "
+                                          "sweeps of a gait in MuJoCo",
+                       description="Walk the gait with one thing changed at a time: the simulated robot's m, lc, Iz or "
+                                   "l as a factor of the gait's (the controller keeps the gait's model), the slope "
+                                   "(deg), sensor noise on q (rad) and qd (rad/s), a control delay (ms), a hip torque "
+                                   "limit (N m), mu (frictional contact instead of the pin), or servo_kp (Section X's "
+                                   "servo hip instead of the motor). Each run starts 15 %% "
+                                   "off the cycle and reports the measured fixed point, eigenvalue, whether it walks "
+                                   "and its margins. Writes OUT/robustness.json and OUT/robustness.png, and with "
+                                   "--map A,B a 2-D map OUT/robustness_map.png.")
+    r.add_argument("gait", help="gait file written by 'walkover synth'")
+    r.add_argument("--vary", action="append", default=[], metavar="NAME=A:B:N",
+                   help="an axis: N values from A to B (or a comma list); NAME is m, lc, Iz, l, slope, noise_q, "
+                        "noise_qd, delay, torque_limit, mu or servo_kp (the servo hip of Section X). Repeat for more "
+                        "axes")
+    r.add_argument("--map", default=None, metavar="A,B", help="also the 2-D grid over two of the --vary axes")
+    r.add_argument("--steps", type=int, default=20, help="steps per run (default 20)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    r.add_argument("--kp", type=finite_float, default=KP, help=f"controller gain Kp (default {KP:g}); high gains "
+                   "amplify sensor noise, low ones track the constraint loosely")
+    r.add_argument("--kd", type=finite_float, default=KD, help=f"controller gain Kd (default {KD:g})")
+    _campaign_args(r)
+    r.set_defaults(func=cmd_robustness)

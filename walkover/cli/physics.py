@@ -40,11 +40,25 @@ def _physics_setup(a, gait):
         robot = gait.params.with_overrides(a.robot_params)
     except ParamsError as e:
         raise UsageError(f"invalid --robot-params: {e}") from None
+    a.servo = _servo(a, gait)
     robot, a.timestep, a.integrator = check_run_arguments(
         gait, a.steps, robot=robot, kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
-        integrator=a.integrator, contact=a.contact, mu=a.mu)
+        integrator=a.integrator, contact=a.contact, mu=a.mu, hip=a.servo)
     _plan_recording(a, gait)
     return robot
+
+
+def _servo(a, gait):
+    """The servo hip of --hip servo (None for the motor); its gains checked."""
+    from walkover.physics.servo import ServoHip
+
+    if a.hip != "servo":
+        if a.servo_kv is not None:
+            raise UsageError("--servo-kv needs --hip servo")
+        return None
+    if a.servo_kv is None:
+        return ServoHip.critically_damped(a.servo_kp, gait.params)
+    return ServoHip(a.servo_kp, a.servo_kv)
 
 
 def _plan_recording(a, gait) -> None:
@@ -91,7 +105,7 @@ def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
         return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
                             initial_theta_dot=initial_theta_dot, progress=_stepprogress(a.steps, gait.theta_dot_b),
                             kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
-                            integrator=a.integrator, contact=a.contact, mu=a.mu, bind=a.bind)
+                            integrator=a.integrator, contact=a.contact, mu=a.mu, bind=a.bind, hip=a.servo)
     except (KeyboardInterrupt, SystemExit):
         print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
               file=sys.stderr)
@@ -114,9 +128,12 @@ def cmd_validate(a) -> int:
     gait = load_gait(a.gait)
     wd0 = start_speed(gait, a.perturb)
     robot = _physics_setup(a, gait)
+    how = (f"servo hip kp={a.servo.kp:g} N m/rad, kv={a.servo.kv:.3g} N m s/rad" if a.servo else
+           f"kp={a.kp:g}, kd={a.kd:g}")
     progress(f"validating {a.gait} in MuJoCo: {a.steps} steps, {a.integrator} at {a.timestep:g} s, "
-              f"kp={a.kp:g}, kd={a.kd:g}, start perturbed by {a.perturb:+.0%} in theta_dot")
-    res, out, path, review = _recorded(a, gait, robot, lambda r: evaluate(gait, r, th, a.perturb != 0),
+             f"{how}, start perturbed by {a.perturb:+.0%} in theta_dot")
+    res, out, path, review = _recorded(a, gait, robot, lambda r: _with_servo(evaluate(gait, r, th, a.perturb != 0),
+                                                                             gait, r, a.servo),
                                        initial_theta_dot=wd0)
     _report_physics(out, res)
     _finish_review(review, path)
@@ -124,6 +141,21 @@ def cmd_validate(a) -> int:
     if a.json:
         emit_json(out)
     return EXIT_OK if out["passed"] else EXIT_CHECK
+
+
+def _with_servo(out: dict, gait, res, servo) -> dict:
+    """The servo hip's report: its gains, the graph pieces phi^i, and how far the walk is from the curve."""
+    if servo is None:
+        return out
+    from walkover.physics.servo import graph_pieces
+
+    pieces = graph_pieces(gait)
+    out["hip"] = {"kind": "servo", "kp": servo.kp, "kv": servo.kv,
+                  "regions": [{"theta": [p.theta_lo, p.theta_hi], "q1": [float(p.q1[0]), float(p.q1[-1])]}
+                              for p in pieces],
+                  "peak_constraint_error": max((i.max_abs_h for i in res.impacts), default=float("nan")),
+                  "peak_torque": float(abs(res.tau).max()) if res.tau.size else float("nan")}
+    return out
 
 
 def _report_physics(out: dict, res) -> None:
@@ -146,6 +178,12 @@ def _report_physics(out: dict, res) -> None:
     else:
         print(f"; a real foot would {'lift' if g['real_foot_would_lift'] else 'stay down'}"
               f"{' and slip' if g['real_foot_would_slip'] else ''} at mu = {g['mu']}")
+    if "hip" in out:
+        s = out["hip"]
+        cuts = ", ".join(f"{r['theta'][1]:.3f}" for r in s["regions"][:-1])
+        print(f"  servo hip (kp {s['kp']:g} N m/rad, kv {s['kv']:.3g} N m s/rad): {len(s['regions'])} regions "
+              f"q2 = phi^i(q1), cut at theta = {cuts} rad; peak |h| {_number(s['peak_constraint_error'], '.3g')}, "
+              f"peak servo torque {_number(s['peak_torque'], '.4g', 'N m')}")
     print(f"  real-time factor {out['real_time_factor']:.1f}x ({res.physics_steps} physics steps in {res.wall_seconds:.1f} s)")
     _print_checks(out)
     print("all checks passed" if out["passed"] else "some checks FAILED")
@@ -202,6 +240,13 @@ def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("--integrator", choices=["rk4", "euler"], default=None,
                    help="rk4: controller inside every stage (default when pinned); euler: torque held over each step "
                         "(default with --contact friction)")
+    p.add_argument("--hip", choices=["motor", "servo"], default="motor",
+                   help="motor: a torque motor under tau* (default); servo: Section X's position servo commanded to "
+                        "q2 = phi^i(q1) in the region of Q the measured q lies in")
+    p.add_argument("--servo-kp", type=finite_float, default=3000.0, help="--hip servo: stiffness (N m/rad, default 3000)")
+    p.add_argument("--servo-kv", type=finite_float, default=None,
+                   help="--hip servo: damping (N m s/rad; default critically damped, 2 sqrt(kp J) with J the swing "
+                        "leg's inertia about the hip)")
     p.add_argument("--thresholds", default=None, help="override check thresholds, e.g. fixed_point_rtol=0.01,mu=0.8")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
     p.add_argument("--record", default=None, help="MCAP recording path (default recordings/<gait>-<time>.mcap)")

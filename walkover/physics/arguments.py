@@ -9,6 +9,7 @@ import math
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
 from walkover.physics import KD, KP
+from walkover.physics.servo import ServoHip
 from walkover.physics.values import Push, Sensing
 from walkover.theory.params import Params
 
@@ -24,7 +25,7 @@ MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
 
 def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=None, timestep=None,
                         integrator=None, pushes=None, initial_theta_dot=None, sample_every=4, max_step_time=None,
-                        contact="pin", mu=0.6, initial_offset=(0.0, 0.0), sensing=None, **_others):
+                        contact="pin", mu=0.6, initial_offset=(0.0, 0.0), sensing=None, hip=None, **_others):
     """The run's arguments, checked at the boundary (the command line reports these as exit 2).
 
     Returns the robot, timestep and integrator with their defaults filled in.
@@ -53,6 +54,9 @@ def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=N
     real("initial_offset[0]", initial_offset[0], low=-1.0, high=1.0)
     real("initial_offset[1]", initial_offset[1], low=-50.0, high=50.0)
     instance("sensing", sensing, Sensing, allow_none=True)
+    instance("hip", hip, ServoHip, allow_none=True)
+    if hip is not None and sensing is not None and sensing.active:
+        raise BadValue("the servo hip reads the joints itself: give either hip or sensing, not both")
     integer("sample_every", sample_every, low=1, high=1_000_000)
     real("max_step_time", max_step_time, low=0.0, allow_none=True)
     samples = steps * gait.period / (timestep * sample_every)

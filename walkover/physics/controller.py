@@ -41,19 +41,41 @@ def torque_function() -> ca.Function:
     return ca.Function("tau_star", [q, qd, S3, K, p, fs, tp], [tau, h, hdot, ca.mtimes(dtheta, qd)])
 
 
+BLEND = 0.002  # rad of theta past theta_b over which the continuation's curvature fades to zero
+
+
+def continuation(s0: float, s1: float, s2: float, x: float) -> tuple[float, float, float]:
+    """S, S', S'' at x = theta - theta_b past the curve's end: S'' fades linearly from the end's value to 0
+    over BLEND, then S runs on along a straight line. C2 at theta_b, so a touchdown a little late sees no
+    torque jump, while a step that arrives off the curve keeps driving the swing foot down to the ground
+    (the cubic's own extrapolation, like a parabola, can turn it back up so that it misses the ground)."""
+    w = min(x, BLEND)
+    a = s2 / BLEND
+    S2 = s2 - a * w
+    S1 = s1 + s2 * w - 0.5 * a * w * w
+    S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * w**3 / 6
+    return S0 + S1 * (x - w), S1, S2
+
+
 class _Cubic:
-    """Fast scalar evaluation of a scipy CubicSpline and its first two derivatives."""
+    """Fast scalar evaluation of a scipy CubicSpline and its first two derivatives, with `continuation`
+    past theta_b (the native callback computes the same)."""
 
     def __init__(self, spline):
         self.x = spline.x.tolist()
         self.c = spline.c.T.tolist()  # per interval: c3, c2, c1, c0
         self.n = len(self.x) - 2
+        self.end = self._piece(self.n, self.x[-1])
 
-    def __call__(self, t: float) -> tuple[float, float, float]:
-        i = min(max(bisect.bisect_right(self.x, t) - 1, 0), self.n)
+    def _piece(self, i: int, t: float) -> tuple[float, float, float]:
         c3, c2, c1, c0 = self.c[i]
         dx = t - self.x[i]
         return (((c3 * dx + c2) * dx + c1) * dx + c0, (3 * c3 * dx + 2 * c2) * dx + c1, 6 * c3 * dx + 2 * c2)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        if t > self.x[-1]:
+            return continuation(*self.end, t - self.x[-1])
+        return self._piece(min(max(bisect.bisect_right(self.x, t) - 1, 0), self.n), t)
 
 
 @dataclass

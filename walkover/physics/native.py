@@ -15,7 +15,7 @@ import os
 import mujoco
 
 from walkover.physics.compiled import _flat, build_library
-from walkover.physics.controller import ControllerOutput, phase_function, torque_function
+from walkover.physics.controller import BLEND, ControllerOutput, phase_function, torque_function
 
 WRAPPER = r"""
 #include <math.h>
@@ -28,13 +28,15 @@ static casadi_int iw_buf[64];
 static double w_buf[4096];
 static double *knots = 0, *coef = 0;
 static int nint = 0, qa1, qa2, va1, va2, eq1, act, has_limit = 0;
-static double limit = 0.0;
+static double limit = 0.0, blend = 0.002;
 double walkover_last[5];
 
 static double wrap(double x, double low) { return x - 2 * M_PI * floor((x - low) / (2 * M_PI)); }
 
 void walkover_configure(const double* phase_tail, const double* tau_tail, double* k, double* c, int n,
-                        int qadr1, int qadr2, int vadr1, int vadr2, int eq, int hip, int lim_on, double lim) {
+                        int qadr1, int qadr2, int vadr1, int vadr2, int eq, int hip, int lim_on, double lim,
+                        double blend_width) {
+  blend = blend_width;
   for (int i = 0; i < 8; i++) in_phase[2 + i] = phase_tail[i];
   for (int i = 0; i < 10; i++) in_tau[7 + i] = tau_tail[i];
   knots = k; coef = c; nint = n; qa1 = qadr1; qa2 = qadr2; va1 = vadr1; va2 = vadr2; eq1 = eq; act = hip;
@@ -51,13 +53,25 @@ void walkover_control(const mjModel* m, mjData* d) {
   in_phase[0] = q1; in_phase[1] = q2;
   phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
   double th = out_phase[0];
-  int lo = 0, hi = nint;               /* interval i with knots[i] <= th, clamped to [0, nint - 1] */
-  while (hi - lo > 1) { int mid = (lo + hi) / 2; if (knots[mid] <= th) lo = mid; else hi = mid; }
-  const double* cc = coef + 4 * lo;
-  double dx = th - knots[lo];
-  double S0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
-  double S1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2];
-  double S2 = 6 * cc[0] * dx + 2 * cc[1];
+  double S0, S1, S2;
+  if (th > knots[nint]) {              /* past theta_b: controller.continuation */
+    const double* cc = coef + 4 * (nint - 1);
+    double dx = knots[nint] - knots[nint - 1], x = th - knots[nint];
+    double e0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
+    double e1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2], e2 = 6 * cc[0] * dx + 2 * cc[1];
+    double w = x < blend ? x : blend, a = e2 / blend;
+    S2 = e2 - a * w;
+    S1 = e1 + e2 * w - 0.5 * a * w * w;
+    S0 = e0 + e1 * w + 0.5 * e2 * w * w - a * w * w * w / 6 + S1 * (x - w);
+  } else {
+    int lo = 0, hi = nint;             /* interval i with knots[i] <= th, clamped to [0, nint - 1] */
+    while (hi - lo > 1) { int mid = (lo + hi) / 2; if (knots[mid] <= th) lo = mid; else hi = mid; }
+    const double* cc = coef + 4 * lo;
+    double dx = th - knots[lo];
+    S0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
+    S1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2];
+    S2 = 6 * cc[0] * dx + 2 * cc[1];
+  }
   in_tau[0] = q1; in_tau[1] = q2; in_tau[2] = v1; in_tau[3] = v2; in_tau[4] = S0; in_tau[5] = S1; in_tau[6] = S2;
   tau_star_flat(arg_tau, res_tau, iw_buf, w_buf, 0);
   double tau = out_tau[0];
@@ -176,7 +190,8 @@ def library():
     if so is None:
         return None
     dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.c_int
-    so.walkover_configure.argtypes = [dp, dp, dp, dp, ip, ip, ip, ip, ip, ip, ip, ip, ctypes.c_double]
+    so.walkover_configure.argtypes = [dp, dp, dp, dp, ip, ip, ip, ip, ip, ip, ip, ip, ctypes.c_double,
+                                      ctypes.c_double]
     so.stepping = bool(libmujoco)
     if so.stepping:
         so.walkover_steps.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(LoopState), ip, ctypes.c_long]
@@ -252,7 +267,8 @@ class NativeLoop:
         lim = ctrl.torque_limit
         so.walkover_configure(self._phase_tail, self._tau_tail, self._knots, self._coef, S.n + 1, qa["q1"], qa["q2"],
                               va["q1"], va["q2"], -1 if walker.contact == "friction" else walker.eq[1],
-                              walker.ctrl.address["hip"], 0 if lim is None else 1, 0.0 if lim is None else float(lim))
+                              walker.ctrl.address["hip"], 0 if lim is None else 1, 0.0 if lim is None else float(lim),
+                              BLEND)
         self.callback = ctypes.cast(so.walkover_control, self.CALLBACK)
         self._last = (arr * 5).in_dll(so, "walkover_last")
 

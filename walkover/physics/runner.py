@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import dataclasses
 import math
 import threading
 import time
@@ -24,6 +25,7 @@ from walkover.physics.arguments import DEFAULT_STEPPING, MAX_STEPS, check_run_ar
 from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
 from walkover.physics.scene import FORCE, TORQUE, Walker
+from walkover.physics.servo import ServoHip, ServoSetpoint
 from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
@@ -60,8 +62,26 @@ class SampledController:
         return out
 
 
+def _servo_callback(walker: Walker, ctrl: VHCController, hip: ServoHip):
+    """Section X's servo hip as MuJoCo's control callback: the setpoint phi^i(q1) goes to the position servo;
+    the VHC controller only reads h and theta for the record (its torque is not applied)."""
+    setpoint = ServoSetpoint(ctrl.gait, ctrl.phase)
+
+    def callback(_m, _d):
+        q1, q2, v1, v2 = walker.joint_coordinates()
+        out = ctrl((q1, q2), (v1, v2))
+        target = setpoint((q1, q2))
+        # MuJoCo's hip joint is q2 itself (leg 1 stands), up to the 2 pi the wrap may have taken off
+        walker.ctrl["hip_servo"] = float(walker.qpos["q2"]) + (target - q2)
+        walker.ctrl["hip"] = 0.0
+        ctrl.last = dataclasses.replace(out, tau=hip.kp * (target - q2) - hip.kv * v2)
+
+    return callback
+
+
 @contextlib.contextmanager
-def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True, sensing: Sensing | None = None):
+def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True, sensing: Sensing | None = None,
+                       hip: ServoHip | None = None):
     """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
 
     Yields a function returning the controller's latest output. Runs use the native callback
@@ -71,6 +91,13 @@ def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True,
     """
     if sensing is not None and sensing.active:
         yield SampledController(walker, ctrl, sensing)
+        return
+    if hip is not None:
+        mujoco.set_mjcb_control(_servo_callback(walker, ctrl, hip))
+        try:
+            yield lambda: ctrl.last
+        finally:
+            mujoco.set_mjcb_control(None)
         return
     loop = None
     if native and (walker.contact == "pin" or walker.stance_leg == 1):
@@ -335,13 +362,15 @@ def run(
     native: bool | str = True,
     initial_offset: tuple[float, float] = (0.0, 0.0),
     sensing: Sensing | None = None,
+    hip: ServoHip | None = None,
 ) -> RunResult:
     """Walk `steps` steps from q+ at theta_dot = delta * theta_dot_b* (or initial_theta_dot).
 
     `native`: True runs the controller and (pinned) the physics steps in C, "callback" only the controller,
     False neither; all three take the same steps. `initial_offset` = (dq2 in rad, dqd2 in rad/s) starts
     the hip off the constraint manifold by that much (h, hdot != 0); `sensing` gives the controller
-    noisy, delayed readings (a sampled controller).
+    noisy, delayed readings (a sampled controller). `hip` = ServoHip(kp, kv) walks with Section X's
+    position servo at the hip instead of the torque motor under tau*.
 
     `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
     model, so a different robot tests model mismatch. Observers (e.g. a `record.mcap.Recorder`) get
@@ -351,7 +380,7 @@ def run(
     robot, timestep, integrator = check_run_arguments(
         gait, steps, robot=robot, kp=kp, kd=kd, torque_limit=torque_limit, timestep=timestep, integrator=integrator,
         pushes=pushes, initial_theta_dot=initial_theta_dot, sample_every=sample_every, max_step_time=max_step_time,
-        contact=contact, mu=mu, initial_offset=initial_offset, sensing=sensing)
+        contact=contact, mu=mu, initial_offset=initial_offset, sensing=sensing, hip=hip)
     if not _RUN_LOCK.acquire(blocking=False):
         raise RuntimeError("another walkover run is in progress in this process: MuJoCo's control callback and "
                            "warning handler are process-global, so run them one after another or in separate "
@@ -360,7 +389,7 @@ def run(
         with _mujoco_warnings(observers) as warnings:
             result = _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes, initial_theta_dot,
                           sample_every, max_step_time, progress, observers, contact, mu, native, initial_offset,
-                          sensing)
+                          sensing, hip)
         result.warnings = warnings
         for text in warnings:
             for o in observers:
@@ -388,8 +417,8 @@ def _mujoco_warnings(observers):
 
 
 def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes, initial_theta_dot, sample_every,
-         max_step_time, progress, observers, contact, mu, native, initial_offset, sensing) -> RunResult:
-    walker = Walker.create(robot, timestep, integrator, contact, mu)
+         max_step_time, progress, observers, contact, mu, native, initial_offset, sensing, hip) -> RunResult:
+    walker = Walker.create(robot, timestep, integrator, contact, mu, None if hip is None else (hip.kp, hip.kv))
     ctrl = VHCController(gait, kp, kd, torque_limit)
     pushes = list(pushes or [])
     wd0 = initial_theta_dot if initial_theta_dot is not None else gait.delta * gait.theta_dot_b
@@ -399,8 +428,8 @@ def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes,
     max_step_time = max_step_time or (8.0 * gait.period if math.isfinite(gait.period) else 20.0)
     ep = Episode(gait, walker, ctrl, steps, pushes, list(observers), progress, max_step_time, sample_every, mu)
     wall0 = time.perf_counter()
-    stepper = _native_steps(walker, ep, native, sensing)
-    with controller_in_loop(walker, ctrl, native, sensing) as last_output:
+    stepper = None if hip is not None else _native_steps(walker, ep, native, sensing)
+    with controller_in_loop(walker, ctrl, native, sensing, hip) as last_output:
         _set_pushes(walker, pushes, walker.data.time)
         mujoco.mj_forward(walker.model, walker.data)
         ep.mm_err = _mass_matrix_error(walker, ep.De)

@@ -36,11 +36,12 @@ CONTACT_OVERLAP = 1e-7
 
 
 def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
-                mu: float = 0.6) -> mujoco.MjModel:
+                mu: float = 0.6, servo: tuple[float, float] | None = None) -> mujoco.MjModel:
     """Compile the walker with masses, lengths, inertias, gravity and slope taken from params.
 
     contact="pin": welds pin the stance foot, no contacts. contact="friction": no welds; small foot
     spheres touch the floor through MuJoCo's frictional contact (friction cone mu, stiff contact).
+    servo=(kp, kv) adds a position actuator "hip_servo" on the hip (N m/rad, N m s/rad), beside the motor.
     """
     spec = mujoco.MjSpec.from_file(XML)
     l, lc, m, Iz = params.l, params.lc, params.m, params.Iz
@@ -75,6 +76,9 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
                                     solref=solref, solimp=CONTACT_SOLIMP, mass=0.0)
     elif contact != "pin":
         raise BadValue(f"contact '{contact}' must be 'pin' or 'friction'")
+    if servo is not None:
+        act = spec.add_actuator(name="hip_servo", target="q2", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=float(servo[0]), kv=float(servo[1]))
     return spec.compile()
 
 
@@ -117,8 +121,8 @@ class Walker:
 
     @classmethod
     def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
-               mu: float = 0.6) -> Walker:
-        m = build_model(params, timestep, integrator, contact, mu)
+               mu: float = 0.6, servo: tuple[float, float] | None = None) -> Walker:
+        m = build_model(params, timestep, integrator, contact, mu, servo)
         w = cls(params, m, mujoco.MjData(m), contact)
         w._ids()
         return w
@@ -134,7 +138,8 @@ class Walker:
         joints = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINTS}
         self.qpos = Named(self.data.qpos, {n: int(m.jnt_qposadr[i]) for n, i in joints.items()})
         self.qvel = Named(self.data.qvel, {n: int(m.jnt_dofadr[i]) for n, i in joints.items()})
-        self.ctrl = Named(self.data.ctrl, {"hip": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "hip")})
+        acts = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("hip", "hip_servo")}
+        self.ctrl = Named(self.data.ctrl, {n: i for n, i in acts.items() if i >= 0})
         self._foot_geom = {leg: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"leg{leg}_foot") for leg in (1, 2)}
         a = self.params.slope
         self.R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])  # slope frame -> world (x, z)

@@ -40,6 +40,7 @@ def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = 
                     mu=friction_limit(gait, run_options.get("contact", "pin"), run_options.get("mu", 0.6)))
     path = record or plan_recording(gait.name, None, "none")[0]
     settings = {"steps": steps, "initial_theta_dot": initial_theta_dot, **run_options,
+                "hip": (lambda h: None if h is None else {"kind": "servo", "kp": h.kp, "kv": h.kv})(run_options.get("hip")),
                 "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
                            for p in pushes]}
     live = LiveReview(review, pushes) if review.enabled else None
