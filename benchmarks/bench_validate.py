@@ -2,7 +2,9 @@
 
 Run: .venv/bin/python benchmarks/bench_validate.py [--repeats 5] [--steps 10]
 Medians of repeated runs of the beta = 45 deg J2 gait on the pin, and of the pin-free gait on
-MuJoCo's frictional contact (mu = 0.6), as two tables.
+MuJoCo's frictional contact (mu = 0.6), as two tables. "C" runs the physics steps in C
+(native.walkover_steps) around the native controller; "callback" only the controller; "Python"
+neither. The floor row is MuJoCo alone: mj_step (RK4) on the walker, no controller, no checks.
 """
 from __future__ import annotations
 
@@ -12,6 +14,26 @@ import statistics
 from walkover.physics.runner import run
 from walkover.synthesis.synthesize import synthesize, synthesize_pin_free
 from walkover.theory.params import Params
+
+
+def _floor(gait, repeats: int, n: int = 20_000) -> float:
+    """Real-time factor of bare mj_step (RK4 at 0.5 ms) on the pinned walker: what MuJoCo alone costs."""
+    import time
+
+    import mujoco
+
+    from walkover.physics.scene import Walker
+
+    w = Walker.create(gait.params)
+    _, dq, _ = gait.curve.derivatives([0.0])
+    out = []
+    for _ in range(repeats):
+        w.place(gait.q[0], dq[0] * gait.delta * gait.theta_dot_b)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(w.model, w.data)
+        out.append(n * w.model.opt.timestep / (time.perf_counter() - t0))
+    return statistics.median(out)
 
 
 def main() -> None:
@@ -24,17 +46,20 @@ def main() -> None:
     print("| integrator | timestep (s) | control callback | median real-time factor | median physics steps/s | "
           "fixed-point rel. error | runs |")
     print("|---|---|---|---|---|---|---|")
-    cases = (("rk4", 5e-4, True), ("rk4", 5e-4, False), ("euler", 5e-4, True), ("rk4", 1e-3, True))
-    for integ, h, native in cases:
+    cases = (("rk4", 5e-4, True, 4), ("rk4", 5e-4, True, 10**6), ("rk4", 5e-4, "callback", 4),
+             ("rk4", 5e-4, False, 4), ("euler", 5e-4, True, 4), ("rk4", 1e-3, True, 4))
+    names = {True: "C", "callback": "callback", False: "Python"}
+    for integ, h, native, every in cases:
         rtf, sps, err = [], [], []
         for _ in range(a.repeats):
-            r = run(gait, steps=a.steps, integrator=integ, timestep=h, native=native)
+            r = run(gait, steps=a.steps, integrator=integ, timestep=h, native=native, sample_every=every)
             rtf.append(r.real_time_factor)
             sps.append(r.physics_steps / r.wall_seconds)
             err.append(abs(r.impacts[-1].theta_dot_minus / gait.theta_dot_b - 1))
-        kind = "native" if native else "Python"
+        kind = names[native] + (", samples every 4 steps" if every == 4 else ", impacts only (basin, robustness)")
         print(f"| {integ} | {h:g} | {kind} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
               f"{statistics.median(err):.1e} | {a.repeats} |")
+    print(f"| rk4 | 0.0005 | floor: mj_step alone | {_floor(gait, a.repeats):.1f}x | | | {a.repeats} |")
     free = synthesize_pin_free(Params(), friction=0.6)
     print("\n| frictional contact, pin-free gait | timestep (s) | control callback | median real-time factor | "
           "fixed-point rel. error (last impact) | runs |")

@@ -9,6 +9,7 @@ The public API for scripts (internal module paths may change; these names do not
     Gait, load_gait(path)             the gait value and its file
     check(gait)                       G.A-G.C and the file's claims, recomputed from the samples
     Push, run(gait, ...)              a MuJoCo run (pinned or frictional), with pushes
+    Sensing, ServoHip                 run(..., sensing=...): noisy, delayed readings; run(..., hip=...): Section X's servo
     validate(gait, ...)               run + the checks of `walkover validate`, as a dict
     record(gait, path, ...)           a recorded run (MCAP, optionally rerun)
     replay(path, rrd)                 the rerun review of a recording, saved as .rrd
@@ -24,7 +25,7 @@ try:  # keep casadi 3.7 numpy behaviour (results follow the input type) without 
 except AttributeError:
     pass
 
-__all__ = ["Params", "Margins", "Budgets", "Gait", "Push", "synthesize", "synthesize_within_budgets",
+__all__ = ["Params", "Margins", "Budgets", "Gait", "Push", "Sensing", "ServoHip", "synthesize", "synthesize_within_budgets",
            "synthesize_pin_free", "load_gait", "check", "run", "validate", "record", "replay", "__version__"]
 
 
@@ -39,9 +40,12 @@ def __getattr__(name: str):
     if name == "Gait":
         from walkover.gait.gait import Gait
         return Gait
-    if name == "Push":
-        from walkover.physics.values import Push
-        return Push
+    if name in ("Push", "Sensing"):
+        from walkover.physics import values
+        return getattr(values, name)
+    if name == "ServoHip":
+        from walkover.physics.servo import ServoHip
+        return ServoHip
     if name in ("synthesize", "synthesize_within_budgets", "synthesize_pin_free"):
         from walkover.synthesis import synthesize as s
         return getattr(s, name)
