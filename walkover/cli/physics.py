@@ -122,8 +122,13 @@ def _finish_review(review, path) -> None:
 
 
 def cmd_validate(a) -> int:
+    from walkover.gait.biped import is_biped_file
     from walkover.validation.evaluate import evaluate, start_speed
 
+    if is_biped_file(a.gait):
+        from walkover.cli.bipeds import validate_biped
+
+        return validate_biped(a)
     th = _thresholds(a.thresholds)
     gait = load_gait(a.gait)
     wd0 = start_speed(gait, a.perturb)

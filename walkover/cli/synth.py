@@ -20,6 +20,12 @@ def cmd_synth(a) -> int:
         synthesize_steepest,
     )
 
+    if a.robot != "acrobot":
+        from walkover.cli.bipeds import synth_biped
+
+        return synth_biped(a)
+    if a.step_length is not None or a.speed is not None:
+        raise UsageError("--step-length and --speed are for the walking bipeds: give --robot threelink or rabbit")
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
     auto = a.beta == "auto"
@@ -209,6 +215,11 @@ def add_parser(sub) -> None:
                                    "aperture (Proposition 1 or 2 fails); 4: the solver did not converge, or budgets you gave "
                                    "cannot be met (the binding constraint is named); the default budgets give the "
                                    "nearest gait instead, with budgets_met false.")
+    s.add_argument("--robot", choices=["acrobot", "threelink", "rabbit"], default="acrobot",
+                   help="acrobot (the paper's walkover, default), or a planar biped walking with the n-DOF VCG "
+                        "(threelink: three-link biped with a torso; rabbit: RABBIT); see walkover robots")
+    s.add_argument("--step-length", type=finite_float, default=None, help="bipeds: step length (m, default 0.5)")
+    s.add_argument("--speed", type=finite_float, default=None, help="bipeds: walking speed (m/s, default 0.6)")
     s.add_argument("--beta", type=beta_arg, default=None,
                    help="leg aperture at impact, degrees, in [5, 170]; or 'auto': a decision variable in --beta-range, "
                         "chosen on the paper's problem (the budgets are then met at that aperture)")

@@ -1,0 +1,162 @@
+"""Planar bipeds beyond the acrobot (Section X): the model derived from the MJCF against MuJoCo, the leg
+swap and impact, the n-DOF VCG's reduced dynamics, and gaits synthesized and walked in MuJoCo."""
+import json
+import math
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from walkover.gait.biped import BipedGait, BipedSpec
+from walkover.physics.biped import walk_biped
+from walkover.synthesis.biped import synthesize_biped
+from walkover.theory.biped import load, relabelling, symbolic, wrap
+from walkover.theory.biped_vcg import drift, integrate_mv, vcg_functions
+
+ROBOTS = ("threelink", "rabbit")
+
+
+def _mujoco(name):
+    m = mujoco.MjModel.from_xml_path(load(name).xml)
+    d = mujoco.MjData(m)
+    d.eq_active[:] = 0  # the unpinned model: the stance foot's slides are free
+    return m, d
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_model_derived_from_the_mjcf_is_mujocos(name):
+    """Mass matrix and bias forces (Coriolis and gravity) of the extended model, at random states, to 1e-9."""
+    m, d = _mujoco(name)
+    sym, n = symbolic(name), load(name).n
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        q, qd, pfd = rng.uniform(-math.pi, math.pi, n), rng.uniform(-4, 4, n), rng.uniform(-1, 1, 2)
+        d.qpos[:], d.qvel[:] = np.r_[rng.uniform(-1, 1, 2), q], np.r_[pfd, qd]
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        assert np.abs(M - np.array(sym["De"](q))).max() < 1e-9
+        # the symbolic bias is taken with the foot at rest; MuJoCo's with the foot moving must equal it, since a
+        # uniform translation of the whole robot creates no Coriolis force (Galilean invariance)
+        assert np.abs(d.qfrc_bias - np.array(sym["bias_e"](q, qd)).ravel()).max() < 1e-9
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_swapping_the_legs_twice_changes_nothing(name):
+    R, c = relabelling(name)
+    q = np.random.default_rng(2).uniform(-2, 2, load(name).n)
+    assert np.allclose(R @ R, np.eye(len(q)), atol=1e-12)
+    assert np.allclose(wrap(R @ (R @ q + c) + c - q), 0.0, atol=1e-12)
+    sym = symbolic(name)
+    # the swap is physical: the new stance foot is where the old swing foot was, the old one where the new swing foot is
+    qn = R @ q + c
+    foot = np.array(sym["swing_foot"](q)).ravel()
+    assert np.allclose(np.array(sym["swing_foot"](qn)).ravel(), -foot, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_plastic_impact_agrees_with_mujocos(name):
+    """(9) on the unpinned symbolic model against MuJoCo's own M and foot Jacobian, same extended state."""
+    m, d = _mujoco(name)
+    sym, n = symbolic(name), load(name).n
+    rng = np.random.default_rng(3)
+    q, qd = rng.uniform(-2, 2, n), rng.uniform(-3, 3, n)
+    d.qpos[:], d.qvel[:] = np.r_[0.0, 0.0, q], np.r_[0.0, 0.0, qd]
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "foot2")
+    jac = np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jac, None, site)
+    J = jac[[0, 2]]
+    MiJt = np.linalg.solve(M, J.T)
+    lam = -np.linalg.solve(J @ MiJt, J @ d.qvel)
+    qe_plus, impulse = (np.array(x).ravel() for x in sym["impact"](q, np.r_[0.0, 0.0, qd]))
+    assert np.abs(qe_plus - (d.qvel + MiJt @ lam)).max() < 1e-9 and np.abs(impulse - lam).max() < 1e-9
+    assert np.abs(np.array(sym["E"](q)) @ qe_plus).max() < 1e-12  # the landing foot stops
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)
+
+
+@pytest.fixture(scope="module")
+def threelink_file(tmp_path_factory):
+    """The three-link gait as `walkover synth --robot threelink` writes it (0.5 m steps at 0.6 m/s)."""
+    folder = tmp_path_factory.mktemp("threelink")
+    r = _cli("synth", "--robot", "threelink", "--step-length", "0.5", "--speed", "0.6", "-o", "tl.json", "--json",
+             cwd=folder)
+    assert r.returncode == 0, r.stderr
+    return folder / "tl.json"
+
+
+@pytest.fixture(scope="module")
+def threelink(threelink_file):
+    return BipedGait.load(threelink_file)
+
+
+def test_robots_and_the_biped_gait_file_through_the_command_line(threelink_file):
+    r = _cli("robots", "--json", cwd=threelink_file.parent)
+    assert r.returncode == 0
+    listed = {x["robot"]: x for x in json.loads(r.stdout.strip().splitlines()[-1])["robots"]}
+    assert set(listed) == {"acrobot", "threelink", "rabbit"} and listed["rabbit"]["dof"] == 5
+    assert len(listed["rabbit"]["motors"]) == 4 and "Chevallereau" in listed["rabbit"]["source"]
+    r = _cli("validate", str(threelink_file), "--steps", "5", "--json", cwd=threelink_file.parent)
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["passed"] and abs(out["measured"]["eigenvalue"] - out["predicted"]["eigenvalue"]) < 1e-3
+    r = _cli("validate", str(threelink_file), "--contact", "friction", cwd=threelink_file.parent)
+    assert r.returncode == 2 and "not available for biped gaits" in r.stderr
+
+
+def test_every_vcg_solution_is_regular_by_mujocos_mass_matrix(threelink):
+    """(D sigma')_1 = -D11 on the VCG, with D from MuJoCo: the unactuated row never loses rank."""
+    g = threelink
+    m, d = _mujoco("threelink")
+    B = load("threelink").B()
+    for q, u in zip(g.q[::10], g.u[::10]):
+        d.qpos[:] = np.r_[0.0, 0.0, q]
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        D = M[2:, 2:]
+        dq = np.array(drift(len(q))).ravel() + np.linalg.solve(D, B @ u)
+        assert (D @ dq)[0] == pytest.approx(-D[0, 0], rel=1e-12)
+
+
+def test_the_closed_form_virtual_mass_and_potential_match_integrating_37(threelink):
+    g = threelink
+    F = vcg_functions("threelink")
+    th = g.theta
+    v = np.gradient(g.u, th, axis=0)
+    M37, V37 = integrate_mv("threelink", th, g.q, g.u, v)
+    M, dV = (np.array(x).ravel() for x in F["mv"](g.q.T, np.tile(g.q[0], (len(th), 1)).T))
+    assert M37[-1] == pytest.approx(M[-1], rel=2e-3) and M[0] == pytest.approx(1.0, abs=1e-12)
+    assert g.M_b == pytest.approx(M[-1], rel=1e-9)
+
+
+def test_the_three_link_gait_walks_in_mujoco_at_its_predicted_cycle(threelink):
+    """10 % off the cycle: theta_dot at impact approaches the fixed point at the predicted eigenvalue."""
+    g = threelink
+    assert g.speed == pytest.approx(0.6, rel=1e-6) and 0 < g.eigenvalue < 1
+    run = walk_biped(g, steps=5, start_scale=1.1)
+    assert not run.fell and run.steps_completed == 5 and run.mass_matrix_error < 1e-9
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    dev = w**2 - g.theta_dot_b**2
+    assert np.allclose(dev[1:] / dev[:-1], g.eigenvalue, atol=0.02)
+    assert all(i.max_abs_h < 1e-4 and i.grf_min_normal > 0 and i.trailing_foot_vz > -1e-6 for i in run.impacts)
+
+
+@pytest.mark.slow
+def test_rabbit_walks_in_mujoco_at_its_predicted_cycle():
+    g = synthesize_biped("rabbit", BipedSpec(step_length=0.5, speed=0.6))
+    run = walk_biped(g, steps=6, start_scale=1.1)
+    assert not run.fell and run.steps_completed == 6
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    dev = w**2 - g.theta_dot_b**2
+    assert np.allclose(dev[1:] / dev[:-1], g.eigenvalue, atol=0.02)
+    assert all(i.trailing_foot_vz > 0 and i.grf_min_normal > 0 for i in run.impacts)
+    assert np.diff([i.time for i in run.impacts])[-1] == pytest.approx(g.period, rel=0.01)

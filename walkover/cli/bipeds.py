@@ -1,0 +1,144 @@
+"""The planar bipeds beyond the acrobot: `walkover robots`, `synth --robot`, `validate` of a biped gait file."""
+from __future__ import annotations
+
+import math
+
+from walkover.cli.common import EXIT_CHECK, EXIT_OK, EXIT_SOLVER, UsageError, emit_json, progress
+from walkover.common.outputs import Output, plan_outputs
+
+ROBOTS = ("acrobot", "threelink", "rabbit")
+
+
+def robots() -> list[dict]:
+    """Every robot walkover models: degrees of freedom, motors, links and where its parameters come from."""
+    from walkover.theory.biped import load
+
+    out = [{"robot": "acrobot", "dof": 2, "motors": ["hip"], "links": ["stance leg", "swing leg"], "gaits": "walkover",
+            "source": "Table I of Kao-Vukovich and Maggiore (mjcf/acrobot.xml)"}]
+    for name in ROBOTS[1:]:
+        r = load(name)
+        out.append({"robot": name, "dof": r.n, "motors": list(r.actuated), "links": [k.name for k in r.links],
+                    "gaits": "walking (synth --robot NAME --step-length M --speed M/S)", "source": r.citation})
+    return out
+
+
+def cmd_robots(a) -> int:
+    rows = robots()
+    for r in rows:
+        print(f"{r['robot']:10s} {r['dof']} DOF, motors {', '.join(r['motors'])}; links {', '.join(r['links'])}")
+        print(f"{'':10s} gaits: {r['gaits']}; parameters: {r['source']}")
+    if a.json:
+        emit_json({"robots": rows})
+    return EXIT_OK
+
+
+def synth_biped(a) -> int:
+    """`walkover synth --robot threelink|rabbit`: a walking gait of the n-DOF VCG at a step length and speed."""
+    from walkover.common.values import real
+    from walkover.gait.biped import BipedSpec
+    from walkover.synthesis.biped import synthesize_biped
+
+    a.step_length = 0.5 if a.step_length is None else a.step_length
+    a.speed = 0.6 if a.speed is None else a.speed
+    real("--step-length", a.step_length, low=0.05, high=1.5)
+    real("--speed", a.speed, low=0.05, high=3.0)
+    for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
+        progress(note)
+    spec = BipedSpec(a.step_length, a.speed)
+    progress(f"synthesizing a {a.robot} walking gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
+             "takes a while the first time) ...")
+    try:
+        gait = synthesize_biped(a.robot, spec, progress=progress)
+    except RuntimeError as e:
+        print(f"walkover synth: {e}")
+        if a.json:
+            emit_json({"error": str(e), "exit_code": EXIT_SOLVER})
+        return EXIT_SOLVER
+    gait.save(a.output)
+    summary = {"robot": gait.robot, "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
+               "eigenvalue": gait.eigenvalue, "theta_dot_b": gait.theta_dot_b, "period": gait.period,
+               "theta_b": gait.theta_b, **gait.solver}
+    print(f"wrote {a.output}")
+    for k, v in summary.items():
+        if k != "offset":
+            print(f"  {k:16s} {v}")
+    if a.json:
+        emit_json(summary)
+    return EXIT_OK
+
+
+def validate_biped(a) -> int:
+    """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
+    import numpy as np
+
+    from walkover.common.values import integer, real
+    from walkover.gait.biped import BipedGait
+    from walkover.physics.biped import walk_biped
+
+    gait = BipedGait.load(a.gait)
+    integer("--steps", a.steps, low=3, high=200)
+    real("--perturb", a.perturb, low=-0.5, high=1.0)
+    for name in ("contact", "robot_params", "torque_limit", "record", "hip"):
+        default = {"contact": "pin", "hip": "motor"}.get(name)
+        if getattr(a, name, default) != default:
+            raise UsageError(f"--{name.replace('_', '-')} is not available for biped gaits yet; the biped run is "
+                             "pinned, with the gait's robot, unrecorded")
+    progress(f"walking {a.gait} ({gait.robot}) in MuJoCo: {a.steps} steps, start {a.perturb:+.0%} off the cycle")
+    run = walk_biped(gait, a.steps, start_scale=1 + a.perturb)
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    times = np.array([i.time for i in run.impacts])
+    measured = {"theta_dot_b": math.nan, "eigenvalue": math.nan,
+                "period": float(np.diff(times)[-1]) if w.size > 1 else math.nan}
+    x = w**2
+    if x.size >= 3:
+        dx = np.diff(x)
+        use = np.flatnonzero(np.abs(dx[:-1]) > 1e-3 * x[-1])  # pairs of successive changes above the noise
+        lam = float(dx[use + 1] @ dx[use] / (dx[use] @ dx[use])) if use.size else 0.0
+        if a.perturb != 0 and use.size:
+            measured["eigenvalue"] = lam
+        # the Poincare map is linear near its fixed point: Aitken's extrapolation of theta_dot^2 at impact
+        fixed = x[-1] + lam * dx[-1] / (1 - lam) if abs(1 - lam) > 1e-9 else x[-1]
+        measured["theta_dot_b"] = float(math.sqrt(fixed)) if fixed > 0 else math.nan
+    checks = []
+
+    def check(name, value, limit, ok):
+        checks.append({"name": name, "value": value, "limit": limit, "passed": bool(ok)})
+
+    check("walked all steps", run.steps_completed, f"= {a.steps}", run.steps_completed == a.steps and not run.fell)
+    err = abs(measured["theta_dot_b"] / gait.theta_dot_b - 1)
+    check("fixed point theta_dot_b: rel. error", err, "<= 0.005", err <= 0.005)
+    if a.perturb != 0:
+        e = abs(measured["eigenvalue"] - gait.eigenvalue)
+        check("eigenvalue: abs. error", e, "<= 0.02", e <= 0.02)
+    check("MuJoCo mass matrix vs the model derived from the MJCF", run.mass_matrix_error, "<= 1e-09",
+          run.mass_matrix_error <= 1e-9)
+    hmax = max((i.max_abs_h for i in run.impacts), default=math.nan)
+    check("peak constraint error |h| (rad)", hmax, "<= 0.001", hmax <= 1e-3)
+    fn = min((i.grf_min_normal for i in run.impacts), default=math.nan)
+    check("stance foot normal force (N)", fn, "> 0", fn > 0)
+    trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
+    check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
+    passed = all(c["passed"] for c in checks)
+    print(f"{gait.name}: {run.steps_completed} steps" + (f", FELL: {run.fall_reason}" if run.fell else ""))
+    print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
+    for k in ("theta_dot_b", "eigenvalue", "period"):
+        print(f"  {k:14s} {getattr(gait, k):12.5f} {measured[k]:12.5f}")
+    for c in checks:
+        print(f"  [{'ok  ' if c['passed'] else 'FAIL'}] {c['name']:58s} {c['value']:>10.4g}  ({c['limit']})")
+    print("all checks passed" if passed else "some checks FAILED")
+    if a.json:
+        emit_json({"gait": gait.name, "robot": gait.robot, "steps_completed": run.steps_completed, "fell": run.fell,
+                   "fall_reason": run.fall_reason, "passed": passed, "checks": checks,
+                   "predicted": {k: getattr(gait, k) for k in ("theta_dot_b", "eigenvalue", "period")},
+                   "measured": measured, "impacts": [{"step": i.step, "time": i.time,
+                                                      "theta_dot_minus": i.theta_dot_minus} for i in run.impacts]})
+    return EXIT_OK if passed else EXIT_CHECK
+
+
+def add_parser(sub) -> None:
+    r = sub.add_parser("robots", help="list the robots walkover models (acrobot, three-link biped, RABBIT)")
+    r.add_argument("--json", action="store_true", help="print the list as one JSON object on the last line")
+    r.set_defaults(func=cmd_robots)
+
+
+__all__ = ["ROBOTS", "robots", "cmd_robots", "synth_biped", "validate_biped", "add_parser"]

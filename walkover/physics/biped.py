@@ -1,0 +1,283 @@
+"""A biped gait walked in MuJoCo: the VHC controller for n - 1 outputs, exact impacts, the legs renamed.
+
+The constraint is implemented as h(q) = q_a - phi(s(q)) = 0 with s the stance foot-to-hip angle, which
+the gait problem keeps monotone, and phi the gait's actuated joints against s; tau is the feedback
+linearization of h'' = -Kp h - Kd h'. At a touchdown the plastic impact comes from MuJoCo's own mass
+matrix and foot Jacobian, then the legs swap names so the stance foot is always the chain's root.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import mujoco
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from walkover.physics.compiled import Compiled
+from walkover.physics.controller import continuation
+from walkover.theory.biped import load, relabelling, symbolic, wrap
+from walkover.theory.biped_vcg import vcg_functions
+
+BIPED_KP, BIPED_KD = 1e4, 200.0
+
+
+@functools.cache
+def _torque_function(name: str) -> ca.Function:
+    """(q, qd, phi, phi', phi'' at s(q), Kp, Kd) -> tau, h, hdot, s."""
+    robot, sym = load(name), symbolic(name)
+    n = robot.n
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    P0, P1, P2 = (ca.SX.sym(f"phi{k}", n - 1) for k in range(3))
+    K = ca.SX.sym("K", 2)
+    hip = sym["hip"](q)
+    s = ca.atan2(hip[1], hip[0])
+    ds = ca.gradient(s, q)
+    d2s = ca.hessian(s, q)[0]
+    sel = ca.DM(np.eye(n)[1:])  # q_a = q[1:]
+    h = ca.mtimes(sel, q) - P0
+    dh = sel - ca.mtimes(P1, ds.T)
+    sdot = ca.dot(ds, qd)
+    hdot = ca.mtimes(dh, qd)
+    curv = -P2 * sdot**2 - P1 * ca.mtimes([qd.T, d2s, qd])  # d/dt(dh) qd
+    D = sym["D"](q)
+    B = ca.DM(robot.B())
+    Dinv_B = ca.solve(D, B)
+    drift = ca.solve(D, -sym["coriolis"](q, qd) - sym["gradP"](q))
+    A = ca.mtimes(dh, Dinv_B)
+    tau = ca.solve(A, -K[0] * h - K[1] * hdot - ca.mtimes(dh, drift) - curv)
+    return ca.Function("biped_tau", [q, qd, P0, P1, P2, K], [tau, h, hdot, s])
+
+
+class BipedController:
+    """tau for one biped gait: the gait's actuated joints as cubic splines of the phase s (continued past its end)."""
+
+    def __init__(self, gait, kp: float = BIPED_KP, kd: float = BIPED_KD):
+        self.name, self.gait, self.kp, self.kd = gait.robot, gait, kp, kd
+        sym = symbolic(gait.robot)
+        hip = np.array([np.array(sym["hip"](x)).ravel() for x in gait.q])
+        s = np.arctan2(hip[:, 1], hip[:, 0])  # decreasing along the step
+        keep = np.concatenate([[True], np.diff(s) < 0])
+        self.s_a, self.s_b = float(s[0]), float(s[-1])
+        # increasing in x = s_a - s, so that past the end means x > x_end, as in controller.continuation
+        spline = CubicSpline(self.s_a - s[keep], gait.q[keep, 1:])
+        self._x, self._c = spline.x, spline.c  # c[k, interval, joint]: the cubic's coefficients
+        self.x_end = float(self._x[-1])
+        self._end = [spline(self.x_end, k) for k in range(3)]
+        n = len(gait.q[0])
+        self._f = Compiled(_torque_function(gait.robot))
+        qs = ca.SX.sym("q", n)
+        hp = sym["hip"](qs)
+        self._phase = Compiled(ca.Function("s", [qs], [ca.atan2(hp[1], hp[0])]))
+        self.n, self.last_h = n, np.zeros(n - 1)
+
+    def phase(self, q) -> float:
+        return self._phase(list(q))[0]
+
+    def _phi(self, s: float):
+        x = self.s_a - s
+        if x > self.x_end:
+            e0, e1, e2 = self._end
+            vals = [continuation(e0[i], e1[i], e2[i], x - self.x_end) for i in range(len(e0))]
+            p0, p1, p2 = (np.array([v[k] for v in vals]) for k in range(3))
+        else:
+            i = min(max(int(np.searchsorted(self._x, x, side="right")) - 1, 0), len(self._x) - 2)
+            c3, c2, c1, c0 = self._c[:, i, :]
+            dx = x - self._x[i]
+            p0 = ((c3 * dx + c2) * dx + c1) * dx + c0
+            p1 = (3 * c3 * dx + 2 * c2) * dx + c1
+            p2 = 6 * c3 * dx + 2 * c2
+        return p0, -p1, p2  # d/ds = -d/dx; d2/ds2 = d2/dx2
+
+    def __call__(self, q, qd):
+        s = self.phase(q)
+        p0, p1, p2 = self._phi(s)
+        out = self._f([*q, *qd, *p0, *p1, *p2, self.kp, self.kd])
+        m = self.n - 1
+        tau, h = np.asarray(out[:m]), np.asarray(out[m:2 * m])
+        self.last_h = h
+        return tau, h, np.asarray(out[2 * m:3 * m]), s
+
+
+@dataclass
+class BipedImpact:
+    step: int
+    time: float
+    theta_dot_minus: float  # -(D qd)_1 / D11: exact on the constraint manifold
+    q_minus: np.ndarray
+    qd_minus: np.ndarray
+    impulse: np.ndarray
+    trailing_foot_vz: float
+    max_abs_h: float
+    grf_min_normal: float
+
+
+@dataclass
+class BipedRun:
+    robot: str
+    steps_requested: int
+    impacts: list[BipedImpact] = field(default_factory=list)
+    fell: bool = False
+    fall_reason: str = ""
+    sim_seconds: float = 0.0
+    mass_matrix_error: float = 0.0
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    root: list = field(default_factory=list)
+
+    @property
+    def steps_completed(self) -> int:
+        return len(self.impacts)
+
+
+class _Walker:
+    """The robot's MJCF with the stance foot pinned at the root; joint coordinates as in theory.biped."""
+
+    def __init__(self, name: str, timestep: float):
+        robot = load(name)
+        self.m = mujoco.MjModel.from_xml_path(robot.xml)
+        self.m.opt.timestep = timestep
+        self.d = mujoco.MjData(self.m)
+        self.n = robot.n
+        self.foot = {k: mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_SITE, f"foot{k}") for k in (1, 2)}
+        self.hip = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_SITE, "hip")
+        self.pin = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_EQUALITY, "pin1")
+        self.anchor = self.m.body_mocapid[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "anchor1")]
+        self.d.eq_active[:] = 0
+        self.d.eq_active[self.pin] = 1
+
+    def place(self, root_x: float, q, qd) -> None:
+        self.d.qpos[:] = np.r_[root_x, 0.0, q]
+        self.d.qvel[:] = np.r_[0.0, 0.0, qd]
+        mujoco.mj_kinematics(self.m, self.d)
+        self.d.mocap_pos[self.anchor] = self.d.site_xpos[self.foot[1]]
+        mujoco.mj_forward(self.m, self.d)
+
+    def q(self):
+        return self.d.qpos[2:].copy(), self.d.qvel[2:].copy()
+
+    def site(self, k):
+        x = self.d.site_xpos[k]
+        return np.array([x[0], x[2]])
+
+    def foot_jacobian(self, k):
+        jac = np.zeros((3, self.m.nv))
+        mujoco.mj_jacSite(self.m, self.d, jac, None, self.foot[k])
+        return jac[[0, 2]]
+
+    def mass_matrix(self):
+        M = np.zeros((self.m.nv, self.m.nv))
+        mujoco.mj_fullM(self.m, self.d, M)
+        return M
+
+
+def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD, timestep: float = 5e-4,
+               start_scale: float = 1.0, sample_every: int = 20) -> BipedRun:
+    """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller."""
+    name, n = gait.robot, len(gait.q[0])
+    F = vcg_functions(name)
+    sym = symbolic(name)
+    R, _ = relabelling(name)
+    ctrl = BipedController(gait, kp, kd)
+    w = _Walker(name, timestep)
+    dq0 = np.array(F["field"](gait.q[0], gait.u[0], np.zeros(n - 1))[0]).ravel()
+    w.place(0.0, gait.q[0], dq0 * start_scale * gait.delta * gait.theta_dot_b)
+    run = BipedRun(name, steps)
+    act = np.arange(w.m.nu)
+    stats = {"h": 0.0, "fn": math.inf, "t0": 0.0}
+    mid = 0.5 * (ctrl.s_a + ctrl.s_b)
+
+    def callback(m, d):
+        q, qd = d.qpos[2:], d.qvel[2:]
+        tau, h, _, _ = ctrl(q, qd)
+        d.ctrl[act] = tau
+
+    De = sym["De"]
+    mujoco.set_mjcb_control(callback)
+    try:
+        mujoco.mj_forward(w.m, w.d)
+        M0 = w.mass_matrix()
+        run.mass_matrix_error = float(np.abs(M0 - np.array(De(w.d.qpos[2:]))).max())
+        k, prev_h = 0, None
+        state = np.zeros(mujoco.mj_stateSize(w.m, mujoco.mjtState.mjSTATE_INTEGRATION))
+        while len(run.impacts) < steps:
+            q, qd = w.q()
+            foot, root, hip = w.site(w.foot[2]), w.site(w.foot[1]), w.site(w.hip)
+            s = ctrl.phase(q)
+            if prev_h is not None and foot[1] <= 0.0 < prev_h and foot[0] > root[0] and s < mid:
+                _touchdown(w, state)
+                _impact(w, run, sym, R, stats)
+                prev_h = None
+                continue
+            if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
+                run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"
+                break
+            if w.d.time - stats["t0"] > 4 * gait.period:
+                run.fell, run.fall_reason = True, f"no touchdown within {4 * gait.period:.2f} s at t = {w.d.time:.3f} s"
+                break
+            stats["h"] = max(stats["h"], float(np.abs(ctrl.last_h).max()))  # at this state: mj_step's forward
+            ef = np.flatnonzero(w.d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+            if ef.size >= 3:
+                stats["fn"] = min(stats["fn"], float(w.d.efc_force[ef[2]]))
+            if k % sample_every == 0:
+                run.t.append(float(w.d.time))
+                run.q.append(q)
+                run.root.append(root)
+            mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            prev_h = foot[1]
+            mujoco.mj_step(w.m, w.d)
+            k += 1
+    finally:
+        mujoco.set_mjcb_control(None)
+    run.sim_seconds = float(w.d.time)
+    return run
+
+
+def _touchdown(w: _Walker, state) -> None:
+    """Roll back the step and bisect its length until the swing foot is on the ground."""
+    m, d = w.m, w.d
+    h0 = m.opt.timestep
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        m.opt.timestep = mid * h0
+        mujoco.mj_step(m, d)
+        mujoco.mj_kinematics(m, d)
+        if d.site_xpos[w.foot[2]][2] > 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12:
+            break
+    m.opt.timestep = h0
+    mujoco.mj_forward(m, d)
+
+
+def _impact(w: _Walker, run: BipedRun, sym, R, stats) -> None:
+    """The plastic impact at the landing foot from MuJoCo's M and foot Jacobian, then the legs swap names."""
+    d = w.d
+    q, qd = w.q()
+    D = np.array(sym["D"](q))
+    thd = float(-(D @ qd)[0] / D[0, 0])
+    M = w.mass_matrix()
+    J = w.foot_jacobian(2)
+    v = d.qvel.copy()
+    MiJt = np.linalg.solve(M, J.T)
+    lam = -np.linalg.solve(J @ MiJt, J @ v)
+    vplus = v + MiJt @ lam
+    trailing = float((w.foot_jacobian(1) @ vplus)[1])
+    foot = w.site(w.foot[2])
+    run.impacts.append(BipedImpact(len(run.impacts) + 1, float(d.time), thd, q, qd, lam, trailing, stats["h"],
+                                   stats["fn"]))
+    q_new = wrap(R @ q + relabelling(run.robot)[1])
+    qd_new = R @ vplus[2:]
+    t = float(d.time)
+    w.place(float(foot[0]), q_new, qd_new)
+    d.time = t
+    stats.update(h=0.0, fn=math.inf, t0=t)
+
+
+__all__ = ["BipedController", "BipedImpact", "BipedRun", "walk_biped", "BIPED_KP", "BIPED_KD"]
