@@ -1,4 +1,5 @@
 """RABBIT (Chevallereau et al. 2003): what its MJCF cannot say."""
+import math
 
 STANCE_LINK = "stance_tibia"
 SWAP = (("stance_tibia", "swing_tibia", True), ("stance_femur", "swing_femur", True), ("torso", "torso", False),
@@ -7,7 +8,6 @@ CITATION = ("C. Chevallereau et al., 'RABBIT: a testbed for advanced control the
             "Magazine 23(5), 2003; E. R. Westervelt, J. W. Grizzle, D. E. Koditschek, 'Hybrid zero dynamics of "
             "planar biped walkers', IEEE TAC 48(1), 2003")
 
-import math  # noqa: E402
 
 TIBIA, FEMUR = 0.4, 0.4
 # bounds the gait problem keeps along the step: ("angle", link) a link's absolute angle, ("q", k) a coordinate
@@ -16,11 +16,8 @@ GAIT_LIMITS = {("q", 1): (0.0, 1.5), ("q", 4): (-1.8, 0.0), ("angle", 2): (math.
 
 def touchdown_posture(step_length: float, hip_height: float = 0.74) -> list[float]:
     """q- with the hip midway between the feet, both knees bent forward and the torso upright."""
-    def leg(angle, d):  # the knee's half-opening for a leg spanning d
-        return math.acos(min(d / (TIBIA + FEMUR), 1.0))
     half = step_length / 2.0
-    d = math.hypot(half, hip_height)
-    a = leg(None, d)
+    a = math.acos(min(math.hypot(half, hip_height) / (TIBIA + FEMUR), 1.0))  # each knee's half-opening
     g_st, g_sw = math.atan2(hip_height, half), math.atan2(-hip_height, half)
     phi = [g_st - a, g_st + a, math.pi / 2 - 0.05, g_sw + a, g_sw - a]  # absolute angles, link by link
     return [phi[0], phi[1] - phi[0], phi[2] - phi[1], phi[3] - phi[1], phi[4] - phi[3]]

@@ -1,4 +1,5 @@
 """The three-link biped with a torso (Grizzle, Abba and Plestan 2001): what its MJCF cannot say."""
+import math
 
 STANCE_LINK = "stance_leg"  # the link on the stance foot (the chain's root)
 # at a touchdown the legs swap: (link, the link it becomes, whether its direction along the chain reverses)
@@ -6,7 +7,6 @@ SWAP = (("stance_leg", "swing_leg", True), ("torso", "torso", False), ("swing_le
 CITATION = ("J. W. Grizzle, G. Abba, F. Plestan, 'Asymptotically stable walking for biped robots: analysis via "
             "systems with impulse effects', IEEE TAC 46(1), 2001, Table I")
 
-import math  # noqa: E402
 
 # bounds the gait problem keeps along the step: ("angle", link) is a link's absolute angle, ("q", k) a coordinate
 GAIT_LIMITS = {("angle", 1): (math.pi / 2 - 0.6, math.pi / 2 + 0.3)}  # the torso stays within 35 deg of upright

@@ -43,6 +43,7 @@ AXES = {a.name: a for a in (
     Axis("servo_kp", "servo hip stiffness (Section X; critically damped)", "N m/rad", math.nan),
 )}
 PERTURB = 0.15  # start this fraction off the cycle's theta_dot, so the eigenvalue can be measured
+STEADY = 2e-3  # a walk's last quarter of impacts within this relative spread of theta_dot: a steady cycle
 
 
 def parse_vary(text: str) -> tuple[str, list[float]]:
@@ -151,7 +152,11 @@ def robustness_point(spec: dict) -> dict:
     m = ev["measured"]
     walks = not res.fell and res.steps_completed == spec["steps"]
     eig = m["eigenvalue"]
+    w = np.array([i.theta_dot_minus for i in res.impacts])
+    tail = w[-max(3, len(w) // 4):] if w.size else w
+    spread = float(np.ptp(tail) / np.mean(tail)) if tail.size else math.nan
     return {**row, "status": "walks" if walks else "fell", "walks": walks, "fall_reason": res.fall_reason,
+            "cycle_spread": spread,
             "steps_walked": res.steps_completed, "theta_dot_b": m["theta_dot_b"], "eigenvalue": eig,
             "period": m["period"],
             "fixed_point_error": m["theta_dot_b"] / gait.theta_dot_b - 1 if walks else math.nan,
@@ -175,6 +180,8 @@ def summary(gait, axes: dict[str, list[float]], pair, rows: list[dict], steps: i
         nominal = gait.params.slope_deg if a.nominal is None else a.nominal
         return {"name": name, "meaning": a.meaning, "unit": a.unit, "values": axes[name], "nominal": nominal}
 
+    for r in rows:  # from the stored spread, so a changed threshold needs no rerun
+        r["steady"] = bool(r["walks"] and r.get("cycle_spread", math.inf) < STEADY)
     per_axis = {n: [r for r in rows if n in r["groups"]] for n in axes}
     tolerated = {}
     for n, rs in per_axis.items():
@@ -198,8 +205,9 @@ def robustness_figures(result: dict, out_dir: str) -> list[str]:
         rs = sorted((r for r in pts if a["name"] in r["groups"]), key=lambda r: r["setting"][a["name"]])
         x = [r["setting"][a["name"]] for r in rs]
         walk = [r for r in rs if r["walks"]]
-        ax.plot([r["setting"][a["name"]] for r in walk], [r["eigenvalue"] for r in walk], "o-", ms=3, color="C0",
-                label="measured eigenvalue")
+        steady = [r for r in walk if r.get("steady", True)]
+        ax.plot([r["setting"][a["name"]] for r in steady], [r["eigenvalue"] for r in steady], "o-", ms=3, color="C0",
+                label="measured eigenvalue (steady cycles)")
         ax.axhline(result["predicted"]["eigenvalue"], color="C0", ls=":", lw=0.8, label="predicted eigenvalue")
         ax.set_ylabel("eigenvalue", color="C0")
         ax2 = ax.twinx()
@@ -211,10 +219,16 @@ def robustness_figures(result: dict, out_dir: str) -> list[str]:
         if falls:
             ax.scatter([r["setting"][a["name"]] for r in falls], [0.0] * len(falls), marker="x", color="#c0392b",
                        zorder=4, label="fell / invalid")
+        wobbly = [r for r in walk if not r.get("steady", True)]
+        if wobbly:
+            ax.scatter([r["setting"][a["name"]] for r in wobbly], [0.0] * len(wobbly), marker="s", facecolors="none",
+                       edgecolors="k", zorder=4, label="walks, no steady cycle")
         if a["nominal"] is not None and math.isfinite(a["nominal"]) and x and min(x) <= a["nominal"] <= max(x):
             ax.axvline(a["nominal"], color="grey", lw=0.6, ls="--")
         ax.set_xlabel(f"{a['meaning']} ({a['unit']})")
-        ax.set_ylim(bottom=-0.05)
+        eigs = [r["eigenvalue"] for r in steady if r["eigenvalue"] is not None and math.isfinite(r["eigenvalue"])]
+        eigs += [result["predicted"]["eigenvalue"], 0.0]
+        ax.set_ylim(min(eigs) - 0.05, max(eigs) + 0.05)
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
         ax.legend(h1 + h2, l1 + l2, fontsize=6, loc="best")
@@ -227,16 +241,21 @@ def robustness_figures(result: dict, out_dir: str) -> list[str]:
         a, b = result["pair"]
         rs = [r for r in pts if f"{a},{b}" in r["groups"]]
         fig, ax = plt.subplots(figsize=(5.2, 4.0))
-        walk = [r for r in rs if r["walks"]]
-        if walk:
-            sc = ax.scatter([r["setting"][a] for r in walk], [r["setting"][b] for r in walk],
-                            c=[r["eigenvalue"] for r in walk], cmap="viridis", vmin=0, vmax=1, marker="s", s=40)
+        steady = [r for r in rs if r.get("steady")]
+        unsteady = [r for r in rs if r["walks"] and not r.get("steady")]
+        if steady:
+            sc = ax.scatter([r["setting"][a] for r in steady], [r["setting"][b] for r in steady],
+                            c=[r["eigenvalue"] for r in steady], cmap="viridis", vmin=0, vmax=1, marker="s", s=40,
+                            label="steady cycle (colour: eigenvalue)")
             fig.colorbar(sc, ax=ax, label="measured eigenvalue")
+        if unsteady:
+            ax.scatter([r["setting"][a] for r in unsteady], [r["setting"][b] for r in unsteady], facecolors="none",
+                       edgecolors="k", marker="s", s=40, label=f"walks, no steady cycle (spread > {STEADY:g})")
         falls = [r for r in rs if not r["walks"]]
         if falls:
             ax.scatter([r["setting"][a] for r in falls], [r["setting"][b] for r in falls], marker="x",
                        color="#c0392b", s=30, label="fell / invalid")
-            ax.legend(fontsize=7)
+        ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
         ua, ub = (next(x for x in axes if x["name"] == n) for n in (a, b))
         ax.set_xlabel(f"{ua['meaning']} ({ua['unit']})")
         ax.set_ylabel(f"{ub['meaning']} ({ub['unit']})")
