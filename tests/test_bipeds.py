@@ -160,3 +160,34 @@ def test_rabbit_walks_in_mujoco_at_its_predicted_cycle():
     assert np.allclose(dev[1:] / dev[:-1], g.eigenvalue, atol=0.02)
     assert all(i.trailing_foot_vz > 0 and i.grf_min_normal > 0 for i in run.impacts)
     assert np.diff([i.time for i in run.impacts])[-1] == pytest.approx(g.period, rel=0.01)
+
+
+def test_the_generic_derivation_reproduces_the_acrobots_own_model():
+    """mjcf/acrobot.xml through theory.biped against the hand-derived model of theory.model (Table I)."""
+    from walkover.theory.model import symbolic as acrobot_symbolic
+    from walkover.theory.params import Params
+
+    p = Params().vector()
+    sym, ref = symbolic("acrobot"), acrobot_symbolic()
+    for q in np.random.default_rng(4).uniform(-3, 3, (5, 2)):
+        qd = np.array([0.7, -1.3])
+        assert np.allclose(np.array(sym["D"](q)), np.array(ref["D"](q, p)), atol=1e-12)
+        assert np.allclose(np.array(sym["gradP"](q)).ravel(), np.array(ref["gradP"](q, p)).ravel(), atol=1e-12)
+        assert np.allclose(np.array(sym["coriolis"](q, qd)).ravel(), np.array(ref["coriolis"](q, qd, p)).ravel(),
+                           atol=1e-12)
+        assert np.allclose(np.array(sym["swing_foot"](q)).ravel(), np.array(ref["swing_foot"](q, p)).ravel(),
+                           atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_acrobots_compass_gait_walks_through_its_scuff():
+    """The swing leg passes under the hip; its straight legs dip the foot below the ground at mid-stance, which
+    touchdown detection ignores (as the literature does); the walk converges at about the predicted rate."""
+    g = synthesize_biped("acrobot", BipedSpec(0.5, 0.6, clearance=-0.05))
+    assert g.scuff_depth > 1e-3 and 2.0 < g.q[0, 1] < math.pi < g.q[-1, 1]  # q2 passes pi: the leg swings down
+    run = walk_biped(g, steps=8, start_scale=1.15)
+    assert not run.fell and run.steps_completed == 8 and run.scuff_depth > 1e-3
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    x = np.diff(w**2)
+    assert np.allclose(x[1:4] / x[:3], g.eigenvalue, atol=0.03)  # later ratios drown in the 1e-3 tracking noise
+    assert all(i.trailing_foot_vz > 0 for i in run.impacts)

@@ -13,7 +13,8 @@ def robots() -> list[dict]:
     """Every robot walkover models: degrees of freedom, motors, links and where its parameters come from."""
     from walkover.theory.biped import load
 
-    out = [{"robot": "acrobot", "dof": 2, "motors": ["hip"], "links": ["stance leg", "swing leg"], "gaits": "walkover",
+    out = [{"robot": "acrobot", "dof": 2, "motors": ["hip"], "links": ["stance leg", "swing leg"],
+            "gaits": "walkover (synth --beta DEG); compass (synth --gait compass --step-length M --speed M/S)",
             "source": "Table I of Kao-Vukovich and Maggiore (mjcf/acrobot.xml)"}]
     for name in ROBOTS[1:]:
         r = load(name)
@@ -38,14 +39,19 @@ def synth_biped(a) -> int:
     from walkover.gait.biped import BipedSpec
     from walkover.synthesis.biped import synthesize_biped
 
+    if a.robot != "acrobot" and a.gait == "compass":
+        raise UsageError("--gait compass is the acrobot's; the bipeds walk with their own gait")
     a.step_length = 0.5 if a.step_length is None else a.step_length
     a.speed = 0.6 if a.speed is None else a.speed
     real("--step-length", a.step_length, low=0.05, high=1.5)
     real("--speed", a.speed, low=0.05, high=3.0)
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
-    spec = BipedSpec(a.step_length, a.speed)
-    progress(f"synthesizing a {a.robot} walking gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
+    # the compass gait's straight legs pass the ground at mid-stance: the swing foot may dip (a scuff), as in the
+    # literature, which touchdown detection ignores; the bipeds keep it above a clearance bump
+    spec = BipedSpec(a.step_length, a.speed, clearance=-0.05 if a.robot == "acrobot" else 0.05)
+    kind = "compass" if a.robot == "acrobot" else "walking"
+    progress(f"synthesizing a {a.robot} {kind} gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
              "takes a while the first time) ...")
     try:
         gait = synthesize_biped(a.robot, spec, progress=progress)
@@ -55,7 +61,8 @@ def synth_biped(a) -> int:
             emit_json({"error": str(e), "exit_code": EXIT_SOLVER})
         return EXIT_SOLVER
     gait.save(a.output)
-    summary = {"robot": gait.robot, "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
+    summary = {"robot": gait.robot, "gait": "compass" if a.robot == "acrobot" else "walking",
+               "scuff_depth": gait.scuff_depth, "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
                "eigenvalue": gait.eigenvalue, "theta_dot_b": gait.theta_dot_b, "period": gait.period,
                "theta_b": gait.theta_b, **gait.solver}
     print(f"wrote {a.output}")
@@ -118,6 +125,9 @@ def validate_biped(a) -> int:
     check("stance foot normal force (N)", fn, "> 0", fn > 0)
     trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
     check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
+    if run.scuff_depth > 0:
+        progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "
+                 "touchdown detection: straight legs of equal length cannot clear it)")
     passed = all(c["passed"] for c in checks)
     print(f"{gait.name}: {run.steps_completed} steps" + (f", FELL: {run.fall_reason}" if run.fell else ""))
     print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
@@ -128,6 +138,7 @@ def validate_biped(a) -> int:
     print("all checks passed" if passed else "some checks FAILED")
     if a.json:
         emit_json({"gait": gait.name, "robot": gait.robot, "steps_completed": run.steps_completed, "fell": run.fell,
+                   "scuff_depth": run.scuff_depth,
                    "fall_reason": run.fall_reason, "passed": passed, "checks": checks,
                    "predicted": {k: getattr(gait, k) for k in ("theta_dot_b", "eigenvalue", "period")},
                    "measured": measured, "impacts": [{"step": i.step, "time": i.time,

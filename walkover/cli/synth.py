@@ -20,12 +20,13 @@ def cmd_synth(a) -> int:
         synthesize_steepest,
     )
 
-    if a.robot != "acrobot":
+    if a.robot != "acrobot" or a.gait == "compass":
         from walkover.cli.bipeds import synth_biped
 
         return synth_biped(a)
     if a.step_length is not None or a.speed is not None:
-        raise UsageError("--step-length and --speed are for the walking bipeds: give --robot threelink or rabbit")
+        raise UsageError("--step-length and --speed are for walking gaits: give --robot threelink or rabbit, or "
+                         "--gait compass")
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
     auto = a.beta == "auto"
@@ -215,9 +216,15 @@ def add_parser(sub) -> None:
                                    "aperture (Proposition 1 or 2 fails); 4: the solver did not converge, or budgets you gave "
                                    "cannot be met (the binding constraint is named); the default budgets give the "
                                    "nearest gait instead, with budgets_met false.")
-    s.add_argument("--robot", choices=["acrobot", "threelink", "rabbit"], default="acrobot",
+    from walkover.cli.bipeds import ROBOTS
+
+    s.add_argument("--robot", choices=ROBOTS, default="acrobot",
                    help="acrobot (the paper's walkover, default), or a planar biped walking with the n-DOF VCG "
                         "(threelink: three-link biped with a torso; rabbit: RABBIT); see walkover robots")
+    s.add_argument("--gait", choices=["walkover", "compass"], default="walkover",
+                   help="acrobot: the paper's walkover (default), or a compass gait whose swing leg passes under the "
+                        "hip (synthesized as the bipeds are; its straight legs scuff the ground at mid-stance, which "
+                        "touchdown detection ignores, as the literature does)")
     s.add_argument("--step-length", type=finite_float, default=None, help="bipeds: step length (m, default 0.5)")
     s.add_argument("--speed", type=finite_float, default=None, help="bipeds: walking speed (m/s, default 0.6)")
     s.add_argument("--beta", type=beta_arg, default=None,

@@ -57,6 +57,14 @@ class BipedGait:
         return float(self.theta[-1])
 
     @property
+    def scuff_depth(self) -> float:
+        """How far the swing foot passes below the ground between the impacts (m; 0 if it never does)."""
+        from walkover.theory.biped import symbolic
+
+        z = np.array(symbolic(self.robot)["swing_foot"](self.q[1:-1].T))[1]
+        return float(max(0.0, -z.min())) if z.size else 0.0
+
+    @property
     def speed(self) -> float:
         return self.spec.step_length / self.period
 

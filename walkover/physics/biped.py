@@ -123,6 +123,7 @@ class BipedRun:
     fall_reason: str = ""
     sim_seconds: float = 0.0
     mass_matrix_error: float = 0.0
+    scuff_depth: float = 0.0  # deepest the swing foot went below the ground before touchdown could count (m)
     t: list = field(default_factory=list)
     q: list = field(default_factory=list)
     root: list = field(default_factory=list)
@@ -211,6 +212,8 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                 _impact(w, run, sym, R, stats)
                 prev_h = None
                 continue
+            if s >= mid:
+                run.scuff_depth = max(run.scuff_depth, -float(foot[1]))
             if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
                 run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"
                 break
