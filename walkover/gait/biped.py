@@ -109,7 +109,10 @@ class BipedGait:
 
 
 def is_biped_file(path) -> bool:
-    """Whether a file's first bytes name the biped gait schema (cheap, for dispatching commands)."""
+    """Whether a file's first bytes name the biped gait schema (cheap, for dispatching commands). Only a regular
+    file is opened: a FIFO would block the command until something wrote to it."""
+    if not os.path.isfile(path):
+        return False
     try:
         with open(path, "rb") as fh:
             return SCHEMA.encode() in fh.read(200)

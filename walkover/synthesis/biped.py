@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from walkover.gait.biped import BipedGait, BipedSpec
+from walkover.synthesis import nlp_cache
 from walkover.synthesis.ocp import Collocation, Ocp
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import drift, vcg_functions
@@ -84,7 +85,14 @@ def biped_problem(name: str) -> Ocp:
 
 @functools.cache
 def biped_nlp(name: str, nodes: int):
-    return biped_problem(name).method(Collocation(nodes, 3, "legendre"))
+    """The built NLP, kept on disk (nlp_cache); the robot's MJCF and description are in the key, since their
+    numbers are inside the expression graph."""
+    import hashlib
+    from importlib import resources
+
+    folder = resources.files("walkover.mjcf")
+    digest = hashlib.sha256(b"".join((folder / f"{name}{ext}").read_bytes() for ext in (".xml", ".py"))).hexdigest()
+    return nlp_cache.build(biped_problem(name), Collocation(nodes, 3, "legendre"), ("biped", name, digest))
 
 
 def nominal_posture(name: str, step_length: float) -> np.ndarray:
