@@ -191,3 +191,20 @@ def test_the_acrobots_compass_gait_walks_through_its_scuff():
     x = np.diff(w**2)
     assert np.allclose(x[1:4] / x[:3], g.eigenvalue, atol=0.03)  # later ratios drown in the 1e-3 tracking noise
     assert all(i.trailing_foot_vz > 0 for i in run.impacts)
+
+
+@pytest.mark.parametrize("params", ["", "lc=0.3,Iz=0.05", "slope_deg=5"])
+def test_a_multi_revolution_walkover_cannot_clear_the_ground(params, tmp_path):
+    """Paper, Section X: 'the swing leg performs a fixed number of revolutions'. A full turn passes the swing leg
+    through the ground's normal, pointing down, where its foot is at l (sin q1 - 1) <= 0: checked on the model,
+    and `synth --revolutions 1` says so with exit 3."""
+    from walkover.theory.model import symbolic as acrobot_symbolic
+    from walkover.theory.params import Params
+
+    p = Params().with_overrides(params or None)
+    foot = acrobot_symbolic()["swing_foot"]
+    for q1 in np.linspace(0.05, math.pi - 0.05, 41):
+        z = float(foot([q1, -math.pi / 2 - q1], p.vector())[1])  # swing leg along -(ground normal)
+        assert z == pytest.approx(p.l * (math.sin(q1) - 1), abs=1e-12) and z <= 1e-12
+    r = _cli("synth", "--beta", "45", "--revolutions", "1", "-o", "g.json", cwd=tmp_path)
+    assert r.returncode == 3 and "no gait exists" in r.stdout and not (tmp_path / "g.json").exists()

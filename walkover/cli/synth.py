@@ -20,6 +20,8 @@ def cmd_synth(a) -> int:
         synthesize_steepest,
     )
 
+    if a.revolutions:
+        return _no_multi_revolution_walkover(a)
     if a.robot != "acrobot" or a.gait == "compass":
         from walkover.cli.bipeds import synth_biped
 
@@ -209,6 +211,26 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
             "defaults": defaults, "ease": ease, "scheme": a.transcription}
 
 
+def _no_multi_revolution_walkover(a) -> int:
+    """--revolutions K >= 1: no such gait exists for the acrobot, whatever its parameters (exit 3)."""
+    from walkover.cli.common import EXIT_NO_GAIT
+    from walkover.common.values import integer
+
+    integer("--revolutions", a.revolutions, low=0, high=100)
+    if a.robot != "acrobot":
+        raise UsageError("--revolutions is the acrobot's walkover; the bipeds walk")
+    msg = (f"no gait exists with {a.revolutions} extra revolution(s) of the swing leg: a full turn takes the swing "
+           "leg through the direction normal to the ground, pointing down, where its foot's height is "
+           "l (sin q1 - 1) <= 0 (both legs have length l and the hip is l sin q1 above the ground), zero only with "
+           "the stance leg exactly upright; the gait problem keeps the swing foot above the ground "
+           "between impacts (a touch there is an impact), so no such walkover exists for any robot of Table I's "
+           "kind. This is geometry, not Propositions 1-2")
+    print(f"walkover synth: {msg}")
+    if a.json:
+        emit_json({"error": msg, "exit_code": EXIT_NO_GAIT})
+    return EXIT_NO_GAIT
+
+
 def add_parser(sub) -> None:
     s = sub.add_parser("synth", help="synthesize a gait (Sections VIII-IX) and write a gait file",
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
@@ -225,6 +247,9 @@ def add_parser(sub) -> None:
                    help="acrobot: the paper's walkover (default), or a compass gait whose swing leg passes under the "
                         "hip (synthesized as the bipeds are; its straight legs scuff the ground at mid-stance, which "
                         "touchdown detection ignores, as the literature does)")
+    s.add_argument("--revolutions", type=int, default=0,
+                   help="acrobot: extra full turns of the swing leg before impact (default 0); K >= 1 exits 3 with "
+                        "the reason no such walkover exists")
     s.add_argument("--step-length", type=finite_float, default=None, help="bipeds: step length (m, default 0.5)")
     s.add_argument("--speed", type=finite_float, default=None, help="bipeds: walking speed (m/s, default 0.6)")
     s.add_argument("--beta", type=beta_arg, default=None,
