@@ -125,7 +125,7 @@ def validate_biped(a) -> int:
     check("stance foot normal force (N)", fn, "> 0", fn > 0)
     trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
     check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
-    if run.scuff_depth > 0:
+    if run.scuff_depth > 1e-4:
         progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "
                  "touchdown detection: straight legs of equal length cannot clear it)")
     passed = all(c["passed"] for c in checks)
