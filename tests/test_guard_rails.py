@@ -179,6 +179,21 @@ REFUSED = [
     (["sweep", "--beta", "5:170:0.001", "--output", "sw"], "more than"),
     (["sweep", "--beta", "200", "--output", "sw"], "[5, 170]"),
     (["sweep", "--beta", "40", "--workers", "0", "--output", "sw"], "--workers=0"),
+    # the maps, the servo hip, the bipeds and multi-revolution walkovers
+    (["basin", "g.json", "--grid", "1", "-o", "bm"], "--grid=1"),
+    (["basin", "fifo.json", "-o", "bm"], "not a regular file"),
+    (["basin", "g.json", "--pushes", "--y", "0:2", "-o", "bm"], "within 0:1"),
+    (["basin", "g.json", "--off", "hdot", "--y=-80:80", "-o", "bm"], "+-50"),
+    (["robustness", "g.json", "-o", "rb"], "--vary"),
+    (["robustness", "g.json", "--vary", "m=0:1:3", "-o", "rb"], "> 0"),
+    (["robustness", "g.json", "--vary", "m=0.9,1", "--map", "m,delay", "-o", "rb"], "--map"),
+    (["robustness", "g.json", "--vary", "delay=0,900", "-o", "rb"], "500 ms"),
+    (["validate", "g.json", "--servo-kv", "3"], "--servo-kv needs --hip servo"),
+    (["validate", "g.json", "--hip", "servo", "--servo-kp", "-5"], "servo kp=-5"),
+    (["synth", "--robot", "threelink", "--speed", "0", "-o", "x.json"], "--speed=0"),
+    (["synth", "--beta", "45", "--step-length", "0.5", "-o", "x.json"], "walking gaits"),
+    (["synth", "--robot", "rabbit", "--gait", "compass", "-o", "x.json"], "compass is the acrobot's"),
+    (["synth", "--beta", "45", "--revolutions", "-1", "-o", "x.json"], "revolutions=-1"),
 ]
 if ROOT:
     UNWRITABLE = []  # root writes anywhere; the permission checks cannot be exercised

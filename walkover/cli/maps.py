@@ -170,10 +170,12 @@ def add_parser(sub) -> None:
                    help="grid of hip pushes along the slope (N, < 0 backwards) against the push's start phase")
     b.add_argument("--off", choices=["h", "hdot"], default="h",
                    help="start grids: offset the hip angle (h, rad) or the hip rate (hdot, rad/s) at theta_a")
-    b.add_argument("--x", default=None, help="x range A:B: theta_dot at theta_a in rad/s (default 0.2 to 2 times "
-                                             "the cycle's), or with --pushes the force in N (default +-half the weight)")
-    b.add_argument("--y", default=None, help="y range A:B: the offset (default +-0.15 rad or +-3 rad/s), or with "
-                                             "--pushes the phase in periods (default 0 to 1)")
+    b.add_argument("--x", default=None, help="x range A:B (--x=-3:3 when A < 0): theta_dot at theta_a in rad/s "
+                                             "(default 0.2 to 2 times the cycle's), or with --pushes the force in N "
+                                             "(default +-half the weight)")
+    b.add_argument("--y", default=None, help="y range A:B (write --y=-0.1:0.1 when A < 0): the offset (default "
+                                             "+-0.15 rad or +-3 rad/s), or with --pushes the phase in periods "
+                                             "(default 0 to 1)")
     b.add_argument("--push-step", type=int, default=2, help="--pushes: the step the push starts in (default 2)")
     b.add_argument("--push-duration", type=finite_float, default=0.45, help="--pushes: seconds (default 0.45, Fig. 10)")
     b.add_argument("--tol", type=finite_float, default=0.01,
