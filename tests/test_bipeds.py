@@ -110,6 +110,14 @@ def test_robots_and_the_biped_gait_file_through_the_command_line(threelink_file)
     assert out["passed"] and abs(out["measured"]["eigenvalue"] - out["predicted"]["eigenvalue"]) < 1e-3
     r = _cli("validate", str(threelink_file), "--contact", "friction", cwd=threelink_file.parent)
     assert r.returncode == 2 and "not available for biped gaits" in r.stderr
+    r = _cli("check", str(threelink_file), "--json", cwd=threelink_file.parent)
+    assert r.returncode == 0 and json.loads(r.stdout.strip().splitlines()[-1])["passed"], r.stdout
+    d = json.loads(threelink_file.read_text())
+    d["theta_dot_b"] *= 1.01  # a claim the samples do not support
+    tampered = threelink_file.parent / "tampered.json"
+    tampered.write_text(json.dumps(d))
+    r = _cli("check", str(tampered), cwd=threelink_file.parent)
+    assert r.returncode == 1 and "FAIL" in r.stdout and "theta_dot_b" in r.stdout
 
 
 def test_every_vcg_solution_is_regular_by_mujocos_mass_matrix(threelink):
