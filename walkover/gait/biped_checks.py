@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
+from scipy.integrate import cumulative_trapezoid, trapezoid
 from scipy.interpolate import CubicSpline
 
 from walkover.theory.biped import load, relabelling, symbolic, wrap
@@ -58,7 +58,7 @@ def check_biped(gait) -> list[dict]:
     ok = z_b > 0 and np.all(z > 0)
     check("(19b) theta_dot^2 stays positive along the step", float(z.min()) if ok else -1.0, "> 0", ok)
     if ok:
-        wb, period = math.sqrt(z_b), float(np.trapezoid(1 / np.sqrt(z), th))
+        wb, period = math.sqrt(z_b), float(trapezoid(1 / np.sqrt(z), th))
         check("claimed theta_dot_b matches the samples: rel. error", abs(wb / gait.theta_dot_b - 1), "<= 2e-3",
               abs(wb / gait.theta_dot_b - 1) <= 2e-3)
         check("claimed period matches the samples: rel. error", abs(period / gait.period - 1), "<= 2e-3",
