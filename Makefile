@@ -37,8 +37,10 @@ test-min:
 	$(MINENV)/bin/python -m pip install --quiet uv
 	$(MINENV)/bin/uv pip install --quiet --python $(MINENV)/bin/python --resolution lowest-direct .
 	$(MINENV)/bin/uv pip install --quiet --python $(MINENV)/bin/python pytest
-	$(MINENV)/bin/python -m pytest -q -p no:cacheprovider -m "not slow" tests/test_model.py tests/test_vcg.py \
+	$(MINENV)/bin/pytest -q -p no:cacheprovider -m "not slow" tests/test_model.py tests/test_vcg.py \
 		tests/test_reduced.py tests/test_synthesis.py tests/test_gait_file.py tests/test_layers.py
+	$(MINENV)/bin/pytest -q -p no:cacheprovider -m "not slow" tests/test_bipeds.py \
+		-k "derived or swapping or plastic or generic or revolution"
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_synthesis.py

@@ -76,6 +76,9 @@ def test_the_wheel_lists_every_subpackage():
     """pyproject's explicit package list (needed to map mjcf/ into the wheel) must name every folder."""
     import tomllib
 
-    listed = set(tomllib.loads((ROOT.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    folders = {".".join(["walkover", *f.parent.relative_to(ROOT).parts]) for f in ROOT.rglob("__init__.py")}
+    repo = pathlib.Path(__file__).resolve().parents[1]  # the checkout, also when walkover is installed as a wheel
+    listed = set(tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    src = repo / "walkover"
+    folders = {".".join(["walkover", *f.parent.relative_to(src).parts]) for f in src.rglob("__init__.py")}
+    folders |= {"walkover.mjcf"}  # mjcf/ at the top, mapped into the package by pyproject's package-dir
     assert folders - listed == set(), "subpackages missing from pyproject's packages"
