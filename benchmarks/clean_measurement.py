@@ -17,7 +17,8 @@ from walkover.synthesis.synthesize import synthesize
 from walkover.theory.params import Params
 from walkover.validation.evaluate import evaluate, start_speed
 
-CASES = [(1e3, 63.25, 5e-4), (1e4, 200.0, 5e-4), (1e4, 200.0, 2.5e-4), (1e5, 632.5, 5e-4)]
+CASES = [(1e3, 63.25, 5e-4), (1e4, 200.0, 5e-4), (1e4, 200.0, 2.5e-4), (1e5, 632.5, 5e-4), (1e5, 632.5, 2.5e-4),
+         (1e5, 632.5, 1.25e-4)]
 
 
 def main() -> None:
