@@ -1,6 +1,6 @@
 """How clean a pinned measurement is: the converged cycle's step-to-step wander against gains and timestep.
 
-Run: .venv/bin/python benchmarks/clean_measurement.py [--steps 24] [--beta 45]
+Run: .venv/bin/python benchmarks/clean_measurement.py [--steps 24] [--beta 45] [--gaits]
 The beta = 45 deg J1 gait (the paper's problem) walks from a +15 % start; over the second half of
 the steps each row gives the largest step-to-step change of theta_dot at impact (relative), the
 measured eigenvalue's error, the impact map's error against (9) on the same extended state and
@@ -21,10 +21,36 @@ CASES = [(1e3, 63.25, 5e-4), (1e4, 200.0, 5e-4), (1e4, 200.0, 2.5e-4), (1e5, 632
          (1e5, 632.5, 1.25e-4)]
 
 
+def _gaits():
+    """The README's gaits at the default gains: J1, J2, 2 deg uphill, the pin-free one (walked on the pin) and a
+    robot with lc != l/2."""
+    from walkover.synthesis.synthesize import synthesize_pin_free
+
+    return [("J1", synthesize(Params(), 45.0, "J1")), ("J2", synthesize(Params(), 45.0, "J2")),
+            ("J1, 2 deg uphill", synthesize(Params(slope_deg=2.0), 45.0, "J1")),
+            ("pin-free (on the pin)", synthesize_pin_free(Params(), friction=0.6)),
+            ("J1, lc = 0.4", synthesize(Params(lc=0.4), 45.0, "J1"))]
+
+
+def by_gait(steps: int) -> None:
+    print("\n| gait | timestep (s) | step-to-step change of theta_dot at impact (rel.) | eigenvalue error | "
+          "impact vs (9) (rad/s) |")
+    print("|---|---|---|---|---|")
+    for name, g in _gaits():
+        for dt in (5e-4, 2.5e-4):
+            r = run(g, steps=steps, initial_theta_dot=start_speed(g, 0.15), timestep=dt)
+            ev = evaluate(g, r)
+            w = np.array([i.theta_dot_minus for i in r.impacts[len(r.impacts) // 2:]])
+            print(f"| {name} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | "
+                  f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} |",
+                  flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--steps", type=int, default=24)
     ap.add_argument("--beta", type=float, default=45.0)
+    ap.add_argument("--gaits", action="store_true", help="also the README's gaits at the default gains, 0.5 and 0.25 ms")
     a = ap.parse_args()
     g = synthesize(Params(), a.beta, "J1")
     print(f"| kp | kd | timestep (s) | step-to-step change of theta_dot at impact (rel.) | eigenvalue error "
@@ -40,6 +66,8 @@ def main() -> None:
         print(f"| {kp:g} | {kd:g} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | "
               f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} | "
               f"{ev['impact_map_error_still_foot']:.1e} | {fn.max() - fn.min():.1e} |", flush=True)
+    if a.gaits:
+        by_gait(a.steps)
 
 
 if __name__ == "__main__":
