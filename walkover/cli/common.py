@@ -50,6 +50,27 @@ def serve_until_interrupted(review, what: str) -> None:
         review.stop()
 
 
+def add_executor_arguments(p: argparse.ArgumentParser) -> None:
+    """--workers and --executor, shared by every command that runs many points (sweep, basin, robustness)."""
+    import os
+
+    p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
+    p.add_argument("--executor", choices=["local", "ray"], default="local",
+                   help="local processes, or a Ray cluster (RAY_ADDRESS, else a local Ray instance)")
+
+
+def check_executor(a) -> None:
+    """The worker count in range, and Ray importable when asked for (exit 2 before any work otherwise)."""
+    from walkover.common.values import integer
+
+    integer("--workers", a.workers, low=1, high=256)
+    if a.executor == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
+
+
 def load_gait(path: str):
     from walkover.gait.gait import Gait
 

@@ -4,7 +4,16 @@ from __future__ import annotations
 import hashlib
 import os
 
-from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, load_gait, progress
+from walkover.cli.common import (
+    EXIT_OK,
+    UsageError,
+    add_executor_arguments,
+    check_executor,
+    emit_json,
+    finite_float,
+    load_gait,
+    progress,
+)
 from walkover.common.outputs import usable_folder
 from walkover.common.values import integer, real
 from walkover.physics import KD, KP
@@ -42,15 +51,6 @@ def _folder_outputs(folder: str, names, gait: str) -> None:
             raise OutputError(f"--output {folder}: would write {name} over the input {gait}; choose another folder")
 
 
-def _executor(a) -> None:
-    integer("--workers", a.workers, low=1, high=256)
-    if a.executor == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
-
-
 def cmd_basin(a) -> int:
     from walkover.common.files import write_atomic
     from walkover.physics.arguments import check_run_arguments
@@ -60,7 +60,7 @@ def cmd_basin(a) -> int:
     integer("--grid", a.grid, low=2, high=MAX_GRID)
     integer("--steps", a.steps, low=2, high=200)
     real("--tol", a.tol, low=0.0, high=1.0)
-    _executor(a)
+    check_executor(a)
     mode = "pushes" if a.pushes else "start"
     x, y = _span(a.x, "--x"), _span(a.y, "--y")
     if mode == "start":
@@ -125,7 +125,7 @@ def cmd_robustness(a) -> int:
             raise UsageError(f"--map '{a.map}' must name two different --vary axes, e.g. --map m,delay")
     integer("--steps", a.steps, low=4, high=MAX_STEPS)
     integer("--seed", a.seed, low=0)
-    _executor(a)
+    check_executor(a)
     check_run_arguments(gait, a.steps)
     _folder_outputs(a.output, ("robustness.json", "robustness.png", "robustness_map.png"), a.gait)
     real("--kp", a.kp, low=0.0)
@@ -149,9 +149,7 @@ def cmd_robustness(a) -> int:
 
 
 def _campaign_args(p) -> None:
-    p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
-    p.add_argument("--executor", choices=["local", "ray"], default="local",
-                   help="local processes, or a Ray cluster (RAY_ADDRESS, else a local Ray instance)")
+    add_executor_arguments(p)
     p.add_argument("-o", "--output", required=True, help="output folder (finished points are kept: a rerun resumes)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
 

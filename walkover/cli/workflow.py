@@ -1,10 +1,18 @@
 """`walkover demo`, `figures`, `sweep` and `render`: the researcher's workflows."""
 from __future__ import annotations
 
-import os
 import sys
 
-from walkover.cli.common import EXIT_OK, EXIT_USAGE, UsageError, finite_float, load_gait, progress
+from walkover.cli.common import (
+    EXIT_OK,
+    EXIT_USAGE,
+    UsageError,
+    add_executor_arguments,
+    check_executor,
+    finite_float,
+    load_gait,
+    progress,
+)
 from walkover.common.outputs import Output, plan_outputs, usable_folder
 from walkover.common.values import integer, real
 from walkover.synthesis import SCHEME
@@ -43,7 +51,7 @@ def cmd_sweep(a) -> int:
         check_arguments(b)
     for s in slopes:
         Params(slope_deg=s)
-    integer("--workers", a.workers, low=1, high=256)
+    check_executor(a)
     integer("--steps", a.steps, low=1, high=MAX_STEPS)
     if len(betas) * len(slopes) * len(tangents) > MAX_POINTS:
         raise UsageError(f"the grid has {len(betas) * len(slopes) * len(tangents)} points, more than {MAX_POINTS}; "
@@ -56,11 +64,6 @@ def cmd_sweep(a) -> int:
         problem["scheme"] = pb["scheme"]
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
-    if a.executor == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise UsageError("--executor ray needs Ray: pip install 'walkover[ray]'") from None
     rows = run_sweep(specs, a.output, a.workers, a.executor)
     csv_path, json_path = write_tables(rows, a.output)
     fig = sweep_figure(rows, a.output, pb["params"], a.relabel)
@@ -156,9 +159,7 @@ def add_parser(sub) -> None:
     add_problem_arguments(sw, costs=("J1", "J2"))
     sw.add_argument("--validate", action="store_true", help="also validate every gait in MuJoCo")
     sw.add_argument("--steps", type=int, default=12, help="steps per validation (default 12)")
-    sw.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel processes")
-    sw.add_argument("--executor", choices=["local", "ray"], default="local",
-                    help="local processes, or a Ray cluster (RAY_ADDRESS, else a local Ray instance)")
+    add_executor_arguments(sw)
     sw.add_argument("-o", "--output", required=True, help="output folder")
     sw.set_defaults(func=cmd_sweep)
     rd = sub.add_parser("render", help="headless MuJoCo video (mp4) of a gait or a recorded run",

@@ -295,10 +295,8 @@ class Episode:
         self.penetrations, self.min_h = n.penetrations, n.min_h
 
     def _native_loop(self, last_output, stepper) -> None:
-        from walkover.physics.native import FALL, MAXPUSH, PUSH, SAMPLE, TOUCHDOWN
+        from walkover.physics.native import FALL, PUSH, SAMPLE, TOUCHDOWN
 
-        if len(self.pushes) > MAXPUSH:
-            raise ValueError(f"a native run takes at most {MAXPUSH} pushes")
         stepper.pushes(self.pushes)
         entry = 0
         while len(self.impacts) < self.steps:
@@ -439,9 +437,11 @@ def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes,
 
 def _native_steps(walker, ep, native, sensing):
     """The C step loop for a pinned run under the native controller, or None (then Python steps)."""
-    if native is not True or walker.contact != "pin" or (sensing is not None and sensing.active) or len(ep.pushes) > 8:
+    from walkover.physics.native import MAXPUSH, NativeSteps, library
+
+    if native is not True or walker.contact != "pin" or (sensing is not None and sensing.active) or \
+            len(ep.pushes) > MAXPUSH:  # the C loop's push table is fixed-size; more pushes step in Python
         return None
-    from walkover.physics.native import NativeSteps, library
 
     so = library()
     return NativeSteps(so, walker, ep.prev_state) if so is not None and so.stepping else None
