@@ -134,8 +134,6 @@ def _guess(name: str, q_minus: np.ndarray, offset: np.ndarray, period: float):
 
 def synthesize_biped(name: str, spec: BipedSpec, nodes: int = 30, q_minus_guess=None, progress=None) -> BipedGait:
     """Solve the biped gait problem; RuntimeError with IPOPT's status if it does not converge."""
-    from walkover.theory.biped_vcg import vcg_functions as _vf
-
     robot = load(name)
     n = robot.n
     q_minus = nominal_posture(name, spec.step_length) if q_minus_guess is None else np.asarray(q_minus_guess, float)
@@ -153,7 +151,7 @@ def synthesize_biped(name: str, spec: BipedSpec, nodes: int = 30, q_minus_guess=
     z = sol.z
     qm = np.asarray(z["q_minus"])
     qp = R @ qm + offset
-    M_b = float(_vf(name)["mv"](qm, qp)[0])
+    M_b = float(vcg_functions(name)["mv"](qm, qp)[0])
     delta = z["delta"]
     theta = sol.tau * z["theta_b"]
     x = sol.x

@@ -61,12 +61,6 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
     }
 
 
-def relabel(name: str, q_minus) -> np.ndarray:
-    """q+ = R q- + c: the configuration after the legs swap."""
-    R, c = relabelling(name)
-    return R @ np.asarray(q_minus, float) + c
-
-
 def integrate_mv(name: str, theta, q, u, v):
     """M and V along a curve by integrating (37): dM/dtheta = -2 Psi2 M, dV/dtheta = -Psi1 M (trapezoid/Simpson)."""
     f = vcg_functions(name)["psi"]
@@ -76,4 +70,4 @@ def integrate_mv(name: str, theta, q, u, v):
     return M, V
 
 
-__all__ = ["drift", "vcg_functions", "relabel", "integrate_mv"]
+__all__ = ["drift", "vcg_functions", "integrate_mv"]
