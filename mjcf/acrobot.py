@@ -7,6 +7,8 @@ SWAP = (("leg1", "leg2", True), ("leg2", "leg1", True))
 CITATION = ("E. Kao-Vukovich and M. Maggiore, 'On the synthesis of stable walkover gaits for the acrobot', Table I "
             "(m = 0.3 kg, l = 1 m, lc = 0.5 m, Iz = 0.025 kg m^2)")
 GAIT_LIMITS = {}
+# a Bezier design's phase variable xi = c . q (Section XI): the stance leg's angle, the foot-to-hip direction
+BEZIER_PHASE = (1.0, 0.0)
 
 
 def touchdown_posture(step_length: float) -> list[float]:

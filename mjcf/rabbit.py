@@ -12,6 +12,9 @@ CITATION = ("C. Chevallereau et al., 'RABBIT: a testbed for advanced control the
 TIBIA, FEMUR = 0.4, 0.4
 # bounds the gait problem keeps along the step: ("angle", link) a link's absolute angle, ("q", k) a coordinate
 GAIT_LIMITS = {("q", 1): (0.0, 1.5), ("q", 4): (-1.8, 0.0), ("angle", 2): (math.pi / 2 - 0.4, math.pi / 2 + 0.3)}
+# a Bezier design's phase variable xi = c . q (Section XI): the virtual stance leg, from the foot to the hip,
+# whose angle is the tibia's plus half the knee's exactly, as tibia and femur are equally long (Westervelt 2003)
+BEZIER_PHASE = (1.0, 0.5, 0.0, 0.0, 0.0)
 
 
 def touchdown_posture(step_length: float, hip_height: float = 0.74) -> list[float]:

@@ -10,6 +10,8 @@ CITATION = ("J. W. Grizzle, G. Abba, F. Plestan, 'Asymptotically stable walking 
 
 # bounds the gait problem keeps along the step: ("angle", link) is a link's absolute angle, ("q", k) a coordinate
 GAIT_LIMITS = {("angle", 1): (math.pi / 2 - 0.6, math.pi / 2 + 0.3)}  # the torso stays within 35 deg of upright
+# a Bezier design's phase variable xi = c . q (Section XI): the stance leg's angle, the foot-to-hip direction
+BEZIER_PHASE = (1.0, 0.0, 0.0)
 
 
 def touchdown_posture(step_length: float) -> list[float]:

@@ -190,16 +190,20 @@ def test_the_generic_derivation_reproduces_the_acrobots_own_model():
 @pytest.mark.slow
 def test_the_acrobots_compass_gait_walks_through_its_scuff():
     """The swing leg passes under the hip; its straight legs dip the foot below the ground at mid-stance, which
-    touchdown detection ignores (as the literature does); the walk converges at about the predicted rate."""
+    touchdown detection ignores (as the literature does); the walk converges to the predicted cycle at the
+    predicted rate (with RK4: semi-implicit Euler at 0.5 ms shifted this light gait's cycle by 0.4 %)."""
+    from walkover.validation.evaluate import evaluate_biped
+
     g = synthesize_biped("acrobot", BipedSpec(0.5, 0.6, clearance=-0.05))
     assert g.scuff_depth > 1e-3 and 2.0 < g.q[0, 1] < math.pi < g.q[-1, 1]  # q2 passes pi: the leg swings down
-    run = walk_biped(g, steps=8, start_scale=1.15)
-    assert not run.fell and run.steps_completed == 8 and run.scuff_depth > 1e-3
+    run = walk_biped(g, steps=12, start_scale=1.15)
+    assert not run.fell and run.steps_completed == 12 and run.scuff_depth > 1e-3
     w = np.array([i.theta_dot_minus for i in run.impacts])
     x = np.diff(w**2)
-    assert np.allclose(x[1:4] / x[:3], g.eigenvalue, atol=0.03)  # later ratios drown in the 1e-3 tracking noise
-    assert all(i.trailing_foot_vz > 0 for i in run.impacts)
-
+    assert np.allclose(x[1:5] / x[:4], g.eigenvalue, atol=0.01)
+    out = evaluate_biped(g, run, 12)
+    assert out["passed"], [c for c in out["checks"] if not c["passed"]]
+    assert abs(out["measured"]["theta_dot_b"] / g.theta_dot_b - 1) < 2e-4
 
 @pytest.mark.parametrize("params", ["", "lc=0.3,Iz=0.05", "slope_deg=5"])
 def test_a_multi_revolution_walkover_cannot_clear_the_ground(params, tmp_path):

@@ -1,8 +1,6 @@
 """The planar bipeds beyond the acrobot: `walkover robots`, `synth --robot`, `validate` of a biped gait file."""
 from __future__ import annotations
 
-import math
-
 from walkover.cli.common import EXIT_CHECK, EXIT_OK, EXIT_SOLVER, UsageError, emit_json, progress
 from walkover.common.outputs import Output, plan_outputs
 
@@ -41,6 +39,11 @@ def synth_biped(a) -> int:
 
     if a.robot != "acrobot" and a.gait == "compass":
         raise UsageError("--gait compass is the acrobot's; the bipeds walk with their own gait")
+    if a.method != "bezier" and a.degree is not None:
+        raise UsageError("--degree is the Bezier design's: give it with --method bezier")
+    if a.phase is not None or a.transcription is not None:
+        raise UsageError("--phase and --transcription are the walkover's; a biped's Bezier phase is its virtual stance "
+                         "leg (BEZIER_PHASE in mjcf/<robot>.py), and its VCG is collocated")
     a.step_length = 0.5 if a.step_length is None else a.step_length
     a.speed = 0.6 if a.speed is None else a.speed
     real("--step-length", a.step_length, low=0.05, high=1.5)
@@ -54,7 +57,7 @@ def synth_biped(a) -> int:
     progress(f"synthesizing a {a.robot} {kind} gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
              "takes a while the first time) ...")
     try:
-        gait = synthesize_biped(a.robot, spec, progress=progress)
+        gait = synthesize_biped(a.robot, spec, progress=progress, method=a.method, degree=a.degree)
     except RuntimeError as e:
         print(f"walkover synth: {e}")
         if a.json:
@@ -76,11 +79,10 @@ def synth_biped(a) -> int:
 
 def validate_biped(a) -> int:
     """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
-    import numpy as np
-
     from walkover.common.values import integer, real
     from walkover.gait.biped import BipedGait
     from walkover.physics.biped import walk_biped
+    from walkover.validation.evaluate import evaluate_biped
 
     gait = BipedGait.load(a.gait)
     integer("--steps", a.steps, low=3, high=200)
@@ -92,43 +94,11 @@ def validate_biped(a) -> int:
                              "pinned, with the gait's robot, unrecorded")
     progress(f"walking {a.gait} ({gait.robot}) in MuJoCo: {a.steps} steps, start {a.perturb:+.0%} off the cycle")
     run = walk_biped(gait, a.steps, start_scale=1 + a.perturb)
-    w = np.array([i.theta_dot_minus for i in run.impacts])
-    times = np.array([i.time for i in run.impacts])
-    measured = {"theta_dot_b": math.nan, "eigenvalue": math.nan,
-                "period": float(np.diff(times)[-1]) if w.size > 1 else math.nan}
-    x = w**2
-    if x.size >= 3:
-        dx = np.diff(x)
-        use = np.flatnonzero(np.abs(dx[:-1]) > 1e-3 * x[-1])  # pairs of successive changes above the noise
-        lam = float(dx[use + 1] @ dx[use] / (dx[use] @ dx[use])) if use.size else 0.0
-        if a.perturb != 0 and use.size:
-            measured["eigenvalue"] = lam
-        # the Poincare map is linear near its fixed point: Aitken's extrapolation of theta_dot^2 at impact
-        fixed = x[-1] + lam * dx[-1] / (1 - lam) if abs(1 - lam) > 1e-9 else x[-1]
-        measured["theta_dot_b"] = float(math.sqrt(fixed)) if fixed > 0 else math.nan
-    checks = []
-
-    def check(name, value, limit, ok):
-        checks.append({"name": name, "value": value, "limit": limit, "passed": bool(ok)})
-
-    check("walked all steps", run.steps_completed, f"= {a.steps}", run.steps_completed == a.steps and not run.fell)
-    err = abs(measured["theta_dot_b"] / gait.theta_dot_b - 1)
-    check("fixed point theta_dot_b: rel. error", err, "<= 0.005", err <= 0.005)
-    if a.perturb != 0:
-        e = abs(measured["eigenvalue"] - gait.eigenvalue)
-        check("eigenvalue: abs. error", e, "<= 0.02", e <= 0.02)
-    check("MuJoCo mass matrix vs the model derived from the MJCF", run.mass_matrix_error, "<= 1e-09",
-          run.mass_matrix_error <= 1e-9)
-    hmax = max((i.max_abs_h for i in run.impacts), default=math.nan)
-    check("peak constraint error |h| (rad)", hmax, "<= 0.001", hmax <= 1e-3)
-    fn = min((i.grf_min_normal for i in run.impacts), default=math.nan)
-    check("stance foot normal force (N)", fn, "> 0", fn > 0)
-    trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
-    check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
+    out = evaluate_biped(gait, run, a.steps, a.perturb != 0)
+    checks, measured, passed = out["checks"], out["measured"], out["passed"]
     if run.scuff_depth > 1e-4:
         progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "
                  "touchdown detection: straight legs of equal length cannot clear it)")
-    passed = all(c["passed"] for c in checks)
     print(f"{gait.name}: {run.steps_completed} steps" + (f", FELL: {run.fall_reason}" if run.fell else ""))
     print(f"  {'':14s} {'predicted':>12s} {'measured':>12s}")
     for k in ("theta_dot_b", "eigenvalue", "period"):

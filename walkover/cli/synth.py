@@ -6,7 +6,7 @@ import sys
 
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
 from walkover.common.outputs import Output, plan_outputs
-from walkover.synthesis import DEFAULT_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
+from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
 from walkover.theory.params import Params, ParamsError
 
 
@@ -50,7 +50,7 @@ def cmd_synth(a) -> int:
         progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
         try:
             gait = synthesize_pin_free(params, a.friction or 0.6, progress, nodes=a.nodes, relabel=a.relabel,
-                                       scheme=a.transcription)
+                                       scheme=a.transcription, degree=a.degree, phase=a.phase)
         except SynthesisError as e:
             print(f"walkover synth: {e}", file=sys.stderr)
             if a.json:
@@ -58,24 +58,23 @@ def cmd_synth(a) -> int:
             return e.code
         return _write_gait(a, gait)
     progress(f"synthesizing beta={a.beta:g} deg, slope={'steepest uphill' if steepest else f'{params.slope_deg:g} deg'}, "
-             f"cost {a.cost}, tangent {a.tangent}, {a.relabel} relabelling, {a.nodes} "
-             f"{'B-spline spans' if a.transcription == 'spline' else a.transcription + ' collocation intervals'}, budgets "
+             f"cost {a.cost}, tangent {a.tangent}, {a.relabel} relabelling, {method_text(a)}, budgets "
              f"{budgets.to_dict()} ...")
     try:
         if auto:  # the aperture is chosen on the paper's problem, then the budgets are met at it as synth does
             best = synthesize_best_aperture(params, beta_range, a.cost, a.nodes, a.relabel, margins, progress,
-                                            a.transcription)
+                                            a.transcription, a.degree, a.phase)
             progress(f"  the optimizer chose beta = {best.beta_deg:.4f} deg in [{beta_range[0]:g}, {beta_range[1]:g}]")
             gait = best if not budgets.active else synthesize_as_asked(
                 params, best.beta_deg, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets, problem["defaults"],
-                problem["ease"], progress, a.transcription)
+                problem["ease"], progress, a.transcription, a.degree, a.phase)
             gait.solver["beta_range_deg"] = list(beta_range)
         elif steepest:  # margins and budgets are hard here: a slope counts only if the gait meets them all
             gait = synthesize_steepest(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                       progress, scheme=a.transcription)
+                                       progress, scheme=a.transcription, degree=a.degree, phase=a.phase)
         else:
             gait = synthesize_as_asked(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                       problem["defaults"], problem["ease"], progress, a.transcription)
+                                       problem["defaults"], problem["ease"], progress, a.transcription, a.degree, a.phase)
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -166,11 +165,20 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
     s.add_argument("--no-budgets", action="store_true",
                    help="the paper's unconstrained OCP; by default |tau| <= 20 N m and Fn >= -3 N apply when no budget "
                         "option is given (a plain J1 gait needs ~220 N m and a 32 N pin pull at beta = 45)")
-    s.add_argument("--transcription", choices=list(TRANSCRIPTIONS), default=SCHEME,
-                   help=f"how the OCP becomes an NLP: collocation of the extended VCG (38) on Legendre or Radau points, "
-                        f"or B-splines of q2(theta) in the commuting coordinates (default {SCHEME})")
+    s.add_argument("--method", choices=["vcg", "bezier"], default="vcg",
+                   help="vcg: the paper's search over all regular VHCs (default); bezier: the HZD design of Section XI, "
+                        "q2 a Bezier polynomial of --degree in the normalized stance-leg angle, with regularity (12) "
+                        "as an inequality (the same specifications, budgets and gait file)")
+    s.add_argument("--degree", type=int, default=None,
+                   help=f"the Bezier polynomial's degree M for --method bezier (default {DEFAULT_DEGREE['bezier']})")
+    s.add_argument("--phase", choices=["stance", "bisector", "swing"], default=None,
+                   help="the Bezier design's phase variable, normalized: the stance leg's angle q1 (default, the "
+                        "literature's), the legs' bisector q1 + q2/2, or the swing leg's angle q1 + q2")
+    s.add_argument("--transcription", choices=[t for t in TRANSCRIPTIONS if t != "bezier"], default=None,
+                   help=f"how the VCG problem becomes an NLP: collocation of the extended VCG (38) on Legendre or Radau "
+                        f"points, or B-splines of q2(theta) in the commuting coordinates (default {SCHEME})")
     s.add_argument("--nodes", type=int, default=None,
-                   help="collocation intervals or B-spline spans (default "
+                   help="collocation intervals, B-spline spans or a Bezier design's Gauss points (default "
                         + ", ".join(f"{n} for {k}" for k, n in DEFAULT_NODES.items()) + f"; at least {MIN_NODES})")
     s.add_argument("--params", default=None, help="robot parameters, e.g. m=0.3,l=1,lc=0.4,Iz=0.025 (Table I default)")
     s.add_argument("--clearance", type=finite_float, default=0.05,
@@ -184,9 +192,26 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
 
 
 def resolve_nodes(a) -> None:
-    """--nodes defaults to the transcription's own resolution."""
+    """--method bezier is its own transcription; --nodes defaults to the transcription's own resolution, and
+    --degree is the Bezier design's."""
+    if a.method == "bezier":
+        if a.transcription not in (None, "bezier"):
+            raise UsageError(f"--transcription {a.transcription} is for --method vcg; a Bezier design is one "
+                             "polynomial (set its --degree and --nodes)")
+        a.transcription = "bezier"
+    elif a.degree is not None or a.phase is not None:
+        raise UsageError("--degree and --phase are the Bezier design's: give them with --method bezier")
+    if a.transcription is None:
+        a.transcription = SCHEME
     if a.nodes is None:
         a.nodes = DEFAULT_NODES[a.transcription]
+
+
+def method_text(a) -> str:
+    """The curve's representation in a progress line."""
+    if a.transcription == "bezier":
+        return f"a Bezier polynomial of degree {a.degree or DEFAULT_DEGREE['bezier']} on {a.nodes} Gauss points"
+    return f"{a.nodes} " + ("B-spline spans" if a.transcription == "spline" else f"{a.transcription} collocation intervals")
 
 
 def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
@@ -208,7 +233,8 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
         raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
     defaults = not budgets.active and not a.no_budgets
     return {"params": params, "margins": margins, "budgets": DEFAULT_BUDGETS if defaults else budgets,
-            "defaults": defaults, "ease": ease, "scheme": a.transcription}
+            "defaults": defaults, "ease": ease, "scheme": a.transcription, "degree": a.degree,
+            "phase": a.phase}
 
 
 def _no_multi_revolution_walkover(a) -> int:

@@ -140,6 +140,9 @@ class _Walker:
         robot = load(name)
         self.m = mujoco.MjModel.from_xml_path(robot.xml)
         self.m.opt.timestep = timestep
+        # RK4 as for the acrobot's walkover: semi-implicit Euler's first-order error shifted the light compass
+        # gait's cycle (0.4 % in theta_dot_b, 2 % in the period at 0.5 ms)
+        self.m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
         self.d = mujoco.MjData(self.m)
         self.n = robot.n
         self.foot = {k: mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_SITE, f"foot{k}") for k in (1, 2)}

@@ -2,9 +2,14 @@
 and the solve, smoothing and re-check of Section IX."""
 
 # the transcriptions and the curve's resolution, light enough for the command line's parser to import
-TRANSCRIPTIONS = ("legendre", "radau", "spline")  # collocation of (38) on Legendre or Radau points; B-splines of the graph
+# collocation of (38) on Legendre or Radau points; B-splines of the graph; a Bezier design (Section XI)
+TRANSCRIPTIONS = ("legendre", "radau", "spline", "bezier")
 SCHEME = "legendre"  # the default transcription
 NODES = 40  # collocation intervals of the default transcription
-DEFAULT_NODES = {"legendre": NODES, "radau": NODES, "spline": 12}  # intervals, or B-spline spans
+# intervals, B-spline spans, or the Bezier polynomial's Gauss points (where its constraints and quadratures hold)
+DEFAULT_NODES = {"legendre": NODES, "radau": NODES, "spline": 12, "bezier": 16}
+# the polynomials' degree; a Bezier curve's is the HZD literature's 4-6 (RABBIT: Westervelt et al. 2003)
+DEFAULT_DEGREE = {"legendre": 3, "radau": 3, "spline": 3, "bezier": 5}
+MAX_BEZIER_NODES = 40  # Gauss points on one span: beyond, the quadrature's interpolant loses precision
 MIN_NODES = 10
 MAX_NODES = 400  # a 400-interval NLP already takes minutes to build; more is a typo, not a finer gait

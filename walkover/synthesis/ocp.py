@@ -48,6 +48,7 @@ class Ocp:
     lagrange: ca.SX | float = 0.0  # integrand, integrated over theta
     mayer: ca.SX | float = 0.0  # in x (at the end), z, par
     smoothing: ca.SX | float = 0.0  # J_reg's integrand over theta, in x, v, control_rate, z, par
+    outputs: dict = field(default_factory=dict)  # name -> expression in x, z, par, tau, reported with solutions
     _decl: dict = field(default_factory=lambda: {"state": [], "control": [], "variable": [], "parameter": []})
     _bounds: dict = field(default_factory=dict)
     _rate: ca.SX | None = None
@@ -76,6 +77,11 @@ class Ocp:
     def parameter(self, name: str, n: int = 1) -> ca.SX:
         """Numeric data given at solve time; the built NLP is reused across values."""
         return self._declare("parameter", name, n)
+
+    def output(self, name: str, expr) -> None:
+        """A quantity of the solution (say, the configuration a formulation's states imply), in x, z, par, tau:
+        every `Solution` reports it at its phases, so no consumer derives it again."""
+        self.outputs[name] = expr
 
     def subject_to(self, where: str, name: str, expr, lb, ub) -> None:
         """where: 'terminal' (x means x(1)), 'path' (every point) or 'scalar' (variables and parameters only)."""
@@ -191,12 +197,14 @@ class Spline:
     points: int = 3
     extra: int = 0  # path constraints also at this many evenly spaced points inside each span
     ipopt: tuple = ()
+    report: int = 0  # solutions report on this many evenly spaced intervals (0: REPORT_PER_SPAN per span)
 
     def __post_init__(self):
-        integer("intervals", self.intervals, low=2, high=2000)
-        integer("degree", self.degree, low=2, high=9)
-        integer("points", self.points, low=1, high=9)
-        integer("extra", self.extra, low=0, high=20)
+        integer("intervals", self.intervals, low=1, high=2000)  # one span: a Bezier polynomial
+        integer("degree", self.degree, low=2, high=12)
+        integer("points", self.points, low=1, high=40)
+        integer("extra", self.extra, low=0, high=100)
+        integer("report", self.report, low=0, high=5000)
 
     def build(self, ocp: Ocp) -> SplineNlp:
         return SplineNlp(ocp, self)
@@ -218,6 +226,7 @@ class Solution:
     cost: float
     violations: dict  # constraint name -> largest violation at the returned point
     multipliers: dict  # constraint name -> largest |multiplier| (which constraint binds)
+    outputs: dict = field(default_factory=dict)  # the Ocp's outputs at tau (rows)
 
 
 def _bounds(b, n: int) -> np.ndarray:
@@ -282,6 +291,15 @@ class _IterationReport(ca.Callback):
             self.report(f"    IPOPT iteration {self.k}: objective {float(arg[ca.nlpsol_out().index('f')]):.6g}, "
                         f"largest constraint violation {worst:.3g}")
         return [0]
+
+
+def _outputs(ocp: Ocp, x: np.ndarray, z: np.ndarray, par: np.ndarray, tau: np.ndarray) -> dict:
+    """The Ocp's outputs at each reported phase, as rows."""
+    out = {}
+    for name, expr in ocp.outputs.items():
+        f = ca.Function(name, [ocp.x, ocp.z, ocp.par, ocp.tau], [expr]).map(len(tau))
+        out[name] = np.array(f(x.T, np.tile(z[:, None], len(tau)), np.tile(par[:, None], len(tau)), tau[None, :])).T
+    return out
 
 
 def _f(name, args, expr) -> ca.Function:
@@ -387,12 +405,14 @@ class TranscribedNlp:
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
         viol = np.maximum(self.lbg - gv, 0.0) + np.maximum(gv - self.ubg, 0.0)
         x, v = self._trajectory(wv, par)
+        z = wv[self._zi]
         return Solution(
             success=bool(st["success"]), status=str(st["return_status"]), iterations=int(st["iter_count"]),
-            solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", wv[self._zi]),
+            solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", z),
             cost=float(r["f"]),
             violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},
             multipliers={n: float(np.abs(lam[i]).max()) for n, i in self._g_groups.items()},
+            outputs=_outputs(ocp, x, z, par, self.tau),
         )
 
 
@@ -530,7 +550,7 @@ class SplineNlp(TranscribedNlp):
             raise ValueError(f"a B-spline of degree {p} cannot carry a chain of {max(len(s) for s, _ in self.chains)} "
                              "integrators and the derivative of its control: raise the degree")
         nx, nv, N = ocp.x.numel(), ocp.v.numel(), self.N
-        gauss = np.array(ca.collocation_points(d, "legendre"))
+        gauss = _gauss_points(d)
         _, B = _gauss_integration(gauss)
         points = np.r_[0.0, np.concatenate([np.r_[(k + gauss) / N, (k + 1) / N] for k in range(N)])]
         mid = (np.arange(N) + 0.5) / N
@@ -605,7 +625,7 @@ class SplineNlp(TranscribedNlp):
         w = ca.vertcat(Z, *coef)
         self._zi = np.arange(Z.numel())
         # solutions report on a finer grid than the constraints' points, so smoothing them loses nothing
-        self.tau = np.unique(np.r_[points, np.linspace(0.0, 1.0, REPORT_PER_SPAN * N + 1)])
+        self.tau = np.unique(np.r_[points, np.linspace(0.0, 1.0, (method.report or REPORT_PER_SPAN * N) + 1)])
         X, _ = states(self.tau)
         _, Vmid, _ = chain_values(mid)
         self._traj = ca.Function("trajectory", [w, par], [X, Vmid])
@@ -632,6 +652,13 @@ class SplineNlp(TranscribedNlp):
     def _trajectory(self, wv, par):
         X, Vmid = self._traj(wv, par)
         return np.array(X), np.array(Vmid)
+
+
+def _gauss_points(d: int) -> np.ndarray:
+    """The d Gauss-Legendre points on [0, 1] (CasADi's up to 9, NumPy's beyond)."""
+    if d <= 9:
+        return np.array(ca.collocation_points(d, "legendre"))
+    return 0.5 * (np.polynomial.legendre.leggauss(d)[0] + 1.0)
 
 
 def _gauss_integration(points: np.ndarray, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

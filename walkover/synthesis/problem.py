@@ -70,8 +70,10 @@ def _declared(ocp: Ocp, tangent_free: bool, beta_free: bool) -> dict:
     return c
 
 
-def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V_b) -> None:
-    """(31)-(36), (19) and the costs along a VCG curve given as q, dq = sigma', ddq = sigma'' and V at a path point."""
+def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V_b, measure=1.0, phase=None) -> None:
+    """(31)-(36), (19) and the costs along a VCG curve given as q, dq = sigma', ddq = sigma'' and V at a path point;
+    `measure` is dtheta per unit of the Ocp's own independent variable, which the costs' integrals run over, and
+    `phase` theta / theta_b there (default: the Ocp's tau, when its independent variable is theta)."""
     sym, p = symbolic(), c["p"]
     ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=p)
     delta = ep["delta"]
@@ -82,7 +84,8 @@ def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V
     barrier = delta**2 * V_b / (M_b - delta**2)
     ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0)
     ocp.subject_to("path", "swing-foot clearance",
-                   sym["swing_foot"](q, p)[1] - c["clearance"] * ca.sin(math.pi * ocp.tau) ** 2, 0.0, np.inf)
+                   sym["swing_foot"](q, p)[1] - c["clearance"] * ca.sin(math.pi * (ocp.tau if phase is None else phase)) ** 2,
+                   0.0, np.inf)
     ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0)
     ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + c["epsilon"],
                    -np.inf, 0.0)
@@ -94,7 +97,7 @@ def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V
                    [0, -np.inf], [np.inf, 0])
     ocp.subject_to("scalar", "Proposition 2 (23)-(24) with transversality margin",
                    ep["cond"] - ca.vertcat(0, 0, c["kappa"], c["kappa"]), [1e-6, 1e-6, 0, 0], np.inf)
-    ocp.lagrange = c["w_j1"] * ca.norm_2(dq) + effort_term  # J1: path length
+    ocp.lagrange = (c["w_j1"] * ca.norm_2(dq) + effort_term) * measure  # J1: path length
     ocp.mayer = c["w_j2"] * delta**2 / M_b - margin_term  # J2: the eigenvalue
 
 
@@ -127,6 +130,7 @@ def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free:
     ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
     _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
     ocp.smoothing = c["gamma"] * ca.sumsqr(ocp.control_rate)  # J_reg: u''^2
+    ocp.output("q", q)
     return ocp
 
 
@@ -157,6 +161,61 @@ def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free
     _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
     ddd_g = ca.jacobian(ddG, q2)
     ocp.smoothing = c["gamma"] * (ddd_g * w**3 + 3 * ddG * w * a + dG * ocp.control_rate) ** 2  # J_reg: u''^2
+    ocp.output("q", q)
+    return ocp
+
+
+# Bezier designs (Section XI): the phase xi = q1 + k q2 (k of PHASES), chosen a priori as the HZD literature does
+PHASES = {"stance": 0.0, "bisector": 0.5, "swing": 1.0}  # the stance leg's angle, the legs' bisector, the swing leg's
+BEZIER_PHASE = "stance"  # the literature's choice for the acrobot: tau(q) the normalized stance-leg (= hip) angle
+BEZIER_REPORT = 400  # the polynomial is sampled this finely for the gait file's spline
+REGULARITY = 0.25  # (12) as an inequality: the VCG clock advances at no less than this fraction of its mean rate
+
+
+@functools.cache
+def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free: bool = False) -> Ocp:
+    """The HZD design of Section XI in the same words: the output h0 = q2 tracks h^d(tau), a polynomial in the
+    normalized phase tau = (xi - xi+)/(xi- - xi+) of xi = q1 + k q2 (k a named parameter), transcribed as one
+    B-spline span, which is a Bezier polynomial whose coefficients are the decision variables. States q2,
+    w = dq2/dxi and V; control dq2'/dxi. The VCG clock is t(q) in closed form (commuting coordinates), so
+    the curve enters (31)-(36) and the budgets exactly as a VCG solution does; regularity (12), which holds
+    by construction there, is an inequality here (constraint (i) of Section XI), and hybrid invariance fixes
+    the first two and (with a fixed tangent) the last two coefficients, the literature's relations."""
+    ocp = Ocp()
+    q2, w, V = ocp.state("q2"), ocp.state("w"), ocp.state("V")
+    a = ocp.control("a")
+    V_b = ocp.variable("V_b")
+    c = _declared(ocp, tangent_free, beta_free)
+    k = ocp.parameter("phase_k")
+    ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=c["p"])
+    qp, qm = endpoints(c["beta"])
+    xi_p, xi_m = qp[0] + k * qp[1], qm[0] + k * qm[1]
+    F, G = coordinate_functions()["F"], coordinate_functions()["G"]
+    q = ca.vertcat(xi_p + ocp.tau * (xi_m - xi_p) - k * q2, q2)
+    _, dF, ddF = F(q2, c["p"])
+    # t(q) = f_sign (F(q2) - q1) is the VCG clock: its rate along xi, and dq, ddq per theta by the chain rule
+    rate = c["f_sign"] * ((dF + k) * w - 1)
+    rate_d = c["f_sign"] * (ddF * w**2 + (dF + k) * a)
+    dq_xi, ddq_xi = ca.vertcat(1 - k * w, w), ca.vertcat(-k * a, a)
+    dq = dq_xi / rate
+    ddq = (ddq_xi - dq * rate_d) / rate**2
+    ocp.ode, ocp.horizon = ca.vertcat(w, a, _potential_rate(c, q) * rate), xi_m - xi_p
+
+    def slope(qe, u):  # dq2/dxi of sigma' = f_sign f + g u at an end (graph coordinates: dq2/dtheta = u / G')
+        dq2 = u / G(qe[1], c["p"])[1]
+        return dq2 / ((F(qe[1], c["p"])[1] + k) * dq2 - c["f_sign"])
+
+    ocp.x_initial = ca.vertcat(qp[1], slope(qp, ep["u_a"]), 0.0)
+    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0)
+    ocp.subject_to("terminal", "final control u_b (33)", w - slope(qm, ep["u_b"]), 0.0, 0.0)
+    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
+    def clock(qe):  # the VCG clock t(q)
+        return c["f_sign"] * (F(qe[1], c["p"])[0] - qe[0])
+
+    theta_b = clock(qm) - clock(qp)
+    ocp.subject_to("path", "regularity (12)", rate * (xi_m - xi_p) / theta_b - REGULARITY, 0.0, np.inf)
+    _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b, measure=rate, phase=(clock(q) - clock(qp)) / theta_b)
+    ocp.output("q", q)  # no J_reg: a polynomial of low degree is smooth already, and the literature has none
     return ocp
 
 
@@ -166,10 +225,13 @@ def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3,
     """The built NLP for one problem structure; reused across apertures, robots and margins, and kept on disk."""
     # in the collocation's many variables, second derivatives of the force and torque expressions cost more
     # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian
-    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) if grf and scheme != "spline" \
-        else ()
+    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) \
+        if grf and scheme in ("legendre", "radau") else ()
     if scheme == "spline":
         ocp, method = graph_problem(relabel, tangent_free, grf, beta_free), Spline(nodes, degree, 3, SPLINE_EXTRA, ipopt)
+    elif scheme == "bezier":  # one span of `degree`: quadratures and path constraints on `nodes` Gauss points
+        ocp = bezier_problem(relabel, tangent_free, grf, beta_free)
+        method = Spline(1, degree, nodes, 6 * nodes, ipopt, BEZIER_REPORT)
     else:
         ocp, method = gait_problem(relabel, tangent_free, grf, beta_free), Collocation(nodes, degree, scheme, ipopt)
     return nlp_cache.build(ocp, method, (scheme, relabel, tangent_free, grf, beta_free))

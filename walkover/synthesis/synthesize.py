@@ -6,7 +6,7 @@ coordinates) and every specification is re-checked on the smoothed curve.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -23,8 +23,17 @@ from walkover.gait.specs import (
     budget_violations,
     unmet_budgets,
 )
-from walkover.synthesis import DEFAULT_NODES, MAX_NODES, MIN_NODES, NODES, SCHEME, TRANSCRIPTIONS
-from walkover.synthesis.problem import ELASTIC_VARIABLES, GRF_PARAMETERS, transcription
+from walkover.synthesis import (
+    DEFAULT_DEGREE,
+    DEFAULT_NODES,
+    MAX_BEZIER_NODES,
+    MAX_NODES,
+    MIN_NODES,
+    NODES,
+    SCHEME,
+    TRANSCRIPTIONS,
+)
+from walkover.synthesis.problem import BEZIER_PHASE, ELASTIC_VARIABLES, GRF_PARAMETERS, PHASES, transcription
 from walkover.theory.cycle import demands
 from walkover.theory.model import RELABELS
 from walkover.theory.params import Params
@@ -41,7 +50,7 @@ FN_MARGIN = 0.15  # of the weight: the normal force's cushion, as the smoothed c
 ELASTIC_WEIGHT = 100.0  # per budget's worth of excess: far above any J1 or J2, so the excess goes to its least
 # where a smoothed curve missed a check: finer collocation intervals (the paper's problem, with budgets)
 # or B-spline spans
-RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (24, 24)}
+RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (24, 24), "bezier": (24, 24)}
 N_SAMPLES = 801
 
 
@@ -53,13 +62,43 @@ class SynthesisError(Exception):
         self.code, self.details = code, details or {}
 
 
-def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float, graph: bool = False):
+@dataclass(frozen=True)
+class InitialGuess:
+    """Where IPOPT starts: the tangent at theta_b (degrees; None tries the usual starts in turn) and a shape,
+    amplitudes a_k (rad of q2) of sin(pi tau) sin(k pi tau), k = 1, 2, ..., added to the default guess's
+    shape coordinate; the terms keep its end values and slopes, so its boundary conditions still hold."""
+
+    tangent_deg: float | None = None
+    shape: tuple = ()
+
+    def bump(self, tau, r: int = 0) -> np.ndarray:
+        """The shape term's r-th derivative in tau (r = 0, 1, 2)."""
+        tau = np.asarray(tau, float)
+        out = np.zeros_like(tau)
+        for k, a in enumerate(self.shape, start=1):
+            w1, wk = math.pi, k * math.pi
+            s1, c1, sk, ck = np.sin(w1 * tau), np.cos(w1 * tau), np.sin(wk * tau), np.cos(wk * tau)
+            out += a * (s1 * sk if r == 0 else w1 * c1 * sk + wk * s1 * ck if r == 1 else
+                        -(w1**2 + wk**2) * s1 * sk + 2 * w1 * wk * c1 * ck)
+        return out
+
+
+DEFAULT_GUESS = InitialGuess()
+
+
+def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: float, u_b: float, graph: bool = False,
+                   guess: InitialGuess = DEFAULT_GUESS):
     """A VCG solution meeting every boundary condition: a cubic s(theta) in commuting coordinates, as the
     states (q, u, V) of (38) and control u', or with `graph` as the states (q2, w = q2', V) that the
-    B-splines are fitted to (their controls follow from the splines, so the control guess is u' either way)."""
+    B-splines are fitted to (their controls follow from the splines, so the control guess is u' either way).
+    The guess's shape enters s in q2's units (scaled by G' at q+)."""
     c = Coordinates(params, f_sign)
     t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
-    S = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
+    spline = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
+    scale = c.G(qp[1])[1][0]
+
+    def S(th, r=0):
+        return spline(th, r) + scale * guess.bump(np.asarray(th) / theta_b, r) / theta_b**r
 
     def state(tau):
         th = np.asarray(tau) * theta_b
@@ -72,6 +111,34 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
         return np.column_stack([q, S(th, 1), V])
 
     return state, (lambda tau: S(np.asarray(tau) * theta_b, 2))
+
+
+def _bezier_guess(params: Params, pr, ep, k: float, guess: InitialGuess = DEFAULT_GUESS):
+    """The Bezier design's start: a cubic Hermite q2(xi) in the phase xi = q1 + k q2 with the end slopes that
+    hybrid invariance fixes, plus the guess's shape; states (q2, dq2/dxi, V), control d2q2/dxi2."""
+    c = Coordinates(params, pr.f_sign)
+    qp, qm = pr.q_plus, pr.q_minus
+    xi_p, xi_m = qp[0] + k * qp[1], qm[0] + k * qm[1]
+    T = xi_m - xi_p
+
+    def slope(qe, u):  # as bezier_problem states it: dq2/dxi of sigma' = f_sign f + g u
+        dq2 = u / c.G(qe[1])[1][0]
+        return dq2 / ((c.F(qe[1])[1][0] + k) * dq2 - pr.f_sign)
+
+    H = CubicSpline([0.0, 1.0], [qp[1], qm[1]], bc_type=((1, T * slope(qp, ep.u_a)), (1, T * slope(qm, ep.u_b))))
+
+    def Y(tau, r=0):
+        return H(tau, r) + guess.bump(tau, r)
+
+    def state(tau):
+        tau = np.asarray(tau, float)
+        q2 = Y(tau)
+        q = np.column_stack([xi_p + tau * T - k * q2, q2])
+        ths, first, back = np.unique(c.t(q) - c.t(qp)[0], return_index=True, return_inverse=True)
+        V = virtual_potential(params, ths, q[first], pr.f_sign)[back] if len(ths) > 2 else np.zeros_like(tau)
+        return np.column_stack([q2, Y(tau, 1) / T, V])
+
+    return state, (lambda tau: Y(np.asarray(tau, float), 2) / T**2)
 
 
 def _angle_deg(phi: float) -> float:
@@ -100,6 +167,8 @@ def _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins,
         real("tangent", tangent)
     choice("relabel", relabel, RELABELS)
     choice("scheme", scheme, TRANSCRIPTIONS)
+    if scheme == "bezier":
+        integer("nodes (a Bezier design's Gauss points)", nodes, low=MIN_NODES, high=MAX_BEZIER_NODES)
     instance("margins", margins, Margins)
     instance("budgets", budgets, Budgets)
     weight = 2 * params.m * params.g * math.cos(params.slope)
@@ -121,6 +190,14 @@ def _feasibility(params, beta_deg, relabel):
         raise SynthesisError(3, f"no gait exists for beta={beta_deg:g} ({relabel} relabelling): the admissible "
                                 "tangent set of Proposition 2, conditions (23)-(24), is empty")
     return pr, adm
+
+
+def tangent_band(adm) -> tuple[float, float]:
+    """The free tangent's bounds (rad): Proposition 2's widest admissible interval, 2 degrees in from each end
+    (a quarter of it where it is narrower), so the optimizer starts clear of the conditions' boundary."""
+    lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
+    pad = min(math.radians(2.0), 0.25 * (hi - lo))
+    return (lo + pad, hi - pad) if hi - lo > 1e-9 else (lo, hi)
 
 
 def _fixed_tangent(params, beta, tangent, relabel, adm, margins):
@@ -191,9 +268,10 @@ def _warm_guess(sol):
 
 
 def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None, warm=None,
-           warm_only=False, beta_bounds=None, elastic=None):
+           warm_only=False, beta_bounds=None, elastic=None, guess: InitialGuess = DEFAULT_GUESS, phase=None):
     """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
-    solution, first if given); returns (solution, attempts)."""
+    solution, first if given); returns (solution, attempts). `phase`: a Bezier design's."""
+    bezier = "phase_k" in nlp.ocp.names("parameter")
     attempts, sol = [], None
     for phi0 in ([None] if warm is not None else []) + ([] if warm_only else list(starts)):
         if phi0 is None:
@@ -202,8 +280,11 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
             start = {k: warm.z[k] for k in ("theta_b", "V_b") if k in warm.z}
         else:
             ep0 = endpoint_data(params, beta, phi0, relabel)
-            x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b,
-                                      graph="q2" in nlp.ocp.names("state"))
+            if bezier:
+                x_g, v_g = _bezier_guess(params, pr, ep0, PHASES[phase], guess)
+            else:
+                x_g, v_g = _hermite_guess(params, pr.f_sign, pr.theta_b, pr.q_plus, pr.q_minus, ep0.u_a, ep0.u_b,
+                                          graph="q2" in nlp.ocp.names("state"), guess=guess)
             start = {"V_b": float(x_g(np.array([0.0, 0.5, 1.0]))[-1, -1])}
         bounds = {}
         if "theta_b" in nlp.ocp.names("variable"):  # the collocation of (38) finds theta_b; the graph knows it
@@ -220,8 +301,10 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
         if progress:
             progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg" + (" (warm start)" if not attempts and warm
                                                                           is not None else "") + " ...")
-        sol = nlp.solve(_parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None), start, x_g,
-                        v_g, bounds, progress)
+        values = _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None)
+        if bezier:
+            values["phase_k"] = PHASES[phase]
+        sol = nlp.solve(values, start, x_g, v_g, bounds, progress)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
         if sol.success:
@@ -239,19 +322,23 @@ def synthesize(
     margins: Margins = Margins(),
     budgets: Budgets = NO_BUDGETS,
     scheme: str = SCHEME,
-    degree: int = 3,
+    degree: int | None = None,
+    phase: str | None = None,
     progress=None,
+    guess: InitialGuess = DEFAULT_GUESS,
 ) -> Gait:
     """Steps 1-7 of Section IX: feasibility (Props. 1-2), the OCP, smoothing and re-checks.
 
     `budgets` bound the hip torque and stance-foot forces on the limit cycle (Section X); the
     default is the paper's problem without them. `scheme` chooses the transcription: "spline", B-splines
     of the graph formulation (`nodes` spans), or "legendre" / "radau" collocation of the extended VCG (38)
-    (`nodes` intervals); None takes DEFAULT_NODES. `degree` is the polynomials'.
-    `progress(text)`, if given, hears each stage and IPOPT's progress.
+    (`nodes` intervals), or "bezier", the HZD design of Section XI: one Bezier polynomial of `degree` in the
+    stance-leg phase (`nodes` Gauss points); None takes DEFAULT_NODES. `degree` is the polynomials' (None:
+    DEFAULT_DEGREE). `progress(text)`, if given, hears each stage and IPOPT's progress; `guess` sets IPOPT's start.
     """
     nodes = _resolution(scheme, nodes)
-    return _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree, progress)[0]
+    return _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree, progress,
+                       guess=guess, phase=phase)[0]
 
 
 def _resolution(scheme: str, nodes: int | None) -> int:
@@ -259,10 +346,12 @@ def _resolution(scheme: str, nodes: int | None) -> int:
     return DEFAULT_NODES[choice("scheme", scheme, TRANSCRIPTIONS)] if nodes is None else nodes
 
 
-def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme=SCHEME, degree=3,
-                progress=None, warm=None, warm_only=False, beta_range=None, elastic=None):
+def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme=SCHEME, degree=None,
+                progress=None, warm=None, warm_only=False, beta_range=None, elastic=None, guess=DEFAULT_GUESS,
+                phase=None):
     """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution.
     `beta_range` (degrees): the aperture is a decision variable there, started from `beta_deg`."""
+    degree, phase = _degree(scheme, degree), _phase(scheme, phase)
     _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme)
     beta = math.radians(beta_deg)
     pr, adm = _feasibility(params, beta_deg, relabel)
@@ -271,16 +360,15 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     both = np.minimum(adm.conditions[2], adm.conditions[3])[adm.admissible]
     margins = replace(margins, transversality=min(margins.transversality, 0.5 * float(both.max())))
     if tangent_free:
-        lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
-        pad = min(math.radians(2.0), 0.25 * (hi - lo))
-        bounds_phi = (lo + pad, hi - pad) if hi - lo > 1e-9 else (lo, hi)
+        bounds_phi = tangent_band(adm)
         starts = [bounds_phi[0] + f * (bounds_phi[1] - bounds_phi[0]) for f in (0.5, 0.25, 0.75)]
+        if guess.tangent_deg is not None:
+            starts = [min(max(math.radians(guess.tangent_deg), bounds_phi[0]), bounds_phi[1])]
     else:
         starts, bounds_phi = [_fixed_tangent(params, beta, tangent, relabel, adm, margins)], None
     grf = budgets.active or cost in ("margin", "effort")
     if progress:
-        progress(f"  the NLP: {nodes} " + (f"B-spline spans of degree {degree}" if scheme == "spline" else
-                                            f"intervals of {scheme} collocation, degree {degree}")
+        progress(f"  the NLP: {_method_text(scheme, nodes, degree, phase)}"
                  + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
     beta_bounds = None
     if beta_range is not None:  # the tangent's band moves with beta: Proposition 2's rows in the NLP bound it
@@ -288,7 +376,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         bounds_phi = (math.radians(90.0), math.radians(270.0)) if bounds_phi is not None else None
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme, beta_bounds is not None)
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
-                           warm, warm_only, beta_bounds, elastic)
+                           warm, warm_only, beta_bounds, elastic, guess, phase)
     if not sol.success:
         unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
         worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
@@ -307,14 +395,54 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
         "solve_seconds": sum(a["solve_seconds"] for a in attempts), "attempts": attempts, "nodes": nodes,
         "degree": degree, "theta_b_optimizer": sol.z.get("theta_b", pr.theta_b),
-        "transcription": "B-splines of the graph formulation" if scheme == "spline" else f"{scheme} collocation",
+        "transcription": {"spline": "B-splines of the graph formulation", "bezier": "one Bezier polynomial"}.get(
+            scheme, f"{scheme} collocation"),
+        "method": _method_text(scheme, nodes, degree, phase), "scheme": scheme,
+        **({"phase": phase} if phase else {}),
         "objective": sol.cost,
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
     }
+    gait.name += _method_tag(gait)
     if elastic:  # a nearest gait claims no budget (its file names none); `unmet_budgets` says how far it is
         gait.solver["excess"] = {k: sol.z[k] for k in ELASTIC_VARIABLES}
         return _rechecked(gait, NO_BUDGETS), sol
     return _rechecked(gait, budgets), sol
+
+
+def _degree(scheme: str, degree: int | None) -> int:
+    """The polynomials' degree asked for, or the transcription's default; a Bezier curve's within reason."""
+    degree = DEFAULT_DEGREE[choice("scheme", scheme, TRANSCRIPTIONS)] if degree is None else degree
+    if scheme == "bezier":
+        return integer("Bezier degree", degree, low=3, high=12)
+    return integer("degree", degree, low=1 if scheme in ("legendre", "radau") else 2, high=9)
+
+
+def _phase(scheme: str, phase: str | None) -> str | None:
+    """A Bezier design's phase variable (default: the literature's stance-leg angle); the VCG's is its own."""
+    if scheme != "bezier":
+        if phase is not None:
+            raise BadValue(f"phase={phase!r} is a Bezier design's phase variable; the VCG finds its own (use "
+                           "scheme='bezier')")
+        return None
+    return choice("phase", BEZIER_PHASE if phase is None else phase, tuple(PHASES))
+
+
+def _method_text(scheme: str, nodes: int, degree: int, phase: str | None = None) -> str:
+    """How the curve was represented, for messages and the gait file."""
+    if scheme == "bezier":
+        return (f"one Bezier polynomial of degree {degree} in the {phase} phase q1 + {PHASES[phase]:g} q2 (Section XI), "
+                f"constraints on {nodes} Gauss points")
+    if scheme == "spline":
+        return f"{nodes} B-spline spans of degree {degree} (the graph formulation)"
+    return f"{nodes} intervals of {scheme} collocation, degree {degree}"
+
+
+def _method_tag(gait: Gait) -> str:
+    """A Bezier design's name says so, so it never takes a VCG gait's default file name."""
+    if gait.solver.get("scheme") != "bezier":
+        return ""
+    phase = gait.solver["phase"]
+    return f"-bezier{gait.solver['degree']}" + ("" if phase == BEZIER_PHASE else f"-{phase}")
 
 
 def _budget_suffix(budgets: Budgets) -> str:
@@ -371,7 +499,7 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     beta = math.radians(beta_deg)
     ep = endpoint_data(params, beta, phi, relabel)
     c = Coordinates(params, pr.f_sign)
-    q = _configurations(sol, c, pr)
+    q = sol.outputs["q"]  # each formulation states its configuration
     t = c.t(q) - c.t(pr.q_plus)[0]
     # the ends are the exact q+ and q-; between them each abscissa once (Radau's last collocation point is
     # the next node), strictly inside (0, theta_b)
@@ -399,14 +527,6 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
     return gait
 
 
-def _configurations(sol, c: Coordinates, pr) -> np.ndarray:
-    """q at the solution's points: its first two states, or for the graph formulation q1 from q2 and theta."""
-    if sol.x.shape[1] == 4:
-        return sol.x[:, :2]
-    q2 = sol.x[:, 0]
-    return np.column_stack([c.F(q2)[0] - c.F(pr.q_plus[1])[0] + pr.q_plus[0] - c.f_sign * sol.tau * pr.theta_b, q2])
-
-
 def _gait_name(params, beta_deg, cost, relabel) -> str:
     """The problem in a gait's name (budgets are appended), which is also its default file name."""
     return (f"beta{beta_deg:g}-{cost}" + (f"-slope{params.slope_deg:g}" if params.slope_deg else "")
@@ -423,7 +543,8 @@ def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
 
 def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                       nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
-                      ease: bool = True, progress=None, scheme: str = SCHEME):
+                      ease: bool = True, progress=None, scheme: str = SCHEME, degree: int | None = None,
+                      phase: str | None = None):
     """The paper's problem (no budgets) with retries: a smaller energy margin epsilon of (34) where the
     asked one cannot be met (if `ease`), and finer nodes where the smoothed curve misses a re-check.
     Returns (gait, solution); the gait's `margins` say which epsilon it was solved with."""
@@ -432,7 +553,7 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     tries = [(m, [nodes, finer]) for m in _margin_ladder(margins, ease)]
     try:
         gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, tries, progress,
-                                      scheme=scheme)
+                                      scheme=scheme, degree=degree, phase=phase)
     except SynthesisError as first:
         if first.code != 4:
             raise
@@ -450,7 +571,8 @@ def _unit(scheme: str) -> str:
     return "spans" if scheme == "spline" else "intervals"
 
 
-def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None, scheme=SCHEME):
+def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None, scheme=SCHEME,
+                   degree=None, phase=None):
     """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
     or raises the first failure. More intervals are tried only where a smoothed curve missed a check.
     `warm`: start every solve from this neighbouring solution alone."""
@@ -460,8 +582,8 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
             if progress:
                 progress(f"  epsilon {m.epsilon:g}, {k} {_unit(scheme)}" + (", with budgets:" if budgets.active else ":"))
             try:
-                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, scheme, progress=progress,
-                                        warm=warm, warm_only=warm is not None)
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, scheme, degree,
+                                        progress=progress, warm=warm, warm_only=warm is not None, phase=phase)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
@@ -478,7 +600,8 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                               nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
-                              ease: bool = False, scheme: str = SCHEME) -> Gait:
+                              ease: bool = False, scheme: str = SCHEME, degree: int | None = None,
+                      phase: str | None = None) -> Gait:
     """The gait problem under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
     The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
@@ -494,7 +617,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     nodes = _resolution(scheme, nodes)
     finer = max(nodes, RETRY_NODES[scheme][1])
     plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress,
-                                         scheme)
+                                         scheme, degree, phase)
     needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
     eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
     tries = [(m, [nodes, finer]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
@@ -502,7 +625,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     try:
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
         gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
-                                    scheme=scheme)
+                                    scheme=scheme, degree=degree, phase=phase)
         gait.solver.update(unbudgeted=needed, budgets_met=True)
         return gait
     except SynthesisError as e:
@@ -512,9 +635,11 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                                 f"{_budgets_text(budgets)} "
                                 "either; pass looser budgets, or --no-budgets for the paper's unconstrained gait.",
                              first.details)
-    best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme)
+    best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme,
+                    degree, phase)
     best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets))
-    best.name = _gait_name(params, beta_deg, cost, relabel) + "-nearest" + _budget_suffix(budgets)  # never a plain name
+    # never a plain name
+    best.name = _gait_name(params, beta_deg, cost, relabel) + _method_tag(best) + "-nearest" + _budget_suffix(budgets)
     if progress:
         progress("  the budgets cannot all be met; the nearest gait reached: "
                  + "; ".join(describe_unmet(best.solver["unmet_budgets"])))
@@ -522,7 +647,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 
 
 def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress,
-             scheme=SCHEME) -> Gait:
+             scheme=SCHEME, degree=None, phase=None) -> Gait:
     """The gait nearest to budgets that cannot be met: the budgets made elastic (each excess a decision
     variable, penalized by ELASTIC_WEIGHT per budget's worth), started from the unbudgeted solution,
     where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
@@ -535,8 +660,8 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
         progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess {excess['tau_excess']:.4g} "
                  f"N m, {excess['fn_excess']:.4g} N)")
     try:
-        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, progress=progress,
-                              warm=plain_sol, warm_only=True, elastic=excess)
+        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree,
+                              progress=progress, warm=plain_sol, warm_only=True, elastic=excess, phase=phase)
     except SynthesisError as e:
         if progress:
             progress(f"  the elastic solve failed too ({e}); the nearest gait is the unbudgeted one")
@@ -546,19 +671,22 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
 
 def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int | None, relabel: str,
                         margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None,
-                        scheme: str = SCHEME) -> Gait:
+                        scheme: str = SCHEME, degree: int | None = None,
+                      phase: str | None = None) -> Gait:
     """What `walkover synth` and every point of `walkover sweep` solve: under budgets, the defaults
     yielding the nearest gait where they cannot be met and budgets given staying hard; without
     budgets, the paper's problem. `ease`: the default epsilon may be eased."""
     if budgets.active:
         return synthesize_within_budgets(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress,
-                                         hard=not defaults, ease=ease, scheme=scheme)
-    return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress, scheme)[0]
+                                         hard=not defaults, ease=ease, scheme=scheme, degree=degree, phase=phase)
+    return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress, scheme,
+                             degree, phase)[0]
 
 
 def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float], cost: str = "J1",
                              nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
-                             progress=None, scheme: str = SCHEME) -> Gait:
+                             progress=None, scheme: str = SCHEME, degree: int | None = None,
+                      phase: str | None = None) -> Gait:
     """The aperture as a decision variable in [lo, hi] degrees (with the tangent), for the paper's problem:
     the optimizer starts at the middle of the range, where Propositions 1 and 2 must admit a gait."""
     lo, hi = (real("beta range", b) for b in beta_range_deg)
@@ -570,8 +698,8 @@ def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float]
     signs = {_feasibility(params, b, relabel)[0].f_sign for b in (lo, 0.5 * (lo + hi), hi)}
     if len(signs) > 1:
         raise SynthesisError(3, f"the orientation of f (step 3) changes within beta {lo:g}:{hi:g}; split the range")
-    gait, _ = _synthesize(params, 0.5 * (lo + hi), cost, "auto", nodes, relabel, margins, NO_BUDGETS, scheme,
-                          progress=progress, beta_range=(lo, hi))
+    gait, _ = _synthesize(params, 0.5 * (lo + hi), cost, "auto", nodes, relabel, margins, NO_BUDGETS, scheme, degree,
+                          progress=progress, beta_range=(lo, hi), phase=phase)
     gait.solver["beta_range_deg"] = [lo, hi]
     return gait
 
@@ -583,7 +711,8 @@ SLOPE_LIMIT = 29.0  # degrees: Params refuses |slope| >= 30
 def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                         nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                         budgets: Budgets = NO_BUDGETS, progress=None, resolution: float = SLOPE_RESOLUTION,
-                        scheme: str = SCHEME) -> Gait:
+                        scheme: str = SCHEME, degree: int | None = None,
+                      phase: str | None = None) -> Gait:
     """The steepest uphill slope with a stable gait at this aperture, under these margins and budgets
     (all hard), to `resolution` degrees: doubling from 1 degree until a slope fails, then bisection.
 
@@ -597,7 +726,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
         p = replace(params, slope_deg=round(slope, 6))
         try:
             g = synthesize_as_asked(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, defaults=False,
-                                    ease=False, scheme=scheme)
+                                    ease=False, scheme=scheme, degree=degree, phase=phase)
         except SynthesisError as e:
             tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
             if progress:
@@ -632,7 +761,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
             best, lo = g, mid
     best.solver["slope_search"] = tried
     best.solver["steepest_slope_bracket_deg"] = [lo, hi]
-    best.name = _gait_name(best.params, beta_deg, cost, relabel) + "-steepest" + _budget_suffix(budgets)
+    best.name = _gait_name(best.params, beta_deg, cost, relabel) + _method_tag(best) + "-steepest" + _budget_suffix(budgets)
     return best
 
 

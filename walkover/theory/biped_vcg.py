@@ -24,10 +24,33 @@ def drift(n: int) -> ca.DM:
 
 
 @functools.cache
+def curve_functions(name: str) -> dict[str, ca.Function]:
+    """Along any regular VHC q = sigma(s) given by q, dq = sigma' and ddq = sigma'' (whatever its parameter s):
+    Psi1, Psi2 of its reduced dynamics (15), and the actuated torques and the unactuated row at s_dot^2 = w2."""
+    robot, sym = load(name), symbolic(name)
+    n = robot.n
+    B = ca.DM(robot.B())
+    q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
+    D = sym["D"](q)
+    den = ca.mtimes(D, dq)[0]  # B-perp D sigma' (B's first row is zero): regularity (12) is den != 0
+    gradP = sym["gradP"](q)
+    psi1 = -gradP[0] / den
+    psi2 = -(ca.mtimes(D, ddq)[0] + sym["coriolis"](q, dq)[0]) / den
+    w2 = ca.SX.sym("w2")
+    qdd = ddq * w2 + dq * (psi1 + psi2 * w2)
+    full = ca.mtimes(D, qdd) + w2 * sym["coriolis"](q, dq) + gradP  # the coriolis term is quadratic in qd
+    return {
+        "psi": ca.Function("psi", [q, dq, ddq], [psi1, psi2], ["q", "dq", "ddq"], ["psi1", "psi2"]),
+        "torques": ca.Function("torques", [q, dq, ddq, w2], [ca.mtimes(B.T, full), full[0]],
+                               ["q", "dq", "ddq", "w2"], ["tau", "unactuated"]),
+    }
+
+
+@functools.cache
 def vcg_functions(name: str) -> dict[str, ca.Function]:
     """sigma' and sigma'' of the extended VCG (38), Psi1, Psi2 (15), the closed-form M, dV/dtheta, the
     post-impact velocity P Delta (relabelled) and the actuated torques on the limit cycle."""
-    robot, sym = load(name), symbolic(name)
+    robot, sym, curve = load(name), symbolic(name), curve_functions(name)
     n = robot.n
     B = ca.DM(robot.B())
     q, u, v = ca.SX.sym("q", n), ca.SX.sym("u", n - 1), ca.SX.sym("v", n - 1)
@@ -36,17 +59,13 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
     g = ca.solve(D, B)
     dq = drift(n) + ca.mtimes(g, u)
     ddq = ca.jtimes(dq, q, dq) + ca.mtimes(g, v)  # f is constant: d/dtheta (g u) = (dg/dq sigma') u + g u'
-    den = ca.mtimes(D, dq)[0]  # B-perp D sigma' = -D11 on the VCG
+    psi1, psi2 = curve["psi"](q, dq, ddq)  # B-perp D sigma' = -D11 on the VCG
     gradP = sym["gradP"](q)
-    psi1 = -gradP[0] / den
-    psi2 = -(ca.mtimes(D, ddq)[0] + sym["coriolis"](q, dq)[0]) / den
     d11, d11p = D[0, 0], sym["D"](q_plus)[0, 0]
     M = (d11 / d11p) ** 2
     dV = -gradP[0] * d11 / d11p**2
     w2 = ca.SX.sym("w2")  # theta_dot^2
-    qdd = ddq * w2 + dq * (psi1 + psi2 * w2)
-    full = ca.mtimes(D, qdd) + w2 * sym["coriolis"](q, dq) + gradP  # the coriolis term is quadratic in qd
-    tau = ca.mtimes(B.T, full)
+    tau, unactuated = curve["torques"](q, dq, ddq, w2)
     R, _ = relabelling(name)
     qd_minus = ca.SX.sym("qd_minus", n)
     qe_plus, impulse = sym["impact"](q, ca.vertcat(0, 0, qd_minus))
@@ -55,7 +74,7 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
         "field": ca.Function("field", [q, u, v], [dq, ddq], ["q", "u", "v"], ["dq", "ddq"]),
         "psi": ca.Function("psi", [q, u, v], [psi1, psi2]),
         "mv": ca.Function("mv", [q, q_plus], [M, dV]),
-        "torques": ca.Function("torques", [q, u, v, w2], [tau, full[0]], ["q", "u", "v", "w2"], ["tau", "unactuated"]),
+        "torques": ca.Function("torques", [q, u, v, w2], [tau, unactuated], ["q", "u", "v", "w2"], ["tau", "unactuated"]),
         "impact": ca.Function("impact", [q, qd_minus], [qd_plus, impulse, qe_plus[1]], ["q", "qd_minus"],
                               ["qd_plus", "impulse", "trailing_vz"]),
     }
@@ -70,4 +89,4 @@ def integrate_mv(name: str, theta, q, u, v):
     return M, V
 
 
-__all__ = ["drift", "vcg_functions", "integrate_mv"]
+__all__ = ["drift", "curve_functions", "vcg_functions", "integrate_mv"]

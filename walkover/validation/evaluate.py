@@ -221,3 +221,44 @@ def recovery(gait, result, push, tol: float = 0.01) -> dict:
         "push": {"force": list(push.force), "start": push.start, "duration": push.duration, "body": push.body,
                  "impulse": push.impulse.tolist()},
     }
+
+
+def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
+    """The checks of `walkover validate` for a biped's walk (physics.biped.walk_biped): the measured cycle (the
+    fixed point by Aitken's extrapolation of theta_dot^2 at impact, the eigenvalue from successive changes)
+    against the gait's prediction, the model against MuJoCo, the constraint error and the feet."""
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    times = np.array([i.time for i in run.impacts])
+    measured = {"theta_dot_b": math.nan, "eigenvalue": math.nan,
+                "period": float(np.diff(times)[-1]) if w.size > 1 else math.nan}
+    x = w**2
+    if x.size >= 3:
+        dx = np.diff(x)
+        use = np.flatnonzero(np.abs(dx[:-1]) > 1e-3 * x[-1])  # pairs of successive changes above the noise
+        lam = float(dx[use + 1] @ dx[use] / (dx[use] @ dx[use])) if use.size else 0.0
+        if perturbed and use.size:
+            measured["eigenvalue"] = lam
+        # the Poincare map is linear near its fixed point: Aitken's extrapolation of theta_dot^2 at impact
+        fixed = x[-1] + lam * dx[-1] / (1 - lam) if abs(1 - lam) > 1e-9 else x[-1]
+        measured["theta_dot_b"] = float(math.sqrt(fixed)) if fixed > 0 else math.nan
+    checks = []
+
+    def check(name, value, limit, ok):
+        checks.append({"name": name, "value": value, "limit": limit, "passed": bool(ok)})
+
+    check("walked all steps", run.steps_completed, f"= {steps}", run.steps_completed == steps and not run.fell)
+    err = abs(measured["theta_dot_b"] / gait.theta_dot_b - 1)
+    check("fixed point theta_dot_b: rel. error", err, "<= 0.005", err <= 0.005)
+    if perturbed:
+        e = abs(measured["eigenvalue"] - gait.eigenvalue)
+        check("eigenvalue: abs. error", e, "<= 0.02", e <= 0.02)
+    check("MuJoCo mass matrix vs the model derived from the MJCF", run.mass_matrix_error, "<= 1e-09",
+          run.mass_matrix_error <= 1e-9)
+    hmax = max((i.max_abs_h for i in run.impacts), default=math.nan)
+    check("peak constraint error |h| (rad)", hmax, "<= 0.001", hmax <= 1e-3)
+    fn = min((i.grf_min_normal for i in run.impacts), default=math.nan)
+    check("stance foot normal force (N)", fn, "> 0", fn > 0)
+    trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
+    check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
+    return {"measured": measured, "checks": checks, "passed": all(c["passed"] for c in checks)}
+
