@@ -27,6 +27,7 @@ import numpy as np
 from walkover.workflows.comparison import PROBLEMS, random_guess, representable, solve, summary, walk
 
 METHODS = ("vcg", "bezier", "bezier-bisector")
+AXES = {"biped (rabbit)": ("q1, stance tibia (rad)", "q2, stance knee (rad)")}
 
 
 def _methods(problem) -> list[tuple[str, str, str | None]]:
@@ -154,8 +155,9 @@ def figure(out: dict, path: str) -> None:
             else:
                 ax.plot([], [], color=style[label][0], ls=style[label][1], label=f"{label}: no gait")
         ax.set_title(p["name"], fontsize=9)
-        ax.set_xlabel("q1 (rad)")
-        ax.set_ylabel("q2 (rad)")
+        xl, yl = AXES.get(p["kind"], ("q1, stance leg (rad)", "q2, hip (rad)"))
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     ax = axes.flat[len(probs)]

@@ -194,6 +194,9 @@ REFUSED = [
     (["synth", "--beta", "45", "--step-length", "0.5", "-o", "x.json"], "walking gaits"),
     (["synth", "--robot", "rabbit", "--gait", "compass", "-o", "x.json"], "compass is the acrobot's"),
     (["synth", "--beta", "45", "--revolutions", "-1", "-o", "x.json"], "revolutions=-1"),
+    (["synth", "--beta", "45", "--method", "bezier", "--degree", "40", "-o", "x.json"], "Bezier degree=40"),
+    (["synth", "--beta", "45", "--method", "bezier", "--nodes", "100", "-o", "x.json"], "Gauss points"),
+    (["synth", "--robot", "rabbit", "--phase", "swing", "-o", "x.json"], "--phase"),
 ]
 if ROOT:
     UNWRITABLE = []  # root writes anywhere; the permission checks cannot be exercised

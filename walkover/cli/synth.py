@@ -6,7 +6,8 @@ import sys
 
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
 from walkover.common.outputs import Output, plan_outputs
-from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
+from walkover.common.values import integer
+from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MAX_BEZIER_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
 from walkover.theory.params import Params, ParamsError
 
 
@@ -199,6 +200,9 @@ def resolve_nodes(a) -> None:
             raise UsageError(f"--transcription {a.transcription} is for --method vcg; a Bezier design is one "
                              "polynomial (set its --degree and --nodes)")
         a.transcription = "bezier"
+        integer("Bezier degree", DEFAULT_DEGREE["bezier"] if a.degree is None else a.degree, low=3, high=12)
+        if a.nodes is not None:
+            integer("--nodes (a Bezier design's Gauss points)", a.nodes, low=MIN_NODES, high=MAX_BEZIER_NODES)
     elif a.degree is not None or a.phase is not None:
         raise UsageError("--degree and --phase are the Bezier design's: give them with --method bezier")
     if a.transcription is None:
@@ -216,7 +220,6 @@ def method_text(a) -> str:
 
 def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
     """What `add_problem_arguments` gave, checked: robot, margins, budgets, and whether the defaults apply."""
-    from walkover.common.values import integer
     from walkover.synthesis.synthesize import DEFAULT_BUDGETS, MAX_NODES, Budgets, Margins
 
     resolve_nodes(a)
@@ -240,7 +243,6 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
 def _no_multi_revolution_walkover(a) -> int:
     """--revolutions K >= 1: no such gait exists for the acrobot, whatever its parameters (exit 3)."""
     from walkover.cli.common import EXIT_NO_GAIT
-    from walkover.common.values import integer
 
     integer("--revolutions", a.revolutions, low=0, high=100)
     if a.robot != "acrobot":
