@@ -390,6 +390,17 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         beta_deg = round(math.degrees(sol.z["beta_free"]), 9)
         pr, _ = _feasibility(params, beta_deg, relabel)
     phi_opt = sol.z["phi_free"] if tangent_free else starts[0]
+    try:
+        return _finished(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts, nodes, degree, scheme,
+                         phase, elastic, budgets)
+    except SynthesisError as e:  # the solve converged and its curve failed a re-check: say what the solve took
+        e.details.setdefault("attempts", attempts)
+        raise
+
+
+def _finished(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts, nodes, degree, scheme, phase,
+              elastic, budgets):
+    """The converged solution smoothed into a gait, its solve recorded, and re-checked."""
     gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins)
     gait.solver = {
         "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
@@ -568,7 +579,7 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
 
 
 def _unit(scheme: str) -> str:
-    return "spans" if scheme == "spline" else "intervals"
+    return {"spline": "spans", "bezier": "Gauss points"}.get(scheme, "intervals")
 
 
 def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None, scheme=SCHEME,
