@@ -220,3 +220,41 @@ def test_a_multi_revolution_walkover_cannot_clear_the_ground(params, tmp_path):
         assert z == pytest.approx(p.l * (math.sin(q1) - 1), abs=1e-12) and z <= 1e-12
     r = _cli("synth", "--beta", "45", "--revolutions", "1", "-o", "g.json", cwd=tmp_path)
     assert r.returncode == 3 and "no gait exists" in r.stdout and not (tmp_path / "g.json").exists()
+
+
+def test_a_biped_walk_reviewed_in_rerun_carries_the_walk(threelink_file, tmp_path):
+    """`validate BIPED.json --rerun save:FILE` writes a rerun recording whose joint plots are the walk's samples
+    and whose impact plot is the walk's theta_dot at each impact, read back with rerun's own reader; the
+    drawn links are MuJoCo's capsules, whose ends match the model's swing foot."""
+    import rerun.chunk as rc
+
+    from walkover.recording.biped_review import link_segments
+
+    rrd = tmp_path / "walk.rrd"
+    r = _cli("validate", str(threelink_file), "--steps", "4", "--json", "--rerun", f"save:{rrd}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    chunks = {}
+    for ch in rc.RrdReader(str(rrd)).store().stream():
+        chunks.setdefault(ch.entity_path, []).append(ch.to_record_batch())
+    for e in ("/robot/world/links", "/robot/world/hip", "/robot/world/paths/step001", "/plots/q/q1", "/plots/q/q3",
+              "/plots/theta_dot/measured", "/plots/h/max_abs_h", "/events"):
+        assert e in chunks, (e, sorted(chunks))
+
+    def scalars(entity):
+        rows = [(t, v[0]) for rb in chunks[entity] if "Scalars:scalars" in rb.schema.names
+                for t, v in zip(rb.column("sim_time").cast("int64").to_pylist(), rb.column("Scalars:scalars").to_pylist())]
+        return np.array([v for _, v in sorted(rows)])
+
+    measured = scalars("/plots/theta_dot/measured")
+    assert np.allclose(measured, [i["theta_dot_minus"] for i in out["impacts"]], rtol=0, atol=1e-12)
+    g = BipedGait.load(threelink_file)
+    run = walk_biped(g, 4, start_scale=1.15)
+    assert np.allclose(scalars("/plots/q/q2"), np.array(run.q)[:, 1], rtol=0, atol=1e-12)
+    sym = symbolic("threelink")
+    q = np.array(run.q)[7]
+    ends = link_segments("threelink", (0.0, 0.0), q)
+    foot = np.array(sym["swing_foot"](q)).ravel()
+    assert np.min(np.linalg.norm(ends.reshape(-1, 2) - foot, axis=1)) < 1e-9
+    refused = _cli("validate", str(threelink_file), "--rerun", "save:walk.json", cwd=tmp_path)
+    assert refused.returncode == 2 and ".rrd" in refused.stderr and not (tmp_path / "walk.json").exists()

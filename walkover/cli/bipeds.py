@@ -1,7 +1,15 @@
 """The planar bipeds beyond the acrobot: `walkover robots`, `synth --robot`, `validate` of a biped gait file."""
 from __future__ import annotations
 
-from walkover.cli.common import EXIT_CHECK, EXIT_OK, EXIT_SOLVER, UsageError, emit_json, progress
+from walkover.cli.common import (
+    EXIT_CHECK,
+    EXIT_OK,
+    EXIT_SOLVER,
+    UsageError,
+    emit_json,
+    progress,
+    serve_until_interrupted,
+)
 from walkover.common.outputs import Output, plan_outputs
 
 ROBOTS = ("acrobot", "threelink", "rabbit")
@@ -82,6 +90,8 @@ def validate_biped(a) -> int:
     from walkover.common.values import integer, real
     from walkover.gait.biped import BipedGait
     from walkover.physics.biped import walk_biped
+    from walkover.recording.biped_review import BipedReview
+    from walkover.recording.review import parse_sink
     from walkover.validation.evaluate import evaluate_biped
 
     gait = BipedGait.load(a.gait)
@@ -91,11 +101,18 @@ def validate_biped(a) -> int:
         default = {"contact": "pin", "hip": "motor"}.get(name)
         if getattr(a, name, default) != default:
             raise UsageError(f"--{name.replace('_', '-')} is not available for biped gaits yet; the biped run is "
-                             "pinned, with the gait's robot, unrecorded")
+                             "pinned, with the gait's robot, reviewed in rerun (--rerun) but not recorded to MCAP")
+    kind, arg = parse_sink(a.rerun)
+    for note in plan_outputs([Output("--rerun save:", arg, "rrd") if kind == "save" else None], inputs=[a.gait],
+                             force=a.force):
+        progress(note)
     progress(f"walking {a.gait} ({gait.robot}) in MuJoCo: {a.steps} steps, start {a.perturb:+.0%} off the cycle")
     run = walk_biped(gait, a.steps, start_scale=1 + a.perturb)
     out = evaluate_biped(gait, run, a.steps, a.perturb != 0)
     checks, measured, passed = out["checks"], out["measured"], out["passed"]
+    review = BipedReview(a.rerun, gait, a.bind)
+    review.walk(run)
+    review.close()
     if run.scuff_depth > 1e-4:
         progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "
                  "touchdown detection: straight legs of equal length cannot clear it)")
@@ -106,6 +123,10 @@ def validate_biped(a) -> int:
     for c in checks:
         print(f"  [{'ok  ' if c['passed'] else 'FAIL'}] {c['name']:58s} {c['value']:>10.4g}  ({c['limit']})")
     print("all checks passed" if passed else "some checks FAILED")
+    if review.kind == "save":
+        print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
+    elif review.kind == "serve":
+        serve_until_interrupted(review, "the review")
     if a.json:
         emit_json({"gait": gait.name, "robot": gait.robot, "steps_completed": run.steps_completed, "fell": run.fell,
                    "scuff_depth": run.scuff_depth,

@@ -168,8 +168,9 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
                         "option is given (a plain J1 gait needs ~220 N m and a 32 N pin pull at beta = 45)")
     s.add_argument("--method", choices=["vcg", "bezier"], default="vcg",
                    help="vcg: the paper's search over all regular VHCs (default); bezier: the HZD design of Section XI, "
-                        "q2 a Bezier polynomial of --degree in the normalized stance-leg angle, with regularity (12) "
-                        "as an inequality (the same specifications, budgets and gait file)")
+                        "q2 a Bezier polynomial of --degree in the normalized --phase (for the bipeds: the actuated "
+                        "joints over the virtual stance leg), with regularity (12) as an inequality (the same "
+                        "specifications, budgets and gait file)")
     s.add_argument("--degree", type=int, default=None,
                    help=f"the Bezier polynomial's degree M for --method bezier (default {DEFAULT_DEGREE['bezier']})")
     s.add_argument("--phase", choices=["stance", "bisector", "swing"], default=None,

@@ -155,7 +155,7 @@ class Review:
         self.kind, self.arg = (share.kind, share.arg) if share else parse_sink(sink)
         self.enabled = self.kind != "none"
         self.params, self.mu, self.root, self.label = params, mu, root, label
-        a = params.slope
+        a = 0.0 if params is None else params.slope  # None: a robot without the acrobot's Params, on level ground
         self._c, self._s = math.cos(a), math.sin(a)
         self.url = None
         self._server = None

@@ -1,8 +1,9 @@
-"""The gait problem (28)-(36), stated in the OCP language in two formulations with one set of specifications.
+"""The gait problem (28)-(36), stated in the OCP language in three formulations with one set of specifications.
 
 `gait_problem`: the extended VCG (38), states q, u and V, control v = u', free theta_b. `graph_problem`:
 the commuting coordinates, where every VHC is the graph of q2(theta) and theta_b is known, states q2, q2'
-and V, control q2''. Both free V(theta_b) and, for an automatic tangent, the tangent angle phi of
+and V, control q2''. `bezier_problem`: Section XI's HZD design, q2 a polynomial of a phase fixed a priori.
+All free V(theta_b) and, for an automatic tangent, the tangent angle phi of
 t(theta_b). Aperture, robot, margins and cost weights are named parameters, so one built NLP serves
 every aperture, robot and margin of the same structure.
 """

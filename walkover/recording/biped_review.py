@@ -1,0 +1,141 @@
+"""A planar biped's walk in rerun (`walkover validate BIPED.json --rerun ...`): its links in the world, each
+step's hip and swing-foot paths, the joints against time, theta_dot at every impact against the predicted
+fixed point, the constraint error per step, and the impacts as events. The links are MuJoCo's own capsules,
+placed by its kinematics from the walk's samples, so what is drawn is the model that walked.
+"""
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from walkover.recording.review import Review
+from walkover.theory.biped import load
+
+STANCE, SWING, BODY = [70, 140, 255], [255, 150, 40], [200, 200, 200]
+
+
+@functools.cache
+def _capsules(name: str):
+    """The robot's MJCF, its capsule geoms and a colour for each (stance side blue, swing side orange)."""
+    m = mujoco.MjModel.from_xml_path(load(name).xml)
+    ids = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in ids]
+    colors = [STANCE if n.startswith(("stance", "leg1")) else SWING if n.startswith(("swing", "leg2")) else BODY
+              for n in names]
+    return m, ids, colors
+
+
+def link_segments(name: str, root, q) -> np.ndarray:
+    """Each capsule's two ends (x, z) with the stance foot at `root` (x, z) and the hinges at q: (capsules, 2, 2)."""
+    m, ids, _ = _capsules(name)
+    d = mujoco.MjData(m)
+    d.qpos[:] = np.r_[root[0], root[1], q]
+    mujoco.mj_kinematics(m, d)
+    out = []
+    for g in ids:
+        axis, half = d.geom_xmat[g].reshape(3, 3)[:, 2], m.geom_size[g][1]
+        ends = d.geom_xpos[g][None, :] + np.array([-half, half])[:, None] * axis[None, :]
+        out.append(ends[:, [0, 2]])
+    return np.array(out)
+
+
+def biped_blueprint() -> rrb.Blueprint:
+    robot = rrb.Spatial2DView(name="robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
+                              origin="robot", visual_bounds=rrb.VisualBounds2D(x_range=[-1.6, 1.6], y_range=[-1.6, 0.2]))
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="joint angles q (rad)", origin="plots/q"),
+        rrb.TimeSeriesView(name="theta_dot at impact (rad/s): measured, predicted fixed point", origin="plots/theta_dot"),
+        rrb.TimeSeriesView(name="peak |h| per step (rad)", origin="plots/h"))
+    return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(robot, rrb.TextLogView(name="events", origin="events"),
+                                                     row_shares=[3, 1]), plots, column_shares=[3, 2]),
+                         rrb.TimePanel(timeline="sim_time"), collapse_panels=True)
+
+
+class BipedReview(Review):
+    """The rerun stream of one biped walk, written after the walk from its samples and impacts."""
+
+    def __init__(self, sink: str, gait, bind: str):
+        self.gait = gait
+        super().__init__(sink, gait.name, None, bind=bind, layout=biped_blueprint())
+
+    def _static(self):
+        ground = rr.LineStrips2D([self._xy([-2.0, 60.0], [0.0, 0.0])], colors=[[150, 150, 150]], radii=0.01)
+        self.rec.log("robot/world/ground", ground, static=True)
+        self.rec.log("robot/world/hip", rr.Points2D.from_fields(radii=[0.035], colors=[[255, 255, 255]]), static=True)
+        self.rec.log("plots/theta_dot/predicted", rr.SeriesLines(colors=[[230, 80, 80]], names=["predicted fixed point"]),
+                     static=True)
+        self.rec.log("plots/theta_dot/measured", rr.SeriesPoints(colors=[[90, 150, 255]], names=["measured"]),
+                     static=True)
+        for i, joint in enumerate(load(self.gait.robot).joints):
+            self.rec.log(f"plots/q/q{i + 1}", rr.SeriesLines(names=[f"q{i + 1} ({joint})"]), static=True)
+
+    def walk(self, run) -> None:
+        """The whole walk: links at every sample, the steps' paths, the plots and the impact events."""
+        if not self.enabled or not run.t:
+            return
+        t, q, root = np.asarray(run.t), np.asarray(run.q), np.asarray(run.root)
+        step = np.searchsorted([i.time for i in run.impacts], t, side="right")
+        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=step)]
+        segs = np.array([link_segments(self.gait.robot, r, x) for r, x in zip(root, q)])  # (samples, capsules, 2, 2)
+        n = segs.shape[1]
+        strips = [self._xy(s[:, 0], s[:, 1]) for s in segs.reshape(-1, 2, 2)]
+        colors = np.tile(np.array(_capsules(self.gait.robot)[2], np.uint8), (len(t), 1))
+        self.rec.send_columns("robot/world/links", indexes=idx,
+                              columns=rr.LineStrips2D.columns(strips=strips, colors=colors,
+                                                              radii=np.full(len(strips), 0.02)).partition([n] * len(t)))
+        hip = np.array([self._hip(r, x) for r, x in zip(root, q)])
+        hip_xy = self._xy(hip[:, 0], hip[:, 1])
+        self.rec.send_columns("robot/world/hip", indexes=idx, columns=rr.Points2D.columns(positions=hip_xy))
+        follow = np.column_stack([-hip_xy[:, 0], np.zeros(len(t)), np.zeros(len(t))])
+        self.rec.send_columns("robot/world", indexes=idx, columns=rr.Transform3D.columns(translation=follow))
+        for i in range(q.shape[1]):
+            self.rec.send_columns(f"plots/q/q{i + 1}", indexes=idx, columns=rr.Scalars.columns(scalars=q[:, i]))
+        self._steps(run, t, q, root, step)
+
+    def _hip(self, root, q) -> np.ndarray:
+        m, _, _ = _capsules(self.gait.robot)
+        d = mujoco.MjData(m)
+        d.qpos[:] = np.r_[root[0], root[1], q]
+        mujoco.mj_kinematics(m, d)
+        return d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "hip")][[0, 2]]
+
+    def _steps(self, run, t, q, root, step) -> None:
+        m, _, _ = _capsules(self.gait.robot)
+        d = mujoco.MjData(m)
+        foot2 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "foot2")
+        for k, imp in enumerate(run.impacts, start=1):
+            sel = step == k - 1
+            if sel.any():
+                swing = []
+                for r, x in zip(root[sel], q[sel]):
+                    d.qpos[:] = np.r_[r[0], r[1], x]
+                    mujoco.mj_kinematics(m, d)
+                    swing.append(d.site_xpos[foot2][[0, 2]])
+                swing = np.array(swing)
+                hip = np.array([self._hip(r, x) for r, x in zip(root[sel], q[sel])])
+                self.rec.set_time("sim_time", duration=float(imp.time))
+                self.rec.set_time("step", sequence=k)
+                self.rec.log(f"robot/world/paths/step{k:03d}",
+                             rr.LineStrips2D([self._xy(hip[:, 0], hip[:, 1]), self._xy(swing[:, 0], swing[:, 1])],
+                                             colors=[[230, 80, 80], [90, 200, 120]], radii=0.008))
+                self.rec.log(f"robot/world/impacts/step{k:03d}",
+                             rr.Points2D([self._xy([swing[-1, 0]], [0.0])[0]], colors=[[255, 230, 60]], radii=0.03,
+                                         labels=[f"impact {k}"]))
+            self.rec.set_time("sim_time", duration=float(imp.time))
+            self.rec.set_time("step", sequence=k)
+            self.rec.log("plots/theta_dot/measured", rr.Scalars(imp.theta_dot_minus))
+            self.rec.log("plots/theta_dot/predicted", rr.Scalars(self.gait.theta_dot_b))
+            self.rec.log("plots/h/max_abs_h", rr.Scalars(imp.max_abs_h))
+            self.rec.log("events", rr.TextLog(f"impact {k}: theta_dot- = {imp.theta_dot_minus:.5f} rad/s (predicted "
+                                              f"{self.gait.theta_dot_b:.5f}), peak |h| {imp.max_abs_h:.2e} rad",
+                                              level="INFO"))
+        if run.fell:
+            self.rec.set_time("sim_time", duration=float(t[-1]))
+            self.rec.log("events", rr.TextLog(f"fell: {run.fall_reason}", level="ERROR"))
+
+
+__all__ = ["BipedReview", "link_segments", "biped_blueprint"]
