@@ -29,18 +29,27 @@ def _capsules(name: str):
     return m, ids, colors
 
 
-def link_segments(name: str, root, q) -> np.ndarray:
-    """Each capsule's two ends (x, z) with the stance foot at `root` (x, z) and the hinges at q: (capsules, 2, 2)."""
+def kinematics(name: str, roots, qs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At each sample, the stance foot at `roots` (x, z) and the hinges at `qs`: every capsule's two ends
+    (samples, capsules, 2, 2), the hip and the swing foot (samples, 2), all (x, z), by MuJoCo's kinematics."""
     m, ids, _ = _capsules(name)
     d = mujoco.MjData(m)
-    d.qpos[:] = np.r_[root[0], root[1], q]
-    mujoco.mj_kinematics(m, d)
-    out = []
-    for g in ids:
-        axis, half = d.geom_xmat[g].reshape(3, 3)[:, 2], m.geom_size[g][1]
-        ends = d.geom_xpos[g][None, :] + np.array([-half, half])[:, None] * axis[None, :]
-        out.append(ends[:, [0, 2]])
-    return np.array(out)
+    hip, foot = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, k) for k in ("hip", "foot2"))
+    half = np.array([-1.0, 1.0])[:, None]
+    segs, hips, feet = [], [], []
+    for root, q in zip(np.atleast_2d(roots), np.atleast_2d(qs)):
+        d.qpos[:] = np.r_[root[0], root[1], q]
+        mujoco.mj_kinematics(m, d)
+        segs.append([(d.geom_xpos[g][None, :] + half * m.geom_size[g][1] * d.geom_xmat[g].reshape(3, 3)[:, 2])[:, [0, 2]]
+                     for g in ids])
+        hips.append(d.site_xpos[hip][[0, 2]].copy())
+        feet.append(d.site_xpos[foot][[0, 2]].copy())
+    return np.array(segs), np.array(hips), np.array(feet)
+
+
+def link_segments(name: str, root, q) -> np.ndarray:
+    """Each capsule's two ends (x, z) with the stance foot at `root` (x, z) and the hinges at q: (capsules, 2, 2)."""
+    return kinematics(name, [root], [q])[0][0]
 
 
 def biped_blueprint() -> rrb.Blueprint:
@@ -80,43 +89,26 @@ class BipedReview(Review):
         t, q, root = np.asarray(run.t), np.asarray(run.q), np.asarray(run.root)
         step = np.searchsorted([i.time for i in run.impacts], t, side="right")
         idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=step)]
-        segs = np.array([link_segments(self.gait.robot, r, x) for r, x in zip(root, q)])  # (samples, capsules, 2, 2)
+        segs, hip, swing = kinematics(self.gait.robot, root, q)
         n = segs.shape[1]
         strips = [self._xy(s[:, 0], s[:, 1]) for s in segs.reshape(-1, 2, 2)]
         colors = np.tile(np.array(_capsules(self.gait.robot)[2], np.uint8), (len(t), 1))
         self.rec.send_columns("robot/world/links", indexes=idx,
                               columns=rr.LineStrips2D.columns(strips=strips, colors=colors,
                                                               radii=np.full(len(strips), 0.02)).partition([n] * len(t)))
-        hip = np.array([self._hip(r, x) for r, x in zip(root, q)])
         hip_xy = self._xy(hip[:, 0], hip[:, 1])
         self.rec.send_columns("robot/world/hip", indexes=idx, columns=rr.Points2D.columns(positions=hip_xy))
         follow = np.column_stack([-hip_xy[:, 0], np.zeros(len(t)), np.zeros(len(t))])
         self.rec.send_columns("robot/world", indexes=idx, columns=rr.Transform3D.columns(translation=follow))
         for i in range(q.shape[1]):
             self.rec.send_columns(f"plots/q/q{i + 1}", indexes=idx, columns=rr.Scalars.columns(scalars=q[:, i]))
-        self._steps(run, t, q, root, step)
+        self._steps(run, t, step, hip, swing)
 
-    def _hip(self, root, q) -> np.ndarray:
-        m, _, _ = _capsules(self.gait.robot)
-        d = mujoco.MjData(m)
-        d.qpos[:] = np.r_[root[0], root[1], q]
-        mujoco.mj_kinematics(m, d)
-        return d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "hip")][[0, 2]]
-
-    def _steps(self, run, t, q, root, step) -> None:
-        m, _, _ = _capsules(self.gait.robot)
-        d = mujoco.MjData(m)
-        foot2 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "foot2")
+    def _steps(self, run, t, step, hips, feet) -> None:
         for k, imp in enumerate(run.impacts, start=1):
             sel = step == k - 1
             if sel.any():
-                swing = []
-                for r, x in zip(root[sel], q[sel]):
-                    d.qpos[:] = np.r_[r[0], r[1], x]
-                    mujoco.mj_kinematics(m, d)
-                    swing.append(d.site_xpos[foot2][[0, 2]])
-                swing = np.array(swing)
-                hip = np.array([self._hip(r, x) for r, x in zip(root[sel], q[sel])])
+                hip, swing = hips[sel], feet[sel]
                 self.rec.set_time("sim_time", duration=float(imp.time))
                 self.rec.set_time("step", sequence=k)
                 self.rec.log(f"robot/world/paths/step{k:03d}",
@@ -138,4 +130,4 @@ class BipedReview(Review):
             self.rec.log("events", rr.TextLog(f"fell: {run.fall_reason}", level="ERROR"))
 
 
-__all__ = ["BipedReview", "link_segments", "biped_blueprint"]
+__all__ = ["BipedReview", "kinematics", "link_segments", "biped_blueprint"]

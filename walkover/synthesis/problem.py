@@ -150,7 +150,7 @@ def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free
     F, G = coordinate_functions()["F"], coordinate_functions()["G"]
     F_q, dF, ddF = F(q2, c["p"])
     _, dG, ddG = G(q2, c["p"])
-    theta_b = c["f_sign"] * ((F(qm[1], c["p"])[0] - qm[0]) - (F(qp[1], c["p"])[0] - qp[0]))
+    theta_b = _clock(c, qm) - _clock(c, qp)
     q = ca.vertcat(F_q - F(qp[1], c["p"])[0] + qp[0] - c["f_sign"] * ocp.tau * theta_b, q2)
     dq = ca.vertcat(dF * w - c["f_sign"], w)  # sigma' = f_sign f + g u, exactly
     ddq = ca.vertcat(ddF * w**2 + dF * a, a)
@@ -164,6 +164,22 @@ def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free
     ocp.smoothing = c["gamma"] * (ddd_g * w**3 + 3 * ddG * w * a + dG * ocp.control_rate) ** 2  # J_reg: u''^2
     ocp.output("q", q)
     return ocp
+
+
+def _clock(c: dict, q):
+    """The VCG clock t(q) = f_sign (F(q2) - q1) (commuting coordinates, FIELD-NOTES §1)."""
+    return c["f_sign"] * (coordinate_functions()["F"](q[1], c["p"])[0] - q[0])
+
+
+@functools.cache
+def phase_slope() -> ca.Function:
+    """dq2/dxi of sigma' = f_sign f + g u at a point q2 with control u, for the phase xi = q1 + k q2 (in graph
+    coordinates dq2/dtheta = u / G'(q2) and dq1/dtheta = F'(q2) dq2/dtheta - f_sign): a Bezier design's end
+    slopes from the endpoint data of Proposition 2."""
+    q2, u, k, f_sign, p = ca.SX.sym("q2"), ca.SX.sym("u"), ca.SX.sym("k"), ca.SX.sym("f_sign"), ca.SX.sym("p", 6)
+    dq2 = u / coordinate_functions()["G"](q2, p)[1]
+    return ca.Function("phase_slope", [q2, u, k, f_sign, p],
+                       [dq2 / ((coordinate_functions()["F"](q2, p)[1] + k) * dq2 - f_sign)])
 
 
 # Bezier designs (Section XI): the phase xi = q1 + k q2 (k of PHASES), chosen a priori as the HZD literature does
@@ -191,7 +207,7 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
     ep = endpoint_function(relabel)(beta=c["beta"], phi=c["phi"], p=c["p"])
     qp, qm = endpoints(c["beta"])
     xi_p, xi_m = qp[0] + k * qp[1], qm[0] + k * qm[1]
-    F, G = coordinate_functions()["F"], coordinate_functions()["G"]
+    F = coordinate_functions()["F"]
     q = ca.vertcat(xi_p + ocp.tau * (xi_m - xi_p) - k * q2, q2)
     _, dF, ddF = F(q2, c["p"])
     # t(q) = f_sign (F(q2) - q1) is the VCG clock: its rate along xi, and dq, ddq per theta by the chain rule
@@ -202,20 +218,17 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
     ddq = (ddq_xi - dq * rate_d) / rate**2
     ocp.ode, ocp.horizon = ca.vertcat(w, a, _potential_rate(c, q) * rate), xi_m - xi_p
 
-    def slope(qe, u):  # dq2/dxi of sigma' = f_sign f + g u at an end (graph coordinates: dq2/dtheta = u / G')
-        dq2 = u / G(qe[1], c["p"])[1]
-        return dq2 / ((F(qe[1], c["p"])[1] + k) * dq2 - c["f_sign"])
+    def slope(qe, u):
+        return phase_slope()(qe[1], u, k, c["f_sign"], c["p"])
 
     ocp.x_initial = ca.vertcat(qp[1], slope(qp, ep["u_a"]), 0.0)
     ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0)
     ocp.subject_to("terminal", "final control u_b (33)", w - slope(qm, ep["u_b"]), 0.0, 0.0)
     ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
-    def clock(qe):  # the VCG clock t(q)
-        return c["f_sign"] * (F(qe[1], c["p"])[0] - qe[0])
-
-    theta_b = clock(qm) - clock(qp)
+    theta_b = _clock(c, qm) - _clock(c, qp)
     ocp.subject_to("path", "regularity (12)", rate * (xi_m - xi_p) / theta_b - REGULARITY, 0.0, np.inf)
-    _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b, measure=rate, phase=(clock(q) - clock(qp)) / theta_b)
+    _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b, measure=rate,
+                    phase=(_clock(c, q) - _clock(c, qp)) / theta_b)
     ocp.output("q", q)  # no J_reg: a polynomial of low degree is smooth already, and the literature has none
     return ocp
 

@@ -33,7 +33,14 @@ from walkover.synthesis import (
     SCHEME,
     TRANSCRIPTIONS,
 )
-from walkover.synthesis.problem import BEZIER_PHASE, ELASTIC_VARIABLES, GRF_PARAMETERS, PHASES, transcription
+from walkover.synthesis.problem import (
+    BEZIER_PHASE,
+    ELASTIC_VARIABLES,
+    GRF_PARAMETERS,
+    PHASES,
+    phase_slope,
+    transcription,
+)
 from walkover.theory.cycle import demands
 from walkover.theory.model import RELABELS
 from walkover.theory.params import Params
@@ -121,9 +128,8 @@ def _bezier_guess(params: Params, pr, ep, k: float, guess: InitialGuess = DEFAUL
     xi_p, xi_m = qp[0] + k * qp[1], qm[0] + k * qm[1]
     T = xi_m - xi_p
 
-    def slope(qe, u):  # as bezier_problem states it: dq2/dxi of sigma' = f_sign f + g u
-        dq2 = u / c.G(qe[1])[1][0]
-        return dq2 / ((c.F(qe[1])[1][0] + k) * dq2 - pr.f_sign)
+    def slope(qe, u):  # as bezier_problem states it
+        return float(phase_slope()(qe[1], u, k, pr.f_sign, params.vector()))
 
     H = CubicSpline([0.0, 1.0], [qp[1], qm[1]], bc_type=((1, T * slope(qp, ep.u_a)), (1, T * slope(qm, ep.u_b))))
 
