@@ -228,7 +228,7 @@ def test_a_biped_walk_reviewed_in_rerun_carries_the_walk(threelink_file, tmp_pat
     drawn links are MuJoCo's capsules, whose ends match the model's swing foot."""
     import rerun.chunk as rc
 
-    from walkover.recording.biped_review import link_segments
+    from walkover.recording.biped_geometry import link_segments
 
     rrd = tmp_path / "walk.rrd"
     r = _cli("validate", str(threelink_file), "--steps", "4", "--json", "--rerun", f"save:{rrd}", cwd=tmp_path)
@@ -258,3 +258,29 @@ def test_a_biped_walk_reviewed_in_rerun_carries_the_walk(threelink_file, tmp_pat
     assert np.min(np.linalg.norm(ends.reshape(-1, 2) - foot, axis=1)) < 1e-9
     refused = _cli("validate", str(threelink_file), "--rerun", "save:walk.json", cwd=tmp_path)
     assert refused.returncode == 2 and ".rrd" in refused.stderr and not (tmp_path / "walk.json").exists()
+
+
+def test_a_biped_walk_is_recorded_to_mcap_and_replays(threelink_file, tmp_path):
+    """`validate BIPED.json --record FILE.mcap` streams every sample and impact (the walk's own values, read
+    back with CRCs), poses every link on /tf with a URDF of the capsules, stores the verdict last, and
+    `walkover replay` turns the file into the same rerun review as the live one."""
+    from walkover.recording.mcap import read_recording
+
+    mcap = tmp_path / "walk.mcap"
+    r = _cli("validate", str(threelink_file), "--steps", "4", "--json", "--record", str(mcap), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    rec = read_recording(str(mcap))
+    run = walk_biped(BipedGait.load(threelink_file), 4, start_scale=1.15)
+    assert rec.robot == "threelink" and rec.counts["/walker/biped_state"] == len(run.t)
+    assert np.allclose([m.q for _, m in rec.biped_samples], np.array(run.q), rtol=0, atol=1e-12)
+    assert np.allclose([i.theta_dot_minus for i in rec.impacts], [i["theta_dot_minus"] for i in out["impacts"]],
+                       rtol=0, atol=1e-12)
+    assert rec.counts["/tf"] > 0 and all(f'name="{n}"' in rec.robot_description
+                                         for n in ("stance_leg", "torso", "swing_leg"))
+    assert rec.metadata["result"]["passed"] is True and rec.gait().robot == "threelink"
+    info = _cli("info", str(mcap), cwd=tmp_path)
+    assert info.returncode == 0 and "robot: threelink" in info.stdout
+    rrd = tmp_path / "replay.rrd"
+    rp = _cli("replay", str(mcap), "--save", str(rrd), cwd=tmp_path)
+    assert rp.returncode == 0 and rrd.stat().st_size > 0, rp.stderr

@@ -1,6 +1,8 @@
 """The planar bipeds beyond the acrobot: `walkover robots`, `synth --robot`, `validate` of a biped gait file."""
 from __future__ import annotations
 
+import sys
+
 from walkover.cli.common import (
     EXIT_CHECK,
     EXIT_OK,
@@ -89,30 +91,28 @@ def validate_biped(a) -> int:
     """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
     from walkover.common.values import integer, real
     from walkover.gait.biped import BipedGait
-    from walkover.physics.biped import walk_biped
-    from walkover.recording.biped_review import BipedReview
-    from walkover.recording.review import parse_sink
     from walkover.validation.evaluate import evaluate_biped
+    from walkover.workflows.experiments import plan_recording, recorded_biped_walk
 
     gait = BipedGait.load(a.gait)
     integer("--steps", a.steps, low=3, high=200)
     real("--perturb", a.perturb, low=-0.5, high=1.0)
-    for name in ("contact", "robot_params", "torque_limit", "record", "hip"):
+    for name in ("contact", "robot_params", "torque_limit", "hip"):
         default = {"contact": "pin", "hip": "motor"}.get(name)
         if getattr(a, name, default) != default:
             raise UsageError(f"--{name.replace('_', '-')} is not available for biped gaits yet; the biped run is "
-                             "pinned, with the gait's robot, reviewed in rerun (--rerun) but not recorded to MCAP")
-    kind, arg = parse_sink(a.rerun)
-    for note in plan_outputs([Output("--rerun save:", arg, "rrd") if kind == "save" else None], inputs=[a.gait],
-                             force=a.force):
+                             "pinned, with the gait's robot")
+    a.record, notes = plan_recording(gait.name, a.record, a.rerun, inputs=[a.gait], force=a.force)
+    for note in notes:
         progress(note)
     progress(f"walking {a.gait} ({gait.robot}) in MuJoCo: {a.steps} steps, start {a.perturb:+.0%} off the cycle")
-    run = walk_biped(gait, a.steps, start_scale=1 + a.perturb)
-    out = evaluate_biped(gait, run, a.steps, a.perturb != 0)
+    try:
+        run, out, review = recorded_biped_walk(gait, a.steps, lambda r: evaluate_biped(gait, r, a.steps, a.perturb != 0),
+                                               record=a.record, rerun=a.rerun, start_scale=1 + a.perturb, bind=a.bind)
+    except (KeyboardInterrupt, SystemExit):
+        print(f"walkover validate: interrupted; the recording so far is kept in {a.record}", file=sys.stderr)
+        raise
     checks, measured, passed = out["checks"], out["measured"], out["passed"]
-    review = BipedReview(a.rerun, gait, a.bind)
-    review.walk(run)
-    review.close()
     if run.scuff_depth > 1e-4:
         progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "
                  "touchdown detection: straight legs of equal length cannot clear it)")
@@ -123,6 +123,7 @@ def validate_biped(a) -> int:
     for c in checks:
         print(f"  [{'ok  ' if c['passed'] else 'FAIL'}] {c['name']:58s} {c['value']:>10.4g}  ({c['limit']})")
     print("all checks passed" if passed else "some checks FAILED")
+    print(f"recording: {a.record}  (open with Foxglove, or: walkover info {a.record})")
     if review.kind == "save":
         print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
     elif review.kind == "serve":

@@ -15,7 +15,7 @@ def cmd_info(a) -> int:
     print(f"  {info['steps']} steps, {info['duration_s']:.2f} s of simulation, {info['messages']} messages")
     for topic, n in sorted(info["topics"].items()):
         print(f"    {topic:22s} {n}")
-    print(f"  robot: {info['robot_params']}")
+    print(f"  robot: {info['robot_params'] if info['robot'] == 'acrobot' else info['robot']}")
     print(f"  attachments: {', '.join(info['attachments']) or 'none'}")
     if info["finished_run"]:
         print(f"  checks passed: {info['checks_passed']}")
@@ -23,6 +23,24 @@ def cmd_info(a) -> int:
         print("  no result record: the run did not finish (interrupted or killed)")
     if a.json:
         emit_json(info)
+    return EXIT_OK
+
+
+def _replay_biped(a, recs, sink) -> int:
+    """A biped's recorded walk, reviewed as `validate --rerun` reviews it live."""
+    from walkover.recording.biped_review import BipedReview
+
+    if len(recs) > 1:
+        raise UsageError("comparing two biped walks side by side is not available yet; replay them one at a time")
+    rec = recs[0]
+    review = BipedReview(sink, rec.gait(), a.bind)
+    run = rec.biped_run()
+    review.walk(run)
+    review.close()
+    if a.save:
+        print(f"wrote {a.save} ({len(run.impacts)} steps, {len(run.t)} samples of {rec.robot}); open with: rerun {a.save}")
+    else:
+        serve_until_interrupted(review, a.files[0])
     return EXIT_OK
 
 
@@ -45,6 +63,8 @@ def cmd_replay(a) -> int:
             print(note, file=sys.stderr)
     recs = [read_recording(f) for f in a.files]
     sink = f"save:{a.save}" if a.save else "serve"
+    if any(r.robot != "acrobot" for r in recs):
+        return _replay_biped(a, recs, sink)
     review = replay(recs if len(recs) > 1 else recs[0], sink, bind=a.bind, labels=labels)
     if a.save:
         what = " and ".join(f"{len(r.impacts)} steps, {len(r.samples['t'])} samples" for r in recs)

@@ -18,6 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from walkover.physics.compiled import Compiled
 from walkover.physics.controller import continuation
+from walkover.physics.values import BipedImpact, BipedSample
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import vcg_functions
 
@@ -102,19 +103,6 @@ class BipedController:
 
 
 @dataclass
-class BipedImpact:
-    step: int
-    time: float
-    theta_dot_minus: float  # -(D qd)_1 / D11: exact on the constraint manifold
-    q_minus: np.ndarray
-    qd_minus: np.ndarray
-    impulse: np.ndarray
-    trailing_foot_vz: float
-    max_abs_h: float
-    grf_min_normal: float
-
-
-@dataclass
 class BipedRun:
     robot: str
     steps_requested: int
@@ -178,8 +166,9 @@ class _Walker:
 
 
 def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD, timestep: float = 5e-4,
-               start_scale: float = 1.0, sample_every: int = 20) -> BipedRun:
-    """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller."""
+               start_scale: float = 1.0, sample_every: int = 20, observers=()) -> BipedRun:
+    """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller.
+    `observers` hear each BipedSample (.sample) and BipedImpact (.impact) as it happens."""
     name, n = gait.robot, len(gait.q[0])
     F = vcg_functions(name)
     sym = symbolic(name)
@@ -213,6 +202,8 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
             if prev_h is not None and foot[1] <= 0.0 < prev_h and foot[0] > root[0] and s < mid:
                 _touchdown(w, state)
                 _impact(w, run, sym, R, stats)
+                for obs in observers:
+                    obs.impact(run.impacts[-1])
                 prev_h = None
                 continue
             if s >= mid:
@@ -231,6 +222,11 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                 run.t.append(float(w.d.time))
                 run.q.append(q)
                 run.root.append(root)
+                if observers:
+                    smp = BipedSample(float(w.d.time), len(run.impacts), q, qd, float(root[0]), float(root[1]),
+                                      np.array(ctrl.last_h, float), w.d.ctrl[act].copy())
+                    for obs in observers:
+                        obs.sample(smp)
             mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
             prev_h = foot[1]
             mujoco.mj_step(w.m, w.d)

@@ -162,3 +162,32 @@ class RunResult:
     @property
     def real_time_factor(self) -> float:
         return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else math.nan
+
+
+@dataclass
+class BipedSample:
+    """The walker at one sample: joints and rates, the stance foot, the constraint error and the motor torques."""
+
+    t: float
+    step: int  # impacts so far
+    q: np.ndarray
+    qd: np.ndarray
+    root_x: float  # the stance foot (m)
+    root_z: float
+    h: np.ndarray  # q_a - phi(s) (rad)
+    tau: np.ndarray  # motor torques (N m)
+
+
+@dataclass
+class BipedImpact:
+    """A biped's touchdown: the state just before it, the plastic impact's impulse and the step's extremes."""
+
+    step: int
+    time: float
+    theta_dot_minus: float  # -(D qd)_1 / D11: exact on the constraint manifold
+    q_minus: np.ndarray
+    qd_minus: np.ndarray
+    impulse: np.ndarray
+    trailing_foot_vz: float
+    max_abs_h: float
+    grf_min_normal: float

@@ -5,51 +5,13 @@ placed by its kinematics from the walk's samples, so what is drawn is the model 
 """
 from __future__ import annotations
 
-import functools
-
-import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from walkover.recording.biped_geometry import capsules, kinematics
 from walkover.recording.review import Review
 from walkover.theory.biped import load
-
-STANCE, SWING, BODY = [70, 140, 255], [255, 150, 40], [200, 200, 200]
-
-
-@functools.cache
-def _capsules(name: str):
-    """The robot's MJCF, its capsule geoms and a colour for each (stance side blue, swing side orange)."""
-    m = mujoco.MjModel.from_xml_path(load(name).xml)
-    ids = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
-    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in ids]
-    colors = [STANCE if n.startswith(("stance", "leg1")) else SWING if n.startswith(("swing", "leg2")) else BODY
-              for n in names]
-    return m, ids, colors
-
-
-def kinematics(name: str, roots, qs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """At each sample, the stance foot at `roots` (x, z) and the hinges at `qs`: every capsule's two ends
-    (samples, capsules, 2, 2), the hip and the swing foot (samples, 2), all (x, z), by MuJoCo's kinematics."""
-    m, ids, _ = _capsules(name)
-    d = mujoco.MjData(m)
-    hip, foot = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, k) for k in ("hip", "foot2"))
-    half = np.array([-1.0, 1.0])[:, None]
-    segs, hips, feet = [], [], []
-    for root, q in zip(np.atleast_2d(roots), np.atleast_2d(qs)):
-        d.qpos[:] = np.r_[root[0], root[1], q]
-        mujoco.mj_kinematics(m, d)
-        segs.append([(d.geom_xpos[g][None, :] + half * m.geom_size[g][1] * d.geom_xmat[g].reshape(3, 3)[:, 2])[:, [0, 2]]
-                     for g in ids])
-        hips.append(d.site_xpos[hip][[0, 2]].copy())
-        feet.append(d.site_xpos[foot][[0, 2]].copy())
-    return np.array(segs), np.array(hips), np.array(feet)
-
-
-def link_segments(name: str, root, q) -> np.ndarray:
-    """Each capsule's two ends (x, z) with the stance foot at `root` (x, z) and the hinges at q: (capsules, 2, 2)."""
-    return kinematics(name, [root], [q])[0][0]
 
 
 def biped_blueprint() -> rrb.Blueprint:
@@ -92,7 +54,7 @@ class BipedReview(Review):
         segs, hip, swing = kinematics(self.gait.robot, root, q)
         n = segs.shape[1]
         strips = [self._xy(s[:, 0], s[:, 1]) for s in segs.reshape(-1, 2, 2)]
-        colors = np.tile(np.array(_capsules(self.gait.robot)[2], np.uint8), (len(t), 1))
+        colors = np.tile(np.array(capsules(self.gait.robot)[2], np.uint8), (len(t), 1))
         self.rec.send_columns("robot/world/links", indexes=idx,
                               columns=rr.LineStrips2D.columns(strips=strips, colors=colors,
                                                               radii=np.full(len(strips), 0.02)).partition([n] * len(t)))
@@ -130,4 +92,4 @@ class BipedReview(Review):
             self.rec.log("events", rr.TextLog(f"fell: {run.fall_reason}", level="ERROR"))
 
 
-__all__ = ["BipedReview", "kinematics", "link_segments", "biped_blueprint"]
+__all__ = ["BipedReview", "biped_blueprint"]

@@ -91,6 +91,11 @@ class Recorder:
         self._finished = False
         self.counts = {"/walker/state": 0, "/walker/impact": 0, "/tf": 0, "/log": 0, "/walker/disturbance": 0}
         self._n = 0
+        self._old_term = None
+        self._describe()
+
+    def _describe(self) -> None:
+        """Metadata, the gait file and the robot's description, before the first message."""
         a = self.robot.slope
         self._cs = (math.cos(a), math.sin(a))
         self._w.add_metadata("walkover", _meta({
@@ -107,7 +112,6 @@ class Recorder:
         sid = self._w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
         ch = self._w.register_channel("/robot_description", "cdr", sid)
         self._w.add_message(ch, log_time=0, data=_cdr_string(urdf(self.robot)), publish_time=0)
-        self._old_term = None
 
     # --- plumbing ---
     def _channel(self, topic: str, msg) -> int:
@@ -199,11 +203,53 @@ class Recorder:
         return False
 
 
+class BipedRecorder(Recorder):
+    """A planar biped's walk (physics.biped.walk_biped's observer): /walker/biped_state and /walker/impact
+    messages, /tf with every link's pose in the world and a URDF of MuJoCo's capsules for Foxglove's 3D panel.
+    `robot` is the robot's name; `gait` its BipedGait."""
+
+    def _describe(self) -> None:
+        from walkover.recording.biped_geometry import capsule_frames
+
+        self._frames = capsule_frames(self.robot)
+        self.counts = {"/walker/biped_state": 0, "/walker/impact": 0, "/tf": 0, "/log": 0}
+        self._w.add_metadata("walkover", _meta({
+            "version": __version__, "command": self.command, "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "gait": self.gait.name, "robot": self.robot, "time": "simulation time from 0, nanoseconds"}))
+        self._w.add_metadata("settings", _meta(self.settings))
+        self._w.add_metadata("prediction", _meta({k: getattr(self.gait, k) for k in
+                                                  ("theta_dot_b", "eigenvalue", "period", "delta", "theta_b")}))
+        self._w.add_attachment(create_time=time.time_ns(), log_time=0, name="gait.json", media_type="application/json",
+                               data=json.dumps(self.gait.to_dict()).encode())
+        sid = self._w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        ch = self._w.register_channel("/robot_description", "cdr", sid)
+        self._w.add_message(ch, log_time=0, data=_cdr_string(self._frames.urdf()), publish_time=0)
+
+    def sample(self, smp) -> None:
+        self._write("/walker/biped_state", to_message("BipedSample", smp), smp.t)
+        if self._n % TF_EVERY == 0:
+            msg = FrameTransforms()
+            ns = int(round(smp.t * NS))
+            for name, pos, quat in self._frames.poses((smp.root_x, smp.root_z), smp.q):
+                tr = FrameTransform(parent_frame_id="world", child_frame_id=name)
+                tr.timestamp.FromNanoseconds(ns)
+                tr.translation.x, tr.translation.y, tr.translation.z = (float(v) for v in pos)
+                tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z = (float(v) for v in quat)
+                msg.transforms.append(tr)
+            self._write("/tf", msg, smp.t)
+        self._n += 1
+
+    def impact(self, imp) -> None:
+        self._write("/walker/impact", to_message("BipedImpact", imp), imp.time)
+        self.log(imp.time, f"impact {imp.step}: theta_dot- = {imp.theta_dot_minus:.5f} rad/s, peak |h| "
+                           f"{imp.max_abs_h:.2e} rad")
+
+
 def default_path(gait_name: str, folder: str = "recordings") -> str:
     return os.path.join(folder, f"{gait_name or 'gait'}-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
 
 
-__all__ = ["Recorder", "RecordingError", "default_path", "urdf", "read_recording", "recording_info"]
+__all__ = ["Recorder", "BipedRecorder", "RecordingError", "default_path", "urdf", "read_recording", "recording_info"]
 
 
 # --- reading ---------------------------------------------------------------------------------
@@ -224,14 +270,33 @@ class Recording:
     attachments: dict  # name -> bytes
     counts: dict  # topic -> messages
     robot_description: str = ""
+    biped_samples: list = field(default_factory=list)  # (t, BipedSample message) of a biped's walk
+
+    @property
+    def robot(self) -> str:
+        """The biped a BipedRecorder walked, or "acrobot" for the walkover's recordings."""
+        return self.metadata.get("walkover", {}).get("robot") or "acrobot"
 
     def gait(self):
-        """The attached gait file as a Gait."""
+        """The attached gait file as a Gait (a BipedGait for a biped's walk)."""
+        from walkover.gait.biped import BipedGait
         from walkover.gait.gait import Gait
 
         if "gait.json" not in self.attachments:
             raise RecordingError(f"{self.path}: no gait attachment")
-        return Gait.from_dict(json.loads(self.attachments["gait.json"]))
+        d = json.loads(self.attachments["gait.json"])
+        return (Gait if self.robot == "acrobot" else BipedGait).from_dict(d)
+
+    def biped_run(self):
+        """A biped recording as the walk it recorded (physics.biped.BipedRun), for its review."""
+        from walkover.physics.biped import BipedRun
+
+        checks = {c["name"]: c for c in self.metadata.get("result", {}).get("checks", [])}
+        walked = checks.get("walked all steps", {"passed": True})
+        return BipedRun(self.robot, len(self.impacts), list(self.impacts), fell=not walked["passed"],
+                        fall_reason="" if walked["passed"] else "the recorded run did not walk all its steps",
+                        t=[t for t, _ in self.biped_samples], q=[np.asarray(m.q) for _, m in self.biped_samples],
+                        root=[(m.root_x, m.root_z) for _, m in self.biped_samples])
 
 
 def _decode_meta(d: dict) -> dict:
@@ -266,7 +331,7 @@ def read_recording(path: str, validate_crcs: bool = True) -> Recording:
 
     checked_recording_file(path)
     samples = {k: [] for k in SAMPLE_FIELDS}
-    impacts, disturbances, logs, counts = [], [], [], {}
+    impacts, disturbances, logs, counts, biped = [], [], [], {}, []
     desc = ""
     try:
         with open(path, "rb") as fh:
@@ -288,6 +353,8 @@ def read_recording(path: str, validate_crcs: bool = True) -> Recording:
                     samples["t"].append(t)
                     for k in MESSAGE_SAMPLE_FIELDS:
                         samples[k].append(getattr(msg, k, math.nan))  # older files lack newer fields
+                elif topic == "/walker/biped_state":
+                    biped.append((t, msg))
                 elif topic == "/walker/impact":
                     impacts.append(msg)
                 elif topic == "/walker/disturbance":
@@ -298,7 +365,7 @@ def read_recording(path: str, validate_crcs: bool = True) -> Recording:
         raise RecordingError(f"{path}: cannot read it as a complete MCAP recording ({type(e).__name__}: {e}); "
                              f"if the writer was killed, salvage it with 'walkover recover {path} -o FIXED.mcap'") from None
     arr = {k: np.asarray(v, dtype=float) for k, v in samples.items()}
-    return Recording(path, arr, impacts, disturbances, logs, meta, atts, counts, desc)
+    return Recording(path, arr, impacts, disturbances, logs, meta, atts, counts, desc, biped)
 
 
 _DECODERS: dict = {}
@@ -343,6 +410,7 @@ def recording_info(path: str) -> dict:
         "version": meta.get("walkover", {}).get("version"),
         "wall_clock_start": meta.get("walkover", {}).get("wall_clock_start"),
         "command": meta.get("walkover", {}).get("command"),
+        "robot": meta.get("walkover", {}).get("robot") or "acrobot",
         "robot_params": meta.get("robot_params"),
         "settings": meta.get("settings"),
         "prediction": meta.get("prediction"),

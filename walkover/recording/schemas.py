@@ -12,14 +12,14 @@ import functools
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from walkover.physics.values import Impact, Sample
+from walkover.physics.values import BipedImpact, BipedSample, Impact, Sample
 
 _D = descriptor_pb2.FieldDescriptorProto
 _TYPES = {"int": (_D.TYPE_INT32, False), "float": (_D.TYPE_DOUBLE, False), "np.ndarray": (_D.TYPE_DOUBLE, True),
           "str": (_D.TYPE_STRING, False), "bool": (_D.TYPE_BOOL, False)}
 # log time carries a sample's t
-SKIP = {"Sample": {"t"}, "Impact": set()}
-DATACLASSES = {"Sample": Sample, "Impact": Impact}
+SKIP = {"Sample": {"t"}, "Impact": set(), "BipedSample": {"t"}, "BipedImpact": set()}
+DATACLASSES = {"Sample": Sample, "Impact": Impact, "BipedSample": BipedSample, "BipedImpact": BipedImpact}
 DISTURBANCE = [("fx", "float"), ("fz", "float"), ("start", "float"), ("duration", "float"), ("body", "str"),
                ("active", "bool")]
 
@@ -35,7 +35,8 @@ def message_fields(name: str) -> list[tuple[str, str]]:
 @functools.cache
 def message_classes() -> dict:
     fdp = descriptor_pb2.FileDescriptorProto(name="walkover.proto", package="walkover", syntax="proto3")
-    for name in ("Sample", "Impact", "Disturbance"):
+    names = ("Sample", "Impact", "Disturbance", "BipedSample", "BipedImpact")
+    for name in names:
         msg = fdp.message_type.add(name=name)
         for number, (fname, tname) in enumerate(message_fields(name), 1):
             ftype, repeated = _TYPES[tname]
@@ -43,7 +44,6 @@ def message_classes() -> dict:
                           label=_D.LABEL_REPEATED if repeated else _D.LABEL_OPTIONAL)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(fdp)
-    names = ("Sample", "Impact", "Disturbance")
     return {n: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"walkover.{n}")) for n in names}
 
 

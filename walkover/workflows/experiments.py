@@ -26,6 +26,26 @@ def plan_recording(gait_name: str, record: str | None, rerun: str, inputs=(), fo
     return os.fspath(record), plan_outputs(outputs, inputs=inputs, force=force)
 
 
+def recorded_biped_walk(gait, steps: int, verdict, *, record: str, rerun: str = "none", start_scale: float = 1.0,
+                        command: str = "", bind: str = LOOPBACK):
+    """Walk a biped gait (physics.biped.walk_biped), streaming it to an MCAP file; `verdict(run) -> dict` is
+    stored in the file and the walk is then reviewed in rerun. Returns (run, verdict dict, Review). A failure,
+    Ctrl-C or SIGTERM still leaves a finished, readable file with everything recorded so far."""
+    from walkover.physics.biped import walk_biped
+    from walkover.recording.biped_review import BipedReview
+    from walkover.recording.mcap import BipedRecorder
+
+    settings = {"steps": steps, "start_scale": start_scale, "integrator": "rk4", "timestep": 5e-4}
+    with BipedRecorder(record, gait, gait.robot, settings, command=command or " ".join(sys.argv)) as rec:
+        res = walk_biped(gait, steps, start_scale=start_scale, observers=[rec])
+        out = verdict(res)
+        rec.result(out)
+    review = BipedReview(rerun, gait, bind)
+    review.walk(res)
+    review.close()
+    return res, out, review
+
+
 def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = None, rerun: str = "none",
                  pushes=(), initial_theta_dot=None, command: str = "", progress=None, bind: str = LOOPBACK,
                  **run_options):
