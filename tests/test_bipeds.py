@@ -284,3 +284,30 @@ def test_a_biped_walk_is_recorded_to_mcap_and_replays(threelink_file, tmp_path):
     rrd = tmp_path / "replay.rrd"
     rp = _cli("replay", str(mcap), "--save", str(rrd), cwd=tmp_path)
     assert rp.returncode == 0 and rrd.stat().st_size > 0, rp.stderr
+
+
+def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file, tmp_path):
+    """A zero force is the unpushed walk to the last bit; the default push (20 % of the weight forward at the hip
+    for 0.1 s) moves theta_dot at impact off the fixed point by more than 1 %, and it comes back within 1 %;
+    `walkover disturb` says so, records both ends of the push window and exits 0."""
+    from walkover.physics.values import Push
+    from walkover.recording.mcap import read_recording
+    from walkover.validation.evaluate import biped_push, biped_recovery
+
+    g = BipedGait.load(threelink_file)
+    plain = walk_biped(g, 3)
+    zero = walk_biped(g, 3, pushes=[Push((0.0, 0.0), 1.0, 0.1, "hip")])
+    assert [i.theta_dot_minus for i in zero.impacts] == [i.theta_dot_minus for i in plain.impacts]
+    push = biped_push(g)
+    run = walk_biped(g, 8, pushes=[push])
+    after = [i.theta_dot_minus / g.theta_dot_b - 1 for i in run.impacts if i.time >= push.start + push.duration]
+    assert abs(after[0]) > 0.01 and abs(after[-1]) < 0.01
+    assert biped_recovery(g, run, push)["recovered"]
+    mcap = tmp_path / "push.mcap"
+    r = _cli("disturb", str(threelink_file), "--steps", "8", "--record", str(mcap), "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["recovered"] is True
+    assert read_recording(str(mcap)).counts["/walker/disturbance"] == 2
+    bad = _cli("disturb", str(threelink_file), "--push=5,0", "--start", "1", "--duration", "0.1", "--body", "stance",
+               cwd=tmp_path)
+    assert bad.returncode == 2 and "hip" in bad.stderr

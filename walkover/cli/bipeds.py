@@ -87,6 +87,15 @@ def synth_biped(a) -> int:
     return EXIT_OK
 
 
+def _refuse_walkover_options(a) -> None:
+    """The run options the bipeds do not take yet: said, not ignored."""
+    for name in ("contact", "robot_params", "torque_limit", "hip"):
+        default = {"contact": "pin", "hip": "motor"}.get(name)
+        if getattr(a, name, default) != default:
+            raise UsageError(f"--{name.replace('_', '-')} is not available for biped gaits yet; the biped run is "
+                             "pinned, with the gait's robot")
+
+
 def validate_biped(a) -> int:
     """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
     from walkover.common.values import integer, real
@@ -97,11 +106,7 @@ def validate_biped(a) -> int:
     gait = BipedGait.load(a.gait)
     integer("--steps", a.steps, low=3, high=200)
     real("--perturb", a.perturb, low=-0.5, high=1.0)
-    for name in ("contact", "robot_params", "torque_limit", "hip"):
-        default = {"contact": "pin", "hip": "motor"}.get(name)
-        if getattr(a, name, default) != default:
-            raise UsageError(f"--{name.replace('_', '-')} is not available for biped gaits yet; the biped run is "
-                             "pinned, with the gait's robot")
+    _refuse_walkover_options(a)
     a.record, notes = plan_recording(gait.name, a.record, a.rerun, inputs=[a.gait], force=a.force)
     for note in notes:
         progress(note)
@@ -136,6 +141,49 @@ def validate_biped(a) -> int:
                    "measured": measured, "impacts": [{"step": i.step, "time": i.time,
                                                       "theta_dot_minus": i.theta_dot_minus} for i in run.impacts]})
     return EXIT_OK if passed else EXIT_CHECK
+
+
+def disturb_biped(a, push) -> int:
+    """`walkover disturb BIPED.json`: the walk pushed at the hip (by default validation.evaluate.biped_push),
+    recorded and reviewed as validate's, and whether theta_dot at impact comes back to the fixed point."""
+    from walkover.common.values import integer
+    from walkover.gait.biped import BipedGait
+    from walkover.validation.evaluate import biped_push, biped_recovery, evaluate_biped
+    from walkover.workflows.experiments import plan_recording, recorded_biped_walk
+
+    gait = BipedGait.load(a.gait)
+    integer("--steps", a.steps, low=3, high=200)
+    _refuse_walkover_options(a)
+    push = push or biped_push(gait)
+    if push.body != "hip":
+        raise UsageError(f"--body {push.body}: a biped is pushed at its hip (--body hip)")
+    if not 0 <= push.start < a.steps * gait.period:
+        raise UsageError(f"--start {push.start:g} s is not within the walk's {a.steps} steps of {gait.period:.3g} s")
+    if not 0 < push.duration <= gait.period:
+        raise UsageError(f"--duration {push.duration:g} s must be positive and at most one step ({gait.period:.3g} s)")
+    a.record, notes = plan_recording(gait.name, a.record, a.rerun, inputs=[a.gait], force=a.force)
+    for note in notes:
+        progress(note)
+    progress(f"disturbing {a.gait} ({gait.robot}): force ({push.force[0]:.4g}, {push.force[1]:.4g}) N at the hip from "
+             f"t = {push.start:.3f} s for "
+             f"{push.duration:.3f} s; {a.steps} steps")
+    run, out, review = recorded_biped_walk(
+        gait, a.steps, lambda r: {**evaluate_biped(gait, r, a.steps, False), **biped_recovery(gait, r, push)},
+        record=a.record, rerun=a.rerun, bind=a.bind, pushes=[push])
+    print(f"{gait.name}: {run.steps_completed} steps" + (f", FELL: {run.fall_reason}" if run.fell else ""))
+    after = (f"after {out['recovery_steps']} step(s)" if out["recovery_steps"] is not None
+             else "(theta_dot at impact never came back within 1 % of the fixed point)")
+    print(f"  recovered: {out['recovered']} {after}; min theta_dot at an impact after the push "
+          f"{out['min_theta_dot_after_push']:.3f} rad/s (fixed point {gait.theta_dot_b:.3f} rad/s); peak |h| "
+          f"{out['peak_constraint_error']:.3g} rad")
+    print(f"recording: {a.record}  (open with Foxglove, or: walkover info {a.record})")
+    if review.kind == "save":
+        print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
+    elif review.kind == "serve":
+        serve_until_interrupted(review, "the review")
+    if a.json:
+        emit_json({**out, "recording": a.record})
+    return EXIT_OK if out["recovered"] else EXIT_CHECK
 
 
 def add_parser(sub) -> None:

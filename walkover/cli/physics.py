@@ -194,22 +194,32 @@ def _report_physics(out: dict, res) -> None:
     print("all checks passed" if out["passed"] else "some checks FAILED")
 
 
-def cmd_disturb(a) -> int:
+def push_argument(a):
+    """--push FX,FZ with --start, --duration and --body as a Push, or None for the command's default push."""
     from walkover.physics.runner import Push
+
+    if a.push is None:
+        return None
+    try:
+        fx, fz = (finite_float(x) for x in a.push.split(","))
+    except (ValueError, argparse.ArgumentTypeError):
+        raise UsageError(f"--push '{a.push}' must be FX,FZ in newtons (e.g. --push=-0.9,0)") from None
+    if a.start is None or a.duration is None:
+        raise UsageError("--push needs --start and --duration (seconds)")
+    return Push((fx, fz), a.start, a.duration, a.body)
+
+
+def cmd_disturb(a) -> int:
+    from walkover.gait.biped import is_biped_file
     from walkover.validation.evaluate import check_push, evaluate, paper_push, recovery
 
+    if is_biped_file(a.gait):
+        from walkover.cli.bipeds import disturb_biped
+
+        return disturb_biped(a, push_argument(a))
     th = _thresholds(a.thresholds)
     gait = load_gait(a.gait)
-    if a.push is not None:
-        try:
-            fx, fz = (finite_float(x) for x in a.push.split(","))
-        except (ValueError, argparse.ArgumentTypeError):
-            raise UsageError(f"--push '{a.push}' must be FX,FZ in newtons (e.g. --push=-0.9,0)") from None
-        if a.start is None or a.duration is None:
-            raise UsageError("--push needs --start and --duration (seconds)")
-        push = Push((fx, fz), a.start, a.duration, a.body)
-    else:
-        push = paper_push(gait)
+    push = push_argument(a) or paper_push(gait)
     check_push(gait, a.steps, push)
     robot = _physics_setup(a, gait)
     progress(f"disturbing {a.gait}: force {push.force} N on the {push.body} from t = {push.start:.3f} s "

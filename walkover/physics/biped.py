@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from walkover.common.values import BadValue
 from walkover.physics.compiled import Compiled
 from walkover.physics.controller import continuation
 from walkover.physics.values import BipedImpact, BipedSample
@@ -166,9 +167,13 @@ class _Walker:
 
 
 def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD, timestep: float = 5e-4,
-               start_scale: float = 1.0, sample_every: int = 20, observers=()) -> BipedRun:
+               start_scale: float = 1.0, sample_every: int = 20, observers=(), pushes=()) -> BipedRun:
     """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller.
-    `observers` hear each BipedSample (.sample) and BipedImpact (.impact) as it happens."""
+    `observers` hear each BipedSample (.sample), BipedImpact (.impact) and push window (.disturbance) as it
+    happens; `pushes` (physics.values.Push on the "hip") act at the hip point, in the world frame."""
+    for push in pushes:
+        if push.body != "hip":
+            raise BadValue(f"a biped is pushed at its hip, not its {push.body!r} (Push(body='hip'))")
     name, n = gait.robot, len(gait.q[0])
     F = vcg_functions(name)
     sym = symbolic(name)
@@ -181,6 +186,8 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
     act = np.arange(w.m.nu)
     stats = {"h": 0.0, "fn": math.inf, "t0": 0.0}
     mid = 0.5 * (ctrl.s_a + ctrl.s_b)
+    hip_body = int(w.m.site_bodyid[w.hip])
+    active = [False] * len(pushes)
 
     def callback(m, d):
         q, qd = d.qpos[2:], d.qvel[2:]
@@ -227,6 +234,7 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                                       np.array(ctrl.last_h, float), w.d.ctrl[act].copy())
                     for obs in observers:
                         obs.sample(smp)
+            _apply_pushes(w, pushes, active, hip_body, observers)
             mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
             prev_h = foot[1]
             mujoco.mj_step(w.m, w.d)
@@ -235,6 +243,23 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
         mujoco.set_mjcb_control(None)
     run.sim_seconds = float(w.d.time)
     return run
+
+
+def _apply_pushes(w: _Walker, pushes, active: list, body: int, observers) -> None:
+    """The force of every push whose window holds the current time, at the hip point (MuJoCo applies
+    xfrc_applied at the body's centre of mass, hence the moment); observers hear each window open and close."""
+    t = float(w.d.time)
+    total = np.zeros(3)
+    for i, push in enumerate(pushes):
+        on = push.start <= t < push.start + push.duration
+        if on != active[i]:
+            active[i] = on
+            for obs in observers:
+                obs.disturbance(push, on, t)
+        if on:
+            total += np.array([push.force[0], 0.0, push.force[1]])
+    arm = w.d.site_xpos[w.hip] - w.d.xipos[body]
+    w.d.xfrc_applied[body] = np.r_[total, np.cross(arm, total)]
 
 
 def _touchdown(w: _Walker, state) -> None:

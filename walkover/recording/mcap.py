@@ -212,7 +212,7 @@ class BipedRecorder(Recorder):
         from walkover.recording.biped_geometry import capsule_frames
 
         self._frames = capsule_frames(self.robot)
-        self.counts = {"/walker/biped_state": 0, "/walker/impact": 0, "/tf": 0, "/log": 0}
+        self.counts = {"/walker/biped_state": 0, "/walker/impact": 0, "/tf": 0, "/log": 0, "/walker/disturbance": 0}
         self._w.add_metadata("walkover", _meta({
             "version": __version__, "command": self.command, "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "gait": self.gait.name, "robot": self.robot, "time": "simulation time from 0, nanoseconds"}))

@@ -262,3 +262,37 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
     return {"measured": measured, "checks": checks, "passed": all(c["passed"] for c in checks)}
 
+
+BIPED_PUSH = (0.2, 0.1, 2.5)  # a biped's default push: this fraction of its weight forward, for s, from step periods
+
+
+def biped_push(gait):
+    """The default push for a biped (not the paper's, which is the acrobot's): BIPED_PUSH[0] of the robot's
+    weight forward at the hip for BIPED_PUSH[1] s, from BIPED_PUSH[2] step periods in (mid-way through step 3)."""
+    from walkover.physics.values import Push
+    from walkover.theory.biped import load
+
+    robot = load(gait.robot)
+    weight = sum(k.mass for k in robot.links) * robot.g
+    share, duration, periods = BIPED_PUSH
+    return Push((share * weight, 0.0), periods * gait.period, duration, "hip")
+
+
+def biped_recovery(gait, run, push, tol: float = 0.01) -> dict:
+    """Steps after a push until theta_dot at impact is within tol of theta_dot_b* again, the lowest theta_dot at
+    an impact after it, and the peak |h| of the steps it touched."""
+    end = push.start + push.duration
+    after = [i for i in run.impacts if i.time >= end]
+    steps = next((n for n, imp in enumerate(after, 1) if abs(imp.theta_dot_minus / gait.theta_dot_b - 1) <= tol), None)
+    touched = [i for i in run.impacts if i.time >= push.start]
+    return {
+        "recovered": bool(steps is not None and not run.fell),
+        "recovery_steps": steps,
+        "fell": run.fell,
+        "fall_reason": run.fall_reason,
+        "peak_constraint_error": max((i.max_abs_h for i in touched), default=math.nan),
+        "min_theta_dot_after_push": min((i.theta_dot_minus for i in touched), default=math.nan),
+        "push": {"force": list(push.force), "start": push.start, "duration": push.duration, "body": push.body,
+                 "impulse": push.impulse.tolist()},
+    }
+

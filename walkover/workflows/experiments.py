@@ -27,7 +27,7 @@ def plan_recording(gait_name: str, record: str | None, rerun: str, inputs=(), fo
 
 
 def recorded_biped_walk(gait, steps: int, verdict, *, record: str, rerun: str = "none", start_scale: float = 1.0,
-                        command: str = "", bind: str = LOOPBACK):
+                        command: str = "", bind: str = LOOPBACK, pushes=()):
     """Walk a biped gait (physics.biped.walk_biped), streaming it to an MCAP file; `verdict(run) -> dict` is
     stored in the file and the walk is then reviewed in rerun. Returns (run, verdict dict, Review). A failure,
     Ctrl-C or SIGTERM still leaves a finished, readable file with everything recorded so far."""
@@ -35,9 +35,11 @@ def recorded_biped_walk(gait, steps: int, verdict, *, record: str, rerun: str = 
     from walkover.recording.biped_review import BipedReview
     from walkover.recording.mcap import BipedRecorder
 
-    settings = {"steps": steps, "start_scale": start_scale, "integrator": "rk4", "timestep": 5e-4}
+    settings = {"steps": steps, "start_scale": start_scale, "integrator": "rk4", "timestep": 5e-4,
+                "pushes": [{"force": list(p.force), "start": p.start, "duration": p.duration, "body": p.body}
+                           for p in pushes]}
     with BipedRecorder(record, gait, gait.robot, settings, command=command or " ".join(sys.argv)) as rec:
-        res = walk_biped(gait, steps, start_scale=start_scale, observers=[rec])
+        res = walk_biped(gait, steps, start_scale=start_scale, observers=[rec], pushes=pushes)
         out = verdict(res)
         rec.result(out)
     review = BipedReview(rerun, gait, bind)
