@@ -104,7 +104,7 @@ def test_robots_and_the_biped_gait_file_through_the_command_line(threelink_file)
     listed = {x["robot"]: x for x in json.loads(r.stdout.strip().splitlines()[-1])["robots"]}
     assert set(listed) == {"acrobot", "threelink", "rabbit"} and listed["rabbit"]["dof"] == 5
     assert len(listed["rabbit"]["motors"]) == 4 and "Chevallereau" in listed["rabbit"]["source"]
-    r = _cli("validate", str(threelink_file), "--steps", "5", "--json", cwd=threelink_file.parent)
+    r = _cli("validate", str(threelink_file), "--steps", "8", "--json", cwd=threelink_file.parent)
     assert r.returncode == 0, r.stdout + r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["passed"] and abs(out["measured"]["eigenvalue"] - out["predicted"]["eigenvalue"]) < 1e-3
@@ -231,7 +231,7 @@ def test_a_biped_walk_reviewed_in_rerun_carries_the_walk(threelink_file, tmp_pat
     from walkover.recording.biped_geometry import link_segments
 
     rrd = tmp_path / "walk.rrd"
-    r = _cli("validate", str(threelink_file), "--steps", "4", "--json", "--rerun", f"save:{rrd}", cwd=tmp_path)
+    r = _cli("validate", str(threelink_file), "--steps", "8", "--json", "--rerun", f"save:{rrd}", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     chunks = {}
@@ -249,7 +249,7 @@ def test_a_biped_walk_reviewed_in_rerun_carries_the_walk(threelink_file, tmp_pat
     measured = scalars("/plots/theta_dot/measured")
     assert np.allclose(measured, [i["theta_dot_minus"] for i in out["impacts"]], rtol=0, atol=1e-12)
     g = BipedGait.load(threelink_file)
-    run = walk_biped(g, 4, start_scale=1.15)
+    run = walk_biped(g, 8, start_scale=1.15)
     assert np.allclose(scalars("/plots/q/q2"), np.array(run.q)[:, 1], rtol=0, atol=1e-12)
     sym = symbolic("threelink")
     q = np.array(run.q)[7]
@@ -267,11 +267,11 @@ def test_a_biped_walk_is_recorded_to_mcap_and_replays(threelink_file, tmp_path):
     from walkover.recording.mcap import read_recording
 
     mcap = tmp_path / "walk.mcap"
-    r = _cli("validate", str(threelink_file), "--steps", "4", "--json", "--record", str(mcap), cwd=tmp_path)
+    r = _cli("validate", str(threelink_file), "--steps", "8", "--json", "--record", str(mcap), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     rec = read_recording(str(mcap))
-    run = walk_biped(BipedGait.load(threelink_file), 4, start_scale=1.15)
+    run = walk_biped(BipedGait.load(threelink_file), 8, start_scale=1.15)
     assert rec.robot == "threelink" and rec.counts["/walker/biped_state"] == len(run.t)
     assert np.allclose([m.q for _, m in rec.biped_samples], np.array(run.q), rtol=0, atol=1e-12)
     assert np.allclose([i.theta_dot_minus for i in rec.impacts], [i["theta_dot_minus"] for i in out["impacts"]],

@@ -13,7 +13,29 @@ from scipy.integrate import cumulative_trapezoid, trapezoid
 from scipy.interpolate import CubicSpline
 
 from walkover.theory.biped import load, relabelling, symbolic, wrap
-from walkover.theory.biped_vcg import drift, vcg_functions
+from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
+
+
+def cycle_profile(gait, delta: float | None = None) -> dict:
+    """The limit cycle along the samples for the impact's delta (the gait's unless given): z = theta_dot^2 from
+    (14)-(15) (z' = 2 Psi1 + 2 Psi2 z, linear in z, so the fixed point is one division) and the stance foot's
+    force on it (None where z is not positive throughout: no cycle)."""
+    delta = gait.delta if delta is None else delta
+    name = gait.robot
+    F, curve = vcg_functions(name), curve_functions(name)
+    th, q, u = gait.theta, gait.q, gait.u
+    v = CubicSpline(th, u)(th, 1)
+    p1, p2 = (np.array(x).ravel() for x in F["psi"](q.T, u.T, v.T))
+    # z(theta) = Phi(theta) (z_a + integral of 2 p1 / Phi), Phi = exp(integral of 2 p2)
+    Phi = np.exp(cumulative_trapezoid(2 * p2, th, initial=0.0))
+    G = Phi * cumulative_trapezoid(2 * p1 / Phi, th, initial=0.0)
+    z_b = G[-1] / (1 - delta**2 * Phi[-1])
+    z = Phi * delta**2 * z_b + G
+    if not (z_b > 0 and np.all(z > 0)):
+        return {"z": z, "z_b": z_b, "grf": None}
+    dq, ddq = (np.array(x) for x in F["field"](q.T, u.T, v.T))
+    grf = np.array(curve["grf"](q.T, dq, ddq, z[None, :])).T
+    return {"z": z, "z_b": z_b, "grf": grf}
 
 
 def check_biped(gait) -> list[dict]:
@@ -48,13 +70,8 @@ def check_biped(gait) -> list[dict]:
     check("claimed eigenvalue matches the samples: rel. error", abs(eig / gait.eigenvalue - 1), "<= 2e-3",
           abs(eig / gait.eigenvalue - 1) <= 2e-3)
     check("(19a) 0 < delta^2 / M(theta_b) < 1", eig, "in (0, 1)", 0 < eig < 1)
-    v = CubicSpline(th, u)(th, 1)
-    p1, p2 = (np.array(x).ravel() for x in F["psi"](q.T, u.T, v.T))
-    # z' = 2 p1 + 2 p2 z: z(theta) = Phi(theta) (z_a + integral of 2 p1 / Phi), Phi = exp(integral of 2 p2)
-    Phi = np.exp(cumulative_trapezoid(2 * p2, th, initial=0.0))
-    G = Phi * cumulative_trapezoid(2 * p1 / Phi, th, initial=0.0)
-    z_b = G[-1] / (1 - delta**2 * Phi[-1])
-    z = Phi * delta**2 * z_b + G
+    cyc = cycle_profile(gait, delta)
+    z, z_b = cyc["z"], cyc["z_b"]
     ok = z_b > 0 and np.all(z > 0)
     check("(19b) theta_dot^2 stays positive along the step", float(z.min()) if ok else -1.0, "> 0", ok)
     if ok:

@@ -297,10 +297,10 @@ def _impact(w: _Walker, run: BipedRun, sym, R, stats) -> None:
     vplus = v + MiJt @ lam
     trailing = float((w.foot_jacobian(1) @ vplus)[1])
     foot = w.site(w.foot[2])
-    run.impacts.append(BipedImpact(len(run.impacts) + 1, float(d.time), thd, q, qd, lam, trailing, stats["h"],
-                                   stats["fn"]))
     q_new = wrap(R @ q + relabelling(run.robot)[1])
     qd_new = R @ vplus[2:]
+    run.impacts.append(BipedImpact(len(run.impacts) + 1, float(d.time), thd, q, qd, lam, trailing, stats["h"],
+                                   stats["fn"], qd_new))
     t = float(d.time)
     w.place(float(foot[0]), q_new, qd_new)
     d.time = t

@@ -191,3 +191,4 @@ class BipedImpact:
     trailing_foot_vz: float
     max_abs_h: float
     grf_min_normal: float
+    qd_plus: np.ndarray  # the velocity after the impact, legs renamed

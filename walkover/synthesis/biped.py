@@ -35,7 +35,6 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     the impact's cone, the step, (19) with margins, the stance foot's cone, clearance, the limits and the
     cost. `measure` is dtheta per unit of the Ocp's independent variable."""
     sym, F, curve = symbolic(name), vcg_functions(name), curve_functions(name)
-    n = load(name).n
     qd_plus, impulse, trailing_vz = F["impact"](end["q"], end["dq"])
     ocp.subject_to("terminal", "hybrid invariance", qd_plus - delta * dq_a, 0.0, 0.0)
     ocp.subject_to("terminal", "fixed point of the Poincare map", delta**2 * end["z"] - z_a, 0.0, 0.0)
@@ -53,9 +52,7 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     ocp.subject_to("path", "swing-foot clearance", foot[1] - p["clearance"] * ca.sin(math.pi * phase) ** 2, 0.0, np.inf)
     psi1, psi2 = curve["psi"](q, dq, ddq)
     tau, _ = curve["torques"](q, dq, ddq, z)
-    zero = ca.DM.zeros(n)
-    qdd = ddq * z + dq * (psi1 + psi2 * z)
-    grf = sym["grf"](q, zero, qdd) + z * (sym["grf"](q, dq, zero) - sym["grf"](q, zero, zero))
+    grf = curve["grf"](q, dq, ddq, z)
     ocp.subject_to("path", "stance foot: normal force and friction cone",
                    ca.vertcat(grf[1] - p["f_min"], p["mu"] * grf[1] - grf[0], p["mu"] * grf[1] + grf[0]), 0.0, np.inf)
     # walking: the hip moves forward throughout the step, so the stance foot-to-hip angle is a monotone phase

@@ -26,7 +26,8 @@ def drift(n: int) -> ca.DM:
 @functools.cache
 def curve_functions(name: str) -> dict[str, ca.Function]:
     """Along any regular VHC q = sigma(s) given by q, dq = sigma' and ddq = sigma'' (whatever its parameter s):
-    Psi1, Psi2 of its reduced dynamics (15), and the actuated torques and the unactuated row at s_dot^2 = w2."""
+    Psi1, Psi2 of its reduced dynamics (15), and the actuated torques, the unactuated row and the stance foot's
+    force (tangential, normal) on the reduced dynamics' motion at s_dot^2 = w2."""
     robot, sym = load(name), symbolic(name)
     n = robot.n
     B = ca.DM(robot.B())
@@ -39,10 +40,13 @@ def curve_functions(name: str) -> dict[str, ca.Function]:
     w2 = ca.SX.sym("w2")
     qdd = ddq * w2 + dq * (psi1 + psi2 * w2)
     full = ca.mtimes(D, qdd) + w2 * sym["coriolis"](q, dq) + gradP  # the coriolis term is quadratic in qd
+    zero = ca.DM.zeros(n)
+    grf = sym["grf"](q, zero, qdd) + w2 * (sym["grf"](q, dq, zero) - sym["grf"](q, zero, zero))  # qd = dq s_dot
     return {
         "psi": ca.Function("psi", [q, dq, ddq], [psi1, psi2], ["q", "dq", "ddq"], ["psi1", "psi2"]),
         "torques": ca.Function("torques", [q, dq, ddq, w2], [ca.mtimes(B.T, full), full[0]],
                                ["q", "dq", "ddq", "w2"], ["tau", "unactuated"]),
+        "grf": ca.Function("grf", [q, dq, ddq, w2], [grf], ["q", "dq", "ddq", "w2"], ["grf"]),
     }
 
 

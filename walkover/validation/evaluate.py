@@ -229,8 +229,9 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     against the gait's prediction, the model against MuJoCo, the constraint error and the feet."""
     w = np.array([i.theta_dot_minus for i in run.impacts])
     times = np.array([i.time for i in run.impacts])
+    durations = np.diff(times)  # whole steps, impact to impact; the mean of the last quarter, as measured_cycle
     measured = {"theta_dot_b": math.nan, "eigenvalue": math.nan,
-                "period": float(np.diff(times)[-1]) if w.size > 1 else math.nan}
+                "period": float(np.mean(durations[-max(3, len(durations) // 4):])) if durations.size else math.nan}
     x = w**2
     if x.size >= 3:
         dx = np.diff(x)
@@ -252,6 +253,8 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     if perturbed:
         e = abs(measured["eigenvalue"] - gait.eigenvalue)
         check("eigenvalue: abs. error", e, "<= 0.02", e <= 0.02)
+    rel = abs(measured["period"] / gait.period - 1)
+    check("period: rel. error", rel, "<= 0.01", rel <= 0.01)
     check("MuJoCo mass matrix vs the model derived from the MJCF", run.mass_matrix_error, "<= 1e-09",
           run.mass_matrix_error <= 1e-9)
     hmax = max((i.max_abs_h for i in run.impacts), default=math.nan)
@@ -260,7 +263,45 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     check("stance foot normal force (N)", fn, "> 0", fn > 0)
     trail = min((i.trailing_foot_vz for i in run.impacts), default=math.nan)
     check("trailing foot leaves the ground at impact (m/s)", trail, ">= -1e-6", trail >= -1e-6)
-    return {"measured": measured, "checks": checks, "passed": all(c["passed"] for c in checks)}
+    off = _biped_off_constraint(gait, run)
+    check("hybrid invariance: post-impact velocity off the constraint (sin)", off, "<= 0.01", off <= 0.01)
+    err, fn_min, fn_pred = _biped_grf_error(gait, run, measured["theta_dot_b"])
+    measured["min_normal_force"] = fn_min
+    check("min normal force vs prediction: error / max(|predicted|, weight)", err, "<= 0.02", err <= 0.02)
+    return {"measured": measured, "checks": checks, "passed": all(c["passed"] for c in checks),
+            "predicted_min_normal_force": fn_pred}
+
+
+def _biped_off_constraint(gait, run) -> float:
+    """The largest sin of the angle between a post-impact velocity and sigma'(theta_a), the curve's direction
+    where the next step starts (0: the impact lands on the constraint manifold, hybrid invariance)."""
+    from walkover.theory.biped_vcg import vcg_functions
+
+    n = len(gait.q[0])
+    a = np.array(vcg_functions(gait.robot)["field"](gait.q[0], gait.u[0], np.zeros(n - 1))[0]).ravel()
+    worst = 0.0
+    for imp in run.impacts:
+        v = np.asarray(imp.qd_plus, float)
+        cos = float(v @ a / (np.linalg.norm(v) * np.linalg.norm(a)))
+        worst = max(worst, math.sqrt(max(0.0, 1 - cos**2)) if cos > 0 else 1.0)
+    return worst if run.impacts else math.nan
+
+
+def _biped_grf_error(gait, run, theta_dot_b: float) -> tuple[float, float, float]:
+    """The settled steps' lowest stance-foot normal force against the limit cycle's (gait.biped_checks.
+    cycle_profile), relative to the larger of the prediction and the weight; steps are settled when theta_dot
+    at impact is within 0.2 % of the measured fixed point (the last three if none are)."""
+    from walkover.gait.biped_checks import cycle_profile
+    from walkover.theory.biped import load
+
+    grf = cycle_profile(gait)["grf"]
+    pred = float(grf[:, 1].min()) if grf is not None else math.nan
+    settled = [i for i in run.impacts if math.isfinite(theta_dot_b) and abs(i.theta_dot_minus / theta_dot_b - 1) < 2e-3]
+    settled = settled[1:] or run.impacts[-3:]
+    fn = min((i.grf_min_normal for i in settled), default=math.nan)
+    robot = load(gait.robot)
+    weight = sum(k.mass for k in robot.links) * robot.g
+    return abs(fn - pred) / max(abs(pred), weight), fn, pred
 
 
 BIPED_PUSH = (0.2, 0.1, 2.5)  # a biped's default push: this fraction of its weight forward, for s, from step periods
