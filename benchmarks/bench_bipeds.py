@@ -1,9 +1,11 @@
-"""The bipeds' walk in MuJoCo (RK4, 0.5 ms, the VHC controller as a Python callback of compiled C): real-time
-factors, medians of several walks, as a table.
+"""The bipeds' synthesis and walk: IPOPT solve times of the default gait (issue #15's targets: RABBIT 1.5 s,
+three-link 0.5 s) and real-time factors in MuJoCo (RK4, 0.5 ms, the VHC controller as a Python callback of
+compiled C), medians of several runs, as tables.
 
 Run: .venv/bin/python benchmarks/bench_bipeds.py [--repeats 3] [--steps 10]
-Each robot's default gait (0.5 m steps at 0.6 m/s) is synthesized once, walked once unmeasured (the
-controller's C is compiled then), then walked `--repeats` times from +15 % off its cycle.
+Each robot's default gait (0.5 m steps at 0.6 m/s) is solved `--repeats` times after the NLP is built (the
+first solve, unmeasured), walked once unmeasured (the controller's C is compiled then), then walked
+`--repeats` times from +15 % off its cycle.
 """
 from __future__ import annotations
 
@@ -23,9 +25,19 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=10)
     a = ap.parse_args()
-    print(f"{'robot':10s} {'steps':>5s} {'simulated (s)':>13s} {'median wall (s)':>15s} {'real-time factor':>16s} {'runs':>4s}")
+    gaits = {}
+    print(f"{'robot':10s} {'median IPOPT solve (s)':>22s} {'target (s)':>10s} {'iterations':>10s} {'runs':>4s}")
     for name, clearance in ROBOTS:
-        g = synthesize_biped(name, BipedSpec(0.5, 0.6, clearance=clearance))
+        spec = BipedSpec(0.5, 0.6, clearance=clearance)
+        gaits[name] = synthesize_biped(name, spec)
+        solves = [synthesize_biped(name, spec).solver for _ in range(a.repeats)]
+        target = {"rabbit": "1.5", "threelink": "0.5"}.get(name, "")
+        print(f"{name:10s} {statistics.median(x['solve_seconds'] for x in solves):22.3f} {target:>10s} "
+              f"{solves[0]['iterations']:10d} {a.repeats:4d}")
+    print()
+    print(f"{'robot':10s} {'steps':>5s} {'simulated (s)':>13s} {'median wall (s)':>15s} {'real-time factor':>16s} {'runs':>4s}")
+    for name, _ in ROBOTS:
+        g = gaits[name]
         walk_biped(g, 2)
         runs = []
         for _ in range(a.repeats):
