@@ -96,6 +96,15 @@ def _refuse_walkover_options(a) -> None:
                              "pinned, with the gait's robot")
 
 
+def _finish_biped_review(record: str, review) -> None:
+    """Where the walk's MCAP and rerun recordings are; a served review stays up until Ctrl-C."""
+    print(f"recording: {record}  (open with Foxglove, or: walkover info {record})")
+    if review.kind == "save":
+        print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
+    elif review.kind == "serve":
+        serve_until_interrupted(review, "the review")
+
+
 def validate_biped(a) -> int:
     """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
     from walkover.common.values import integer, real
@@ -128,11 +137,7 @@ def validate_biped(a) -> int:
     for c in checks:
         print(f"  [{'ok  ' if c['passed'] else 'FAIL'}] {c['name']:58s} {c['value']:>10.4g}  ({c['limit']})")
     print("all checks passed" if passed else "some checks FAILED")
-    print(f"recording: {a.record}  (open with Foxglove, or: walkover info {a.record})")
-    if review.kind == "save":
-        print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
-    elif review.kind == "serve":
-        serve_until_interrupted(review, "the review")
+    _finish_biped_review(a.record, review)
     if a.json:
         emit_json({"gait": gait.name, "robot": gait.robot, "steps_completed": run.steps_completed, "fell": run.fell,
                    "scuff_depth": run.scuff_depth,
@@ -176,11 +181,7 @@ def disturb_biped(a, push) -> int:
     print(f"  recovered: {out['recovered']} {after}; min theta_dot at an impact after the push "
           f"{out['min_theta_dot_after_push']:.3f} rad/s (fixed point {gait.theta_dot_b:.3f} rad/s); peak |h| "
           f"{out['peak_constraint_error']:.3g} rad")
-    print(f"recording: {a.record}  (open with Foxglove, or: walkover info {a.record})")
-    if review.kind == "save":
-        print(f"rerun recording: {review.arg}  (open with: rerun {review.arg})")
-    elif review.kind == "serve":
-        serve_until_interrupted(review, "the review")
+    _finish_biped_review(a.record, review)
     if a.json:
         emit_json({**out, "recording": a.record})
     return EXIT_OK if out["recovered"] else EXIT_CHECK
