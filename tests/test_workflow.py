@@ -36,7 +36,29 @@ def test_demo_end_to_end(tmp_path):
     figs = {p.name for p in (tmp_path / "figures").iterdir()}
     assert {"fig6_vhc_beta45.png", "fig7_grf.png", "fig8_strobe.png", "fig9_phase_portrait.png",
             "fig10_disturbance.png", "fig11_vhc_apertures.png", "fig12_vhc_uphill.png",
-            "prop2_admissible_tangents.png", "pin_free_friction.png", "paper_claims.png"} <= figs
+            "prop2_admissible_tangents.png", "pin_free_friction.png", "paper_claims.png", "biped_threelink.png"} <= figs
+    assert (tmp_path / "demo-threelink.mcap").stat().st_size > 0 and "threelink (biped, pinned)" in r.stdout
+
+
+def test_biped_figure_plots_the_walk_and_the_gait():
+    """The biped figure's lines are the walk's theta_dot at every impact and its joint samples, and its hip path
+    is the gait's own, by the same kinematics as the reviews."""
+    from walkover.gait.biped import BipedSpec
+    from walkover.physics.biped import walk_biped
+    from walkover.synthesis.biped import synthesize_biped
+    from walkover.theory.biped import symbolic
+
+    g = synthesize_biped("threelink", BipedSpec(0.5, 0.6))
+    walk = walk_biped(g, 3, start_scale=1.15)
+    fig = F.biped_walk(g, walk)
+    lines = _lines(fig)
+    impacts = [ln for ln in lines if ln.get_marker() == "o"]
+    assert len(impacts) == 1 and np.array_equal(impacts[0].get_ydata(), [i.theta_dot_minus for i in walk.impacts])
+    q = np.asarray(walk.q)
+    joints = [ln for ln in lines if len(ln.get_xdata()) == len(walk.t)]
+    assert all(np.array_equal(ln.get_ydata(), q[:, j]) for j, ln in enumerate(joints)) and len(joints) == q.shape[1]
+    hip = np.array(symbolic("threelink")["hip"](np.asarray(g.q)[-1])).ravel()
+    assert np.allclose(fig.hips[-1], hip, atol=1e-9)
 
 
 @pytest.fixture(scope="module")

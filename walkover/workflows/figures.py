@@ -291,6 +291,50 @@ def admissible_map(params, betas_deg=None):
     return fig
 
 
+def biped_walk(gait, run, n: int = 9):
+    """A planar biped's gait and its walk in MuJoCo: configurations along the VHC (MuJoCo's capsules, the hip and
+    swing-foot paths), theta_dot at every impact against the predicted fixed point, and the joints against time."""
+    from walkover.recording.biped_geometry import capsules, kinematics
+
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(7.16, 2.6), gridspec_kw={"width_ratios": [1.1, 1, 1.3]})
+    q = np.asarray(gait.q)
+    k = np.linspace(0, len(q) - 1, 200).round().astype(int)
+    _, hips, feet = kinematics(gait.robot, np.zeros((len(k), 2)), q[k])
+    ax.plot(hips[:, 0], hips[:, 1], color="#c0392b", lw=1.2, label="hip path")
+    ax.plot(feet[:, 0], feet[:, 1], color="#e67e22", lw=1.2, label="swing-foot path")
+    snaps = np.linspace(0, len(q) - 1, n).round().astype(int)
+    segs, _, _ = kinematics(gait.robot, np.zeros((n, 2)), q[snaps])
+    colors = np.array(capsules(gait.robot)[2]) / 255.0
+    for i, pose in enumerate(segs):
+        for seg, c in zip(pose, colors):
+            ax.plot(seg[:, 0], seg[:, 1], color=c, lw=1.0, alpha=0.35 + 0.65 * i / max(1, n - 1))
+    ax.axhline(0, color="grey", lw=1)
+    ax.set_aspect("equal")
+    ax.set_title(f"configurations along the VHC ({gait.robot})")
+    ax.set_xlabel("$x$ (m)")
+    ax.set_ylabel("height (m)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=2, borderaxespad=0)
+    w = np.array([i.theta_dot_minus for i in run.impacts])
+    bx.plot(np.arange(1, len(w) + 1), w, "o-", color="#2c5fb8", ms=3, lw=1, label="measured (MuJoCo)")
+    bx.axhline(gait.theta_dot_b, color="#c0392b", ls=":", lw=1, label=r"predicted $\dot\theta_b^*$")
+    bx.set_xlabel("step")
+    bx.set_ylabel(r"$\dot\theta$ at impact (rad/s)")
+    bx.set_title("convergence to the predicted cycle")
+    bx.legend(loc="upper right")
+    t, qs = np.asarray(run.t), np.asarray(run.q)
+    for j in range(qs.shape[1]):
+        cx.plot(t, qs[:, j], lw=0.9, label=f"$q_{j + 1}$")
+    for imp in run.impacts:
+        cx.axvline(imp.time, color="grey", lw=0.4, alpha=0.5)
+    cx.set_xlabel("time (s)")
+    cx.set_ylabel("joint angle (rad)")
+    cx.set_title("the walk: joints, impacts (grey)")
+    cx.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=min(5, qs.shape[1]), borderaxespad=0)
+    fig.tight_layout()
+    fig.hips, fig.feet, fig.theta_dot_impacts, fig.t, fig.q = hips, feet, w, t, qs
+    return fig
+
+
 def save(fig, folder: str, name: str) -> str:
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, name)
