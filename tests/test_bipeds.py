@@ -286,12 +286,10 @@ def test_a_biped_walk_is_recorded_to_mcap_and_replays(threelink_file, tmp_path):
     assert rp.returncode == 0 and rrd.stat().st_size > 0, rp.stderr
 
 
-def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file, tmp_path):
+def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file):
     """A zero force is the unpushed walk to the last bit; the default push (20 % of the weight forward at the hip
-    for 0.1 s) moves theta_dot at impact off the fixed point by more than 1 %, and it comes back within 1 %;
-    `walkover disturb` says so, records both ends of the push window and exits 0."""
+    for 0.1 s) moves theta_dot at impact off the fixed point by more than 1 %, and it comes back within 1 %."""
     from walkover.physics.values import Push
-    from walkover.recording.mcap import read_recording
     from walkover.validation.evaluate import biped_push, biped_recovery
 
     g = BipedGait.load(threelink_file)
@@ -303,6 +301,14 @@ def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file,
     after = [i.theta_dot_minus / g.theta_dot_b - 1 for i in run.impacts if i.time >= push.start + push.duration]
     assert abs(after[0]) > 0.01 and abs(after[-1]) < 0.01
     assert biped_recovery(g, run, push)["recovered"]
+
+
+@pytest.mark.slow
+def test_walkover_disturb_pushes_a_biped_records_and_refuses_other_bodies(threelink_file, tmp_path):
+    """`walkover disturb BIPED.json` says the walk recovered, records both ends of the push window, exits 0,
+    and refuses a push on another body than the hip (exit 2)."""
+    from walkover.recording.mcap import read_recording
+
     mcap = tmp_path / "push.mcap"
     r = _cli("disturb", str(threelink_file), "--steps", "8", "--record", str(mcap), "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
