@@ -234,7 +234,8 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                                       np.array(ctrl.last_h, float), w.d.ctrl[act].copy())
                     for obs in observers:
                         obs.sample(smp)
-            _apply_pushes(w, pushes, active, hip_body, observers)
+            if pushes:
+                _apply_pushes(w, pushes, active, hip_body, observers)
             mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
             prev_h = foot[1]
             mujoco.mj_step(w.m, w.d)

@@ -98,20 +98,25 @@ class Recorder:
         """Metadata, the gait file and the robot's description, before the first message."""
         a = self.robot.slope
         self._cs = (math.cos(a), math.sin(a))
+        self._header({}, {"robot_params": self.robot.to_dict(), "gait_params": self.gait.params.to_dict()},
+                     urdf(self.robot))
+
+    def _header(self, run: dict, metadata: dict, description: str) -> None:
+        """The records every recording starts with: who wrote it (with `run`), `metadata`, the settings, the
+        prediction, the gait file and the robot's URDF on /robot_description."""
         self._w.add_metadata("walkover", _meta({
             "version": __version__, "command": self.command, "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "gait": getattr(self.gait, "name", ""), "time": "simulation time from 0, nanoseconds"}))
-        self._w.add_metadata("robot_params", _meta(self.robot.to_dict()))
-        self._w.add_metadata("gait_params", _meta(self.gait.params.to_dict()))
+            "gait": getattr(self.gait, "name", ""), **run, "time": "simulation time from 0, nanoseconds"}))
+        for name, values in metadata.items():
+            self._w.add_metadata(name, _meta(values))
         self._w.add_metadata("settings", _meta(self.settings))
-        self._w.add_metadata("prediction", _meta({"theta_dot_b": self.gait.theta_dot_b, "eigenvalue": self.gait.eigenvalue,
-                                                  "period": self.gait.period, "delta": self.gait.delta,
-                                                  "theta_b": self.gait.theta_b}))
+        self._w.add_metadata("prediction", _meta({k: getattr(self.gait, k) for k in
+                                                  ("theta_dot_b", "eigenvalue", "period", "delta", "theta_b")}))
         self._w.add_attachment(create_time=time.time_ns(), log_time=0, name="gait.json", media_type="application/json",
                                data=json.dumps(self.gait.to_dict()).encode())
         sid = self._w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
         ch = self._w.register_channel("/robot_description", "cdr", sid)
-        self._w.add_message(ch, log_time=0, data=_cdr_string(urdf(self.robot)), publish_time=0)
+        self._w.add_message(ch, log_time=0, data=_cdr_string(description), publish_time=0)
 
     # --- plumbing ---
     def _channel(self, topic: str, msg) -> int:
@@ -213,17 +218,7 @@ class BipedRecorder(Recorder):
 
         self._frames = capsule_frames(self.robot)
         self.counts = {"/walker/biped_state": 0, "/walker/impact": 0, "/tf": 0, "/log": 0, "/walker/disturbance": 0}
-        self._w.add_metadata("walkover", _meta({
-            "version": __version__, "command": self.command, "wall_clock_start": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "gait": self.gait.name, "robot": self.robot, "time": "simulation time from 0, nanoseconds"}))
-        self._w.add_metadata("settings", _meta(self.settings))
-        self._w.add_metadata("prediction", _meta({k: getattr(self.gait, k) for k in
-                                                  ("theta_dot_b", "eigenvalue", "period", "delta", "theta_b")}))
-        self._w.add_attachment(create_time=time.time_ns(), log_time=0, name="gait.json", media_type="application/json",
-                               data=json.dumps(self.gait.to_dict()).encode())
-        sid = self._w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
-        ch = self._w.register_channel("/robot_description", "cdr", sid)
-        self._w.add_message(ch, log_time=0, data=_cdr_string(self._frames.urdf()), publish_time=0)
+        self._header({"robot": self.robot}, {}, self._frames.urdf())
 
     def sample(self, smp) -> None:
         self._write("/walker/biped_state", to_message("BipedSample", smp), smp.t)

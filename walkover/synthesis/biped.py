@@ -17,6 +17,7 @@ import numpy as np
 from walkover.gait.biped import BipedGait, BipedSpec
 from walkover.synthesis import nlp_cache
 from walkover.synthesis.ocp import Collocation, Ocp
+from walkover.synthesis.problem import REGULARITY
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
 
@@ -103,9 +104,6 @@ def biped_problem(name: str) -> Ocp:
     for k, expr in (("q", q), ("u", u), ("theta", ocp.tau * theta_b), ("z", z), ("t", t)):
         ocp.output(k, expr)
     return ocp
-
-
-REGULARITY = 0.25  # (12) as an inequality: the VCG clock advances at no less than this fraction of its mean rate
 
 
 @functools.cache

@@ -49,6 +49,11 @@ class Robot:
         return len(self.links)
 
     @property
+    def weight(self) -> float:
+        """m g of the whole robot (N)."""
+        return sum(k.mass for k in self.links) * self.g
+
+    @property
     def joints(self) -> tuple[str, ...]:
         return tuple(k.joint for k in self.links)
 

@@ -299,9 +299,7 @@ def _biped_grf_error(gait, run, theta_dot_b: float) -> tuple[float, float, float
     settled = [i for i in run.impacts if math.isfinite(theta_dot_b) and abs(i.theta_dot_minus / theta_dot_b - 1) < 2e-3]
     settled = settled[1:] or run.impacts[-3:]
     fn = min((i.grf_min_normal for i in settled), default=math.nan)
-    robot = load(gait.robot)
-    weight = sum(k.mass for k in robot.links) * robot.g
-    return abs(fn - pred) / max(abs(pred), weight), fn, pred
+    return abs(fn - pred) / max(abs(pred), load(gait.robot).weight), fn, pred
 
 
 BIPED_PUSH = (0.2, 0.1, 2.5)  # a biped's default push: this fraction of its weight forward, for s, from step periods
@@ -313,10 +311,8 @@ def biped_push(gait):
     from walkover.physics.values import Push
     from walkover.theory.biped import load
 
-    robot = load(gait.robot)
-    weight = sum(k.mass for k in robot.links) * robot.g
     share, duration, periods = BIPED_PUSH
-    return Push((share * weight, 0.0), periods * gait.period, duration, "hip")
+    return Push((share * load(gait.robot).weight, 0.0), periods * gait.period, duration, "hip")
 
 
 def biped_recovery(gait, run, push, tol: float = 0.01) -> dict:

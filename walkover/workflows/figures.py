@@ -63,6 +63,16 @@ def vhc_curves(gaits: dict, title: str):
     return fig
 
 
+def _ground_view(ax, title: str, xlabel: str, legend_y: float) -> None:
+    """A walker's configurations drawn to scale over the ground line, the paths' legend below."""
+    ax.axhline(0, color="grey", lw=1)
+    ax.set_aspect("equal")
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("height (m)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, legend_y), ncol=2, borderaxespad=0)
+
+
 def strobe(gait, n: int = 13):
     """Fig. 8: configurations along the VHC; stance leg blue, swing leg black, hip and foot paths red."""
     fig, ax = plt.subplots(figsize=(3.5, 3.6))  # equal aspect: a single column fits the walkover's loop
@@ -77,12 +87,7 @@ def strobe(gait, n: int = 13):
         h, f = model.hip(x), model.swing_foot(x)
         ax.plot([0, h[0]], [0, h[1]], color="#2c5fb8", lw=1.2)
         ax.plot([h[0], f[0]], [h[1], f[1]], color="k", lw=1.0, alpha=0.8)
-    ax.axhline(0, color="grey", lw=1)
-    ax.set_aspect("equal")
-    ax.set_title(f"Fig. 8: configurations along the VHC ({gait.name})")
-    ax.set_xlabel("$x$ along the ground (m)")
-    ax.set_ylabel("height (m)")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, borderaxespad=0)
+    _ground_view(ax, f"Fig. 8: configurations along the VHC ({gait.name})", "$x$ along the ground (m)", -0.2)
     fig.tight_layout()
     fig.hips, fig.feet = hips, feet
     return fig
@@ -308,12 +313,7 @@ def biped_walk(gait, run, n: int = 9):
     for i, pose in enumerate(segs):
         for seg, c in zip(pose, colors):
             ax.plot(seg[:, 0], seg[:, 1], color=c, lw=1.0, alpha=0.35 + 0.65 * i / max(1, n - 1))
-    ax.axhline(0, color="grey", lw=1)
-    ax.set_aspect("equal")
-    ax.set_title(f"configurations along the VHC ({gait.robot})")
-    ax.set_xlabel("$x$ (m)")
-    ax.set_ylabel("height (m)")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=2, borderaxespad=0)
+    _ground_view(ax, f"configurations along the VHC ({gait.robot})", "$x$ (m)", -0.25)
     w = np.array([i.theta_dot_minus for i in run.impacts])
     bx.plot(np.arange(1, len(w) + 1), w, "o-", color="#2c5fb8", ms=3, lw=1, label="measured (MuJoCo)")
     bx.axhline(gait.theta_dot_b, color="#c0392b", ls=":", lw=1, label=r"predicted $\dot\theta_b^*$")
