@@ -13,11 +13,10 @@ import argparse
 import statistics
 import time
 
-from walkover.gait.biped import BipedSpec
 from walkover.physics.biped import walk_biped
-from walkover.synthesis.biped import synthesize_biped
+from walkover.synthesis.biped import default_spec, synthesize_biped
 
-ROBOTS = (("threelink", 0.05), ("rabbit", 0.05), ("acrobot", -0.05))  # (robot, clearance): the compass gait scuffs
+ROBOTS = ("threelink", "rabbit", "acrobot")  # the acrobot walks the compass gait
 
 
 def main() -> None:
@@ -27,8 +26,8 @@ def main() -> None:
     a = ap.parse_args()
     gaits = {}
     print(f"{'robot':10s} {'median IPOPT solve (s)':>22s} {'target (s)':>10s} {'iterations':>10s} {'runs':>4s}")
-    for name, clearance in ROBOTS:
-        spec = BipedSpec(0.5, 0.6, clearance=clearance)
+    for name in ROBOTS:
+        spec = default_spec(name)
         gaits[name] = synthesize_biped(name, spec)
         solves = [synthesize_biped(name, spec).solver for _ in range(a.repeats)]
         target = {"rabbit": "1.5", "threelink": "0.5"}.get(name, "")
@@ -36,7 +35,7 @@ def main() -> None:
               f"{solves[0]['iterations']:10d} {a.repeats:4d}")
     print()
     print(f"{'robot':10s} {'steps':>5s} {'simulated (s)':>13s} {'median wall (s)':>15s} {'real-time factor':>16s} {'runs':>4s}")
-    for name, _ in ROBOTS:
+    for name in ROBOTS:
         g = gaits[name]
         walk_biped(g, 2)
         runs = []

@@ -1,6 +1,6 @@
 """The paper's open question (Section XII) measured: the VCG against a Bezier HZD design (Section XI).
 
-Run: .venv/bin/python benchmarks/vcg_vs_bezier.py [--quick] [--json] [--starts N] [--degree M] [--out DIR]
+Run: .venv/bin/python benchmarks/vcg_vs_bezier.py [--quick] [--json] [--starts N] [--degree M] [--only TEXT] [--out DIR]
 
 Problems: the acrobot walkover at beta = 30, 45 and 60 deg and at 45 deg 2 deg uphill (the paper's problem:
 J1, no budgets, default margins), the acrobot compass gait and RABBIT walking (0.5 m steps at 0.6 m/s,
@@ -43,9 +43,11 @@ def _walk(gait):
         return False, f"{type(e).__name__}: {e}"
 
 
-def run(starts: int, degree: int | None, progress) -> dict:
+def run(starts: int, degree: int | None, progress, only: str | None = None) -> dict:
     results, gaits = [], {}
     for pi, problem in enumerate(PROBLEMS):
+        if only and only.lower() not in problem.name.lower():
+            continue  # the seeds stay the problem's own, so a partial run repeats the full run's starts
         guesses = [random_guess(np.random.default_rng(1000 * pi + s), problem) for s in range(starts)]
         per = {}
         for label, method, phase in _methods(problem):
@@ -192,6 +194,7 @@ def main() -> int:
     ap.add_argument("--starts", type=int, default=None, help="random starts per problem (default 20, --quick 5)")
     ap.add_argument("--degree", type=int, default=None, help="the Bezier degree M (default 5)")
     ap.add_argument("--json", action="store_true", help="print only the last line, the JSON summary (no table)")
+    ap.add_argument("--only", default=None, help="only the problems whose name contains this text (e.g. RABBIT)")
     ap.add_argument("--out", default="vcg_vs_bezier", help="folder for comparison.json and comparison.png")
     a = ap.parse_args()
     starts = a.starts or (5 if a.quick else 20)
@@ -206,8 +209,13 @@ def main() -> int:
     def progress(text):
         print(text, file=sys.stderr, flush=True)
 
-    progress(f"vcg_vs_bezier: {len(PROBLEMS)} problems, {starts} random starts each ...")
-    out = run(starts, a.degree, progress)
+    chosen = [p.name for p in PROBLEMS if not a.only or a.only.lower() in p.name.lower()]
+    if not chosen:
+        print(f"vcg_vs_bezier: --only {a.only!r} names none of the problems ({', '.join(p.name for p in PROBLEMS)})",
+              file=sys.stderr)
+        return 2
+    progress(f"vcg_vs_bezier: {len(chosen)} problems, {starts} random starts each ...")
+    out = run(starts, a.degree, progress, a.only)
     out["starts"], out["degree"] = starts, a.degree or 5
     with open(os.path.join(a.out, "comparison.json"), "w") as f:
         json.dump(_finite(out), f, indent=1)

@@ -7,6 +7,9 @@ SWAP = (("leg1", "leg2", True), ("leg2", "leg1", True))
 CITATION = ("E. Kao-Vukovich and M. Maggiore, 'On the synthesis of stable walkover gaits for the acrobot', Table I "
             "(m = 0.3 kg, l = 1 m, lc = 0.5 m, Iz = 0.025 kg m^2)")
 GAIT_LIMITS = {}
+# the swing-foot clearance bump (m): negative, as straight legs of equal length pass the ground at mid-stance
+# (a scuff, measured and ignored by touchdown detection as in the literature)
+CLEARANCE = -0.05
 # a Bezier design's phase variable xi = c . q (Section XI): the stance leg's angle, the foot-to-hip direction
 BEZIER_PHASE = (1.0, 0.0)
 

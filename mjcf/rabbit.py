@@ -15,12 +15,15 @@ GAIT_LIMITS = {("q", 1): (0.0, 1.5), ("q", 4): (-1.8, 0.0), ("angle", 2): (math.
 # a Bezier design's phase variable xi = c . q (Section XI): the virtual stance leg, from the foot to the hip,
 # whose angle is the tibia's plus half the knee's exactly, as tibia and femur are equally long (Westervelt 2003)
 BEZIER_PHASE = (1.0, 0.5, 0.0, 0.0, 0.0)
+CLEARANCE = 0.05  # the swing-foot clearance bump (m): the knees let the foot clear the ground
 
 
 def touchdown_posture(step_length: float, hip_height: float = 0.74) -> list[float]:
-    """q- with the hip midway between the feet, both knees bent forward and the torso upright."""
+    """q- with the hip midway between the feet, both knees bent forward and the torso upright. The swing femur's
+    angle is taken 2 pi up, so that the guess (straight from q+, which lies in (-pi, pi]) swings the leg forward
+    under the hip, the femurs passing each other, rather than backward over the top."""
     half = step_length / 2.0
     a = math.acos(min(math.hypot(half, hip_height) / (TIBIA + FEMUR), 1.0))  # each knee's half-opening
     g_st, g_sw = math.atan2(hip_height, half), math.atan2(-hip_height, half)
-    phi = [g_st - a, g_st + a, math.pi / 2 - 0.05, g_sw + a, g_sw - a]  # absolute angles, link by link
+    phi = [g_st - a, g_st + a, math.pi / 2 - 0.05, g_sw + a + 2 * math.pi, g_sw - a + 2 * math.pi]  # absolute angles
     return [phi[0], phi[1] - phi[0], phi[2] - phi[1], phi[3] - phi[1], phi[4] - phi[3]]

@@ -122,13 +122,12 @@ def test_the_vcg_finds_the_30_degree_walkover_the_stance_phase_bezier_misses():
 def test_a_biped_bezier_gait_is_a_polynomial_of_its_virtual_leg_and_walks():
     """The three-link biped: q2, q3 are degree-5 polynomials of the normalized stance-leg angle, and the gait
     walks in MuJoCo at its predicted cycle with validate's checks."""
-    from walkover.gait.biped import BipedSpec
     from walkover.gait.biped_checks import check_biped
     from walkover.physics.biped import walk_biped
-    from walkover.synthesis.biped import synthesize_biped
+    from walkover.synthesis.biped import default_spec, synthesize_biped
     from walkover.validation.evaluate import evaluate_biped
 
-    g = synthesize_biped("threelink", BipedSpec(0.5, 0.6), method="bezier")
+    g = synthesize_biped("threelink", default_spec("threelink"), method="bezier")
     assert g.solver["degree"] == 5 and g.name.endswith("-bezier5")
     q = np.asarray(g.q)
     tau = (q[:, 0] - q[0, 0]) / (q[-1, 0] - q[0, 0])

@@ -11,7 +11,7 @@ import pytest
 
 from walkover.gait.biped import BipedGait, BipedSpec
 from walkover.physics.biped import walk_biped
-from walkover.synthesis.biped import synthesize_biped
+from walkover.synthesis.biped import default_spec, synthesize_biped
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import drift, integrate_mv, vcg_functions
 
@@ -194,7 +194,7 @@ def test_the_acrobots_compass_gait_walks_through_its_scuff():
     predicted rate (with RK4: semi-implicit Euler at 0.5 ms shifted this light gait's cycle by 0.4 %)."""
     from walkover.validation.evaluate import evaluate_biped
 
-    g = synthesize_biped("acrobot", BipedSpec(0.5, 0.6, clearance=-0.05))
+    g = synthesize_biped("acrobot", default_spec("acrobot"))
     assert g.scuff_depth > 1e-3 and 2.0 < g.q[0, 1] < math.pi < g.q[-1, 1]  # q2 passes pi: the leg swings down
     run = walk_biped(g, steps=12, start_scale=1.15)
     assert not run.fell and run.steps_completed == 12 and run.scuff_depth > 1e-3
@@ -297,7 +297,7 @@ def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file)
     zero = walk_biped(g, 3, pushes=[Push((0.0, 0.0), 1.0, 0.1, "hip")])
     assert [i.theta_dot_minus for i in zero.impacts] == [i.theta_dot_minus for i in plain.impacts]
     push = biped_push(g)
-    run = walk_biped(g, 8, pushes=[push])
+    run = walk_biped(g, 14, pushes=[push])  # the eigenvalue is about 0.78: ten steps bring 11 % back within 1 %
     after = [i.theta_dot_minus / g.theta_dot_b - 1 for i in run.impacts if i.time >= push.start + push.duration]
     assert abs(after[0]) > 0.01 and abs(after[-1]) < 0.01
     assert biped_recovery(g, run, push)["recovered"]
@@ -310,7 +310,7 @@ def test_walkover_disturb_pushes_a_biped_records_and_refuses_other_bodies(threel
     from walkover.recording.mcap import read_recording
 
     mcap = tmp_path / "push.mcap"
-    r = _cli("disturb", str(threelink_file), "--steps", "8", "--record", str(mcap), "--json", cwd=tmp_path)
+    r = _cli("disturb", str(threelink_file), "--steps", "14", "--record", str(mcap), "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["recovered"] is True
     assert read_recording(str(mcap)).counts["/walker/disturbance"] == 2

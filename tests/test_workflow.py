@@ -43,12 +43,11 @@ def test_demo_end_to_end(tmp_path):
 def test_biped_figure_plots_the_walk_and_the_gait():
     """The biped figure's lines are the walk's theta_dot at every impact and its joint samples, and its hip path
     is the gait's own, by the same kinematics as the reviews."""
-    from walkover.gait.biped import BipedSpec
     from walkover.physics.biped import walk_biped
-    from walkover.synthesis.biped import synthesize_biped
+    from walkover.synthesis.biped import default_spec, synthesize_biped
     from walkover.theory.biped import symbolic
 
-    g = synthesize_biped("threelink", BipedSpec(0.5, 0.6))
+    g = synthesize_biped("threelink", default_spec("threelink"))
     walk = walk_biped(g, 3, start_scale=1.15)
     fig = F.biped_walk(g, walk)
     lines = _lines(fig)

@@ -44,8 +44,7 @@ def cmd_robots(a) -> int:
 def synth_biped(a) -> int:
     """`walkover synth --robot threelink|rabbit`: a walking gait of the n-DOF VCG at a step length and speed."""
     from walkover.common.values import real
-    from walkover.gait.biped import BipedSpec
-    from walkover.synthesis.biped import synthesize_biped
+    from walkover.synthesis.biped import default_spec, synthesize_biped
 
     if a.robot != "acrobot" and a.gait == "compass":
         raise UsageError("--gait compass is the acrobot's; the bipeds walk with their own gait")
@@ -60,9 +59,7 @@ def synth_biped(a) -> int:
     real("--speed", a.speed, low=0.05, high=3.0)
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
-    # the compass gait's straight legs pass the ground at mid-stance: the swing foot may dip (a scuff), as in the
-    # literature, which touchdown detection ignores; the bipeds keep it above a clearance bump
-    spec = BipedSpec(a.step_length, a.speed, clearance=-0.05 if a.robot == "acrobot" else 0.05)
+    spec = default_spec(a.robot, a.step_length, a.speed)
     kind = "compass" if a.robot == "acrobot" else "walking"
     progress(f"synthesizing a {a.robot} {kind} gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
              "takes a while the first time) ...")

@@ -33,6 +33,7 @@ class BipedSpec:
     f_min: float = 0.0
     w_cost: float = 1e-3  # weight of the torque cost (scales it near the constraints' size)
     hip_rate: float = 0.05  # least forward hip motion per radian of theta (m/rad)
+    landing_speed: float = 0.1  # least downward speed of the swing foot at touchdown (m/s)
 
 
 @dataclass

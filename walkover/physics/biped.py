@@ -24,6 +24,7 @@ from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import vcg_functions
 
 BIPED_KP, BIPED_KD = 1e4, 200.0
+TOUCHDOWN_REACH = 0.5  # a touchdown counts once the swing foot is this fraction of the step ahead of the stance foot
 
 
 @functools.cache
@@ -206,14 +207,17 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
             q, qd = w.q()
             foot, root, hip = w.site(w.foot[2]), w.site(w.foot[1]), w.site(w.hip)
             s = ctrl.phase(q)
-            if prev_h is not None and foot[1] <= 0.0 < prev_h and foot[0] > root[0] and s < mid:
+            # as the literature does, a swing foot that dips below the ground before it is half a step ahead
+            # (straight legs passing at mid-stance) scuffs: it is measured, not counted as a touchdown
+            ahead = foot[0] - root[0] > TOUCHDOWN_REACH * gait.spec.step_length
+            if prev_h is not None and foot[1] <= 0.0 < prev_h and ahead and s < mid:
                 _touchdown(w, state)
                 _impact(w, run, sym, R, stats)
                 for obs in observers:
                     obs.impact(run.impacts[-1])
                 prev_h = None
                 continue
-            if s >= mid:
+            if s >= mid or not ahead:
                 run.scuff_depth = max(run.scuff_depth, -float(foot[1]))
             if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
                 run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"

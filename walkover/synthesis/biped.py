@@ -22,11 +22,16 @@ from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
 
 PARAMETERS = ("step_length", "speed", "epsilon", "epsilon1", "epsilon2", "clearance", "gamma", "mu", "f_min", "w_cost",
-              "hip_rate")
+              "hip_rate", "landing_speed")
 
 
 def _description(name: str):
     return importlib.import_module(f"walkover.mjcf.{name}")
+
+
+def default_spec(name: str, step_length: float = 0.5, speed: float = 0.6) -> BipedSpec:
+    """The robot's gait request at a step length (m) and speed (m/s), with its own clearance (mjcf/<name>.py)."""
+    return BipedSpec(step_length, speed, clearance=_description(name).CLEARANCE)
 
 
 def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, qp, dq_a, delta, z_a, measure=1.0):
@@ -43,6 +48,9 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
                                                                         p["mu"] * impulse[1] + impulse[0]), 0.0, np.inf)
     ocp.subject_to("terminal", "the trailing foot leaves the ground", trailing_vz, 0.0, np.inf)
     ocp.subject_to("terminal", "speed", p["step_length"] - p["speed"] * end["t"], 0.0, 0.0)
+    # a foot that reached the ground from below (the clearance allows a scuff) would meet it without an impact
+    landing_vz = ca.mtimes(sym["swing_foot_jac"](end["q"])[1, :], end["dq"]) * ca.sqrt(ca.fmax(end["z"], 0.0))
+    ocp.subject_to("terminal", "the swing foot comes down onto the ground", -landing_vz - p["landing_speed"], 0.0, np.inf)
     ocp.subject_to("scalar", "swing foot lands at the step length", sym["swing_foot"](qm) - ca.vertcat(p["step_length"], 0.0),
                    0.0, 0.0)
     eig = delta**2 / F["mv"](qm, qp)[0]
@@ -279,4 +287,5 @@ def synthesize_biped(name: str, spec: BipedSpec, nodes: int = 30, q_minus_guess=
                      f"{name}-L{spec.step_length:g}-v{spec.speed:g}{tag}")
 
 
-__all__ = ["BipedSpec", "BipedGait", "biped_problem", "biped_bezier_problem", "synthesize_biped", "nominal_posture"]
+__all__ = ["BipedSpec", "BipedGait", "biped_problem", "biped_bezier_problem", "synthesize_biped", "nominal_posture",
+           "default_spec"]

@@ -229,7 +229,7 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     against the gait's prediction, the model against MuJoCo, the constraint error and the feet."""
     w = np.array([i.theta_dot_minus for i in run.impacts])
     times = np.array([i.time for i in run.impacts])
-    durations = np.diff(times)  # whole steps, impact to impact; the mean of the last quarter, as measured_cycle
+    durations = np.diff(times)  # whole steps, impact to impact: step k + 1 starts from impact k's state
     measured = {"theta_dot_b": math.nan, "eigenvalue": math.nan,
                 "period": float(np.mean(durations[-max(3, len(durations) // 4):])) if durations.size else math.nan}
     x = w**2
@@ -242,6 +242,7 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
         # the Poincare map is linear near its fixed point: Aitken's extrapolation of theta_dot^2 at impact
         fixed = x[-1] + lam * dx[-1] / (1 - lam) if abs(1 - lam) > 1e-9 else x[-1]
         measured["theta_dot_b"] = float(math.sqrt(fixed)) if fixed > 0 else math.nan
+        measured["period"] = _period_at(fixed, x[:-1], durations, measured["period"])
     checks = []
 
     def check(name, value, limit, ok):
@@ -270,6 +271,18 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
     check("min normal force vs prediction: error / max(|predicted|, weight)", err, "<= 0.02", err <= 0.02)
     return {"measured": measured, "checks": checks, "passed": all(c["passed"] for c in checks),
             "predicted_min_normal_force": fn_pred}
+
+
+def _period_at(fixed: float, x: np.ndarray, durations: np.ndarray, settled: float) -> float:
+    """A step's duration at the fixed point theta_dot^2 = `fixed`: near it the duration is affine in the
+    theta_dot^2 the step starts from (at the impact before it), so a line through the last quarter (at least
+    three) of the measured (x, duration) pairs, extrapolated as Aitken's is for theta_dot; `settled` (the last
+    steps' mean) where those steps start too alike to fit a line."""
+    x, durations = x[-max(3, x.size // 4):], durations[-max(3, x.size // 4):]
+    if x.size < 2 or np.ptp(x) <= 1e-6 * abs(fixed) or not math.isfinite(fixed):
+        return settled
+    slope, intercept = np.polyfit(x, durations, 1)
+    return float(intercept + slope * fixed)
 
 
 def _biped_off_constraint(gait, run) -> float:

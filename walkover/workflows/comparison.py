@@ -45,10 +45,9 @@ class Problem:
         return self.robot is None
 
     def spec(self):
-        from walkover.gait.biped import BipedSpec
+        from walkover.synthesis.biped import default_spec
 
-        # the compass gait's straight legs pass the ground at mid-stance: the swing foot may dip, as `synth` allows
-        return BipedSpec(self.step_length, self.speed, clearance=-0.05 if self.robot == "acrobot" else 0.05)
+        return default_spec(self.robot, self.step_length, self.speed)
 
 
 PROBLEMS = (Problem("walkover beta=30", 30.0), Problem("walkover beta=45", 45.0), Problem("walkover beta=60", 60.0),

@@ -35,17 +35,21 @@ class Story:
     runs: dict = field(default_factory=dict)  # name -> (RunResult, verdict, mcap path, rrd path)
     push: object = None
     aperture_gaits: dict = field(default_factory=dict)
-    biped: tuple = ()  # (BipedGait, BipedRun, verdict, MCAP path) of the three-link biped
+    bipeds: dict = field(default_factory=dict)  # robot -> (BipedGait, BipedRun, verdict, MCAP path)
 
 
-def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) -> Story:
-    """Every gait and run the demo and the figures need; runs are recorded under out_dir."""
+BIPED_FIGURES = {"threelink": "biped_threelink.png", "rabbit": "biped_rabbit.png", "acrobot": "biped_compass.png"}
+
+
+def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say, bipeds: tuple = ("threelink",)) -> Story:
+    """Every gait and run the demo and the figures need, and the walks of `bipeds` (robots, the acrobot's being the
+    compass gait); runs are recorded under out_dir."""
     os.makedirs(out_dir, exist_ok=True)
     story = Story()
     cases = (("beta45-J1", Params(), "J1", "physical"), ("beta45-J2", Params(), "J2", "physical"),
              ("beta45-J2-paper-relabel", Params(), "J2", "paper"), ("beta45-J1-uphill2", Params(slope_deg=2.0), "J1",
                                                                    "physical"))
-    n_tasks = len(cases) + 2 + 7 + 1  # the gaits, the pin-free search, Fig. 11's apertures, seven runs, the biped
+    n_tasks = len(cases) + 2 + 7 + len(bipeds)  # the gaits, the pin-free search, Fig. 11's apertures, seven runs, bipeds
     k = 0
 
     def tick(text):
@@ -87,22 +91,24 @@ def collect(out_dir: str, steps: int = 20, rerun: bool = True, progress=_say) ->
     physics("beta45-J1-uphill2", story.gaits["beta45-J1-uphill2"], steps)
     physics("pin-free", story.gaits["pin-free"], max(8, steps // 2), contact="friction")
     physics("beta45-J1", g1, 3, contact="friction")
-    tick(f"synthesizing the three-link biped's walking gait and walking it in MuJoCo ({max(8, steps // 2)} steps)")
-    story.biped = _biped(out_dir, max(8, steps // 2))
+    for robot in bipeds:
+        tick(f"synthesizing the {robot} {'compass' if robot == 'acrobot' else 'walking'} gait and walking it in MuJoCo "
+             f"({max(12, steps // 2)} steps)")
+        story.bipeds[robot] = _biped(robot, out_dir, max(12, steps // 2))
     return story
 
 
-def _biped(out_dir: str, steps: int) -> tuple:
-    """The three-link biped (Section X): its default gait, synthesized, walked from +15 % off its cycle, recorded."""
-    from walkover.gait.biped import BipedGait, BipedSpec
-    from walkover.synthesis.biped import synthesize_biped
+def _biped(robot: str, out_dir: str, steps: int) -> tuple:
+    """A planar biped (Section X): its default gait, synthesized, walked from +15 % off its cycle, recorded."""
+    from walkover.gait.biped import BipedGait
+    from walkover.synthesis.biped import default_spec, synthesize_biped
     from walkover.validation.evaluate import evaluate_biped
     from walkover.workflows.experiments import recorded_biped_walk
 
-    path = os.path.join(out_dir, "demo-threelink.json")
-    synthesize_biped("threelink", BipedSpec(0.5, 0.6)).save(path)
+    path = os.path.join(out_dir, f"demo-{robot}.json")
+    synthesize_biped(robot, default_spec(robot)).save(path)
     gait = BipedGait.load(path)
-    mcap = os.path.join(out_dir, "demo-threelink.mcap")
+    mcap = os.path.join(out_dir, f"demo-{robot}.mcap")
     run, out, _ = recorded_biped_walk(gait, steps, lambda r: evaluate_biped(gait, r, steps), record=mcap,
                                       start_scale=1.15, command="walkover demo")
     return gait, run, out, mcap
@@ -129,8 +135,8 @@ def make_figures(story: Story, folder: str) -> list[str]:
                folder, "paper_claims.png"),
         F.save(F.frictional_walk(story.runs["pin-free-friction"][0], story.gaits["pin-free"],
                                  cycle_profile(story.gaits["pin-free"]), MU), folder, "pin_free_friction.png"),
-        F.save(F.biped_walk(story.biped[0], story.biped[1]), folder, "biped_threelink.png"),
     ]
+    paths += [F.save(F.biped_walk(gait, run), folder, BIPED_FIGURES[robot]) for robot, (gait, run, _, _) in story.bipeds.items()]
     return paths
 
 
@@ -185,19 +191,20 @@ def run_demo(out_dir: str = "recordings", quick: bool = False) -> int:
             expected_ok &= r["passed"]
         print(f"{r['case']:28s} {r['steps']:5d} {pair(r['theta_dot_b'], '8.4f'):>17s} {pair(r['eigenvalue'], '7.4f'):>15s} "
               f"{pair(r['period'], '7.4f'):>15s} {r['min_normal']:8.2f}  {verdict}")
-    bg, brun, bout, bmcap = story.biped
-    bm = bout["measured"]
-    bverdict = "all checks pass" if bout["passed"] else "FAILED: " + "; ".join(
-        c["name"] for c in bout["checks"] if not c["passed"])
-    expected_ok &= bout["passed"]
-    print(f"{'threelink (biped, pinned)':28s} {brun.steps_completed:5d} {pair((bg.theta_dot_b, bm['theta_dot_b']), '8.4f'):>17s} "
-          f"{pair((bg.eigenvalue, bm['eigenvalue']), '7.4f'):>15s} {pair((bg.period, bm['period']), '7.4f'):>15s} "
-          f"{bm['min_normal_force']:8.2f}  {bverdict}")
+    for robot, (bg, brun, bout, _) in story.bipeds.items():
+        bm = bout["measured"]
+        bverdict = "all checks pass" if bout["passed"] else "FAILED: " + "; ".join(
+            c["name"] for c in bout["checks"] if not c["passed"])
+        expected_ok &= bout["passed"]
+        print(f"{robot + ' (biped, pinned)':28s} {brun.steps_completed:5d} "
+              f"{pair((bg.theta_dot_b, bm['theta_dot_b']), '8.4f'):>17s} {pair((bg.eigenvalue, bm['eigenvalue']), '7.4f'):>15s} "
+              f"{pair((bg.period, bm['period']), '7.4f'):>15s} {bm['min_normal_force']:8.2f}  {bverdict}")
     print("\nRecordings (open a .rrd with `rerun FILE.rrd`, an .mcap with `rerun FILE.mcap`, Foxglove, or "
           "`walkover replay FILE.mcap --save OUT.rrd`):")
     for r in rows:
         print(f"  {r['mcap']}" + (f"   {r['rrd']}" if r["rrd"] else ""))
-    print(f"  {bmcap}")
+    for _, _, _, bmcap in story.bipeds.values():
+        print(f"  {bmcap}")
     print("Figures:")
     for f in figs:
         print(f"  {f}")
@@ -207,7 +214,7 @@ def run_demo(out_dir: str = "recordings", quick: bool = False) -> int:
 
 
 def run_figures(out_dir: str) -> int:
-    story = collect(os.path.join(out_dir, "runs"), steps=20, rerun=False)
+    story = collect(os.path.join(out_dir, "runs"), steps=20, rerun=False, bipeds=tuple(BIPED_FIGURES))
     for f in make_figures(story, out_dir):
         print(f)
     return 0
