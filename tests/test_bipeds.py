@@ -146,6 +146,31 @@ def test_the_closed_form_virtual_mass_and_potential_match_integrating_37(threeli
     assert g.M_b == pytest.approx(M[-1], rel=1e-9)
 
 
+def _swings_forward_under_the_hip(g):
+    """The literature's step: the swing foot stays below the hip and moves forward from behind the stance foot to
+    the step length, and comes down onto the ground at touchdown."""
+    sym = symbolic(g.robot)
+    q = np.asarray(g.q)
+    foot, hip = np.array(sym["swing_foot"](q.T)), np.array(sym["hip"](q.T))
+    assert np.all(foot[1] < hip[1] - 0.3) and np.all(np.diff(foot[0]) > 0)
+    vz = (np.array(sym["swing_foot_jac"](q[-1])) @ np.array(vcg_functions(g.robot)["field"](q[-1], g.u[-1],
+                                                                                            np.zeros(q.shape[1] - 1))[0]))
+    assert vz[1] * g.theta_dot_b <= -g.spec.landing_speed + 1e-6
+
+
+def test_the_three_link_gait_swings_its_leg_under_the_hip_and_through_its_scuff(threelink):
+    """Straight legs of equal length pass the ground at mid-stance: the gait's swing foot dips there (the
+    clearance allows it), touchdown detection ignores the dip and measures it, and every impact is a real one,
+    at the step length."""
+    g = threelink
+    _swings_forward_under_the_hip(g)
+    assert g.scuff_depth > 1e-3 and g.q[0, 2] < math.pi < g.q[-1, 2]  # q3 passes pi: the legs pass each other
+    run = walk_biped(g, steps=3)
+    assert not run.fell and run.steps_completed == 3
+    assert run.scuff_depth == pytest.approx(g.scuff_depth, rel=0.05)
+    assert np.allclose([i.q_minus for i in run.impacts], g.q[-1], atol=1e-4)
+
+
 def test_the_three_link_gait_walks_in_mujoco_at_its_predicted_cycle(threelink):
     """10 % off the cycle: theta_dot at impact approaches the fixed point at the predicted eigenvalue."""
     g = threelink
@@ -160,14 +185,17 @@ def test_the_three_link_gait_walks_in_mujoco_at_its_predicted_cycle(threelink):
 
 @pytest.mark.slow
 def test_rabbit_walks_in_mujoco_at_its_predicted_cycle():
-    g = synthesize_biped("rabbit", BipedSpec(step_length=0.5, speed=0.6))
+    g = synthesize_biped("rabbit", default_spec("rabbit"))
+    _swings_forward_under_the_hip(g)
     run = walk_biped(g, steps=6, start_scale=1.1)
     assert not run.fell and run.steps_completed == 6
     w = np.array([i.theta_dot_minus for i in run.impacts])
     dev = w**2 - g.theta_dot_b**2
     assert np.allclose(dev[1:] / dev[:-1], g.eigenvalue, atol=0.02)
     assert all(i.trailing_foot_vz > 0 and i.grf_min_normal > 0 for i in run.impacts)
-    assert np.diff([i.time for i in run.impacts])[-1] == pytest.approx(g.period, rel=0.01)
+    from walkover.validation.evaluate import evaluate_biped
+
+    assert evaluate_biped(g, run, 6)["measured"]["period"] == pytest.approx(g.period, rel=0.01)  # at the fixed point
 
 
 def test_the_generic_derivation_reproduces_the_acrobots_own_model():

@@ -1,0 +1,71 @@
+"""RABBIT: does the VCG problem, started from the Bezier design's optimum, keep that gait's lower cost?
+
+Run: .venv/bin/python benchmarks/vcg_from_bezier.py [--robot rabbit]
+Solves the robot's default gait both ways (synthesis.biped, the Bezier design of degree 5 in the virtual
+stance leg), then the VCG problem again from the Bezier gait (its curve, u, theta_dot^2 and clock as the start),
+and prints each solve's cost as its transcription computes it, beside one independent re-evaluation on the
+gait file's samples: the torque integral w_cost int |tau|^2 / theta_dot / L dtheta with u' from a cubic spline
+of the samples (a smooth curve's cost, whatever the transcription), and J_reg = gamma int |u'|^2 dtheta.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from scipy.integrate import trapezoid
+from scipy.interpolate import CubicSpline
+
+from walkover.gait.biped_checks import cycle_profile
+from walkover.synthesis import biped as B
+from walkover.theory.biped_vcg import curve_functions, vcg_functions
+
+
+def smooth_costs(g, spec) -> tuple[float, float, float]:
+    """(torque cost, J_reg, peak |tau|) of a gait's samples, u' from their cubic spline."""
+    F, C = vcg_functions(g.robot), curve_functions(g.robot)
+    th, z = g.theta, cycle_profile(g)["z"]
+    v = CubicSpline(th, g.u)(th, 1)
+    dq, ddq = (np.array(x) for x in F["field"](g.q.T, g.u.T, v.T))
+    tau = np.array(C["torques"](g.q.T, dq, ddq, z[None, :])[0])
+    torque = spec.w_cost * trapezoid((tau**2).sum(0) / np.sqrt(z) / spec.step_length, th)
+    return float(torque), float(spec.gamma * trapezoid((v**2).sum(1), th)), float(np.abs(tau).max())
+
+
+def vcg_from(g, spec, nodes: int = 30):
+    """The VCG problem solved from gait g's curve: the Solution."""
+    th, tau = g.theta, g.theta / g.theta[-1]
+    z = cycle_profile(g)["z"]
+    clock = np.r_[0.0, np.cumsum(np.diff(th) / np.sqrt(0.5 * (z[1:] + z[:-1])))]
+    v = CubicSpline(th, g.u)(th, 1)
+    rows = np.column_stack([g.q, g.u, z, clock])
+
+    def x_guess(t):
+        return np.column_stack([np.interp(np.atleast_1d(t), tau, c) for c in rows.T])
+
+    def v_guess(t):
+        return np.column_stack([np.interp(np.atleast_1d(t), tau, c) for c in v.T])
+
+    variables = {"theta_b": th[-1], "q_minus": g.q[-1], "u_a": g.u[0], "delta": g.delta, "z_a": z[0]}
+    pars = {**{k: getattr(spec, k) for k in B.PARAMETERS}, "offset": np.array(g.solver["offset"])}
+    return B.biped_nlp(g.robot, nodes, "vcg", B.BEZIER_DEGREE).solve(pars, variables, x_guess, v_guess)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="rabbit", choices=("rabbit", "threelink", "acrobot"))
+    a = ap.parse_args()
+    spec = B.default_spec(a.robot)
+    bez = B.synthesize_biped(a.robot, spec, method="bezier")
+    vcg = B.synthesize_biped(a.robot, spec)
+    warm = vcg_from(bez, spec)
+    print(f"{'solve':34s} {'cost (its transcription)':>24s} {'torque cost (samples)':>22s} {'J_reg (samples)':>15s} "
+          f"{'peak |tau| (N m)':>16s} {'iterations':>10s}")
+    for name, g in (("Bezier design, degree 5", bez), ("VCG, default start", vcg)):
+        t, r, pk = smooth_costs(g, spec)
+        print(f"{name:34s} {g.solver['cost']:24.4f} {t:22.4f} {r:15.4f} {pk:16.1f} {g.solver['iterations']:10d}")
+    print(f"{'VCG, started from the Bezier gait':34s} {warm.cost:24.4f} {'':>22s} {'':>15s} {'':>16s} "
+          f"{warm.iterations:10d}  ({warm.status})")
+
+
+if __name__ == "__main__":
+    main()
