@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from walkover.gait.biped import BipedGait, BipedSpec
+from walkover.gait.biped import BipedGait
 from walkover.physics.biped import walk_biped
 from walkover.synthesis.biped import default_spec, synthesize_biped
 from walkover.theory.biped import load, relabelling, symbolic, wrap
