@@ -4,7 +4,8 @@ Run: .venv/bin/python benchmarks/bench_validate.py [--repeats 5] [--steps 10]
 Medians of repeated runs of the beta = 45 deg J2 gait on the pin, and of the pin-free gait on
 MuJoCo's frictional contact (mu = 0.6), as two tables. "C" runs the physics steps in C
 (native.walkover_steps) around the native controller; "callback" only the controller; "Python"
-neither. The floor row is MuJoCo alone: mj_step (RK4) on the walker, no controller, no checks.
+neither. The last two rows are MuJoCo alone on the walker, no controller, no checks: mj_step (RK4) called from
+Python, and mujoco.rollout (MuJoCo's own C loop of mj_step).
 """
 from __future__ import annotations
 
@@ -36,6 +37,30 @@ def _floor(gait, repeats: int, n: int = 20_000) -> float:
     return statistics.median(out)
 
 
+def _rollout(gait, repeats: int, n: int = 5000) -> float:
+    """Real-time factor of mujoco.rollout's C loop of mj_step (RK4 at 0.5 ms) from the same start, no controller."""
+    import time
+
+    import mujoco
+    import numpy as np
+    from mujoco import rollout
+
+    from walkover.physics.scene import Walker
+
+    w = Walker.create(gait.params)
+    _, dq, _ = gait.curve.derivatives([0.0])
+    w.place(gait.q[0], dq[0] * gait.delta * gait.theta_dot_b)
+    kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(w.model, kind))
+    mujoco.mj_getState(w.model, w.data, state, kind)
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rollout.rollout(w.model, w.data, state[None, :], nstep=n)
+        out.append(n * w.model.opt.timestep / (time.perf_counter() - t0))
+    return statistics.median(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=5)
@@ -59,7 +84,8 @@ def main() -> None:
         kind = names[native] + (", samples every 4 steps" if every == 4 else ", impacts only (basin, robustness)")
         print(f"| {integ} | {h:g} | {kind} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
               f"{statistics.median(err):.1e} | {a.repeats} |")
-    print(f"| rk4 | 0.0005 | floor: mj_step alone | {_floor(gait, a.repeats):.1f}x | | | {a.repeats} |")
+    print(f"| rk4 | 0.0005 | `mj_step` alone, from Python | {_floor(gait, a.repeats):.1f}x | | | {a.repeats} |")
+    print(f"| rk4 | 0.0005 | `mujoco.rollout` alone (C) | {_rollout(gait, a.repeats):.1f}x | | | {a.repeats} |")
     free = synthesize_pin_free(Params(), friction=0.6)
     print("\n| frictional contact, pin-free gait | timestep (s) | control callback | median real-time factor | "
           "fixed-point rel. error (last impact) | runs |")
