@@ -171,6 +171,19 @@ def test_the_three_link_gait_swings_its_leg_under_the_hip_and_through_its_scuff(
     assert np.allclose([i.q_minus for i in run.impacts], g.q[-1], atol=1e-4)
 
 
+def test_the_native_callback_takes_the_python_callbacks_steps_exactly(threelink):
+    """The controller as MuJoCo's own C callback (phase, splines, continuation and torques in C) against the
+    Python callback of the same compiled functions: the same impacts, samples and h, to the last bit."""
+    a = walk_biped(threelink, 2, start_scale=1.1, native=False)
+    b = walk_biped(threelink, 2, start_scale=1.1, native=True)
+    if not b.native:
+        pytest.skip("no C compiler: the native callback falls back to the Python one")
+    assert not a.native and a.steps_completed == b.steps_completed == 2
+    for x, y in zip(a.impacts, b.impacts):
+        assert x.time == y.time and np.array_equal(x.qd_plus, y.qd_plus) and x.max_abs_h == y.max_abs_h
+    assert np.array_equal(np.array(a.q), np.array(b.q)) and a.scuff_depth == b.scuff_depth
+
+
 def test_the_three_link_gait_walks_in_mujoco_at_its_predicted_cycle(threelink):
     """10 % off the cycle: theta_dot at impact approaches the fixed point at the predicted eigenvalue."""
     g = threelink

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from walkover.common.values import BadValue
+from walkover.physics import native_biped
 from walkover.physics.compiled import Compiled
 from walkover.physics.controller import continuation
 from walkover.physics.values import BipedImpact, BipedSample
@@ -28,7 +29,15 @@ TOUCHDOWN_REACH = 0.5  # a touchdown counts once the swing foot is this fraction
 
 
 @functools.cache
-def _torque_function(name: str) -> ca.Function:
+def phase_function(name: str) -> ca.Function:
+    """q -> s, the stance foot-to-hip angle (the controller's phase)."""
+    qs = ca.SX.sym("q", load(name).n)
+    hp = symbolic(name)["hip"](qs)
+    return ca.Function("s", [qs], [ca.atan2(hp[1], hp[0])])
+
+
+@functools.cache
+def torque_function(name: str) -> ca.Function:
     """(q, qd, phi, phi', phi'' at s(q), Kp, Kd) -> tau, h, hdot, s."""
     robot, sym = load(name), symbolic(name)
     n = robot.n
@@ -70,10 +79,8 @@ class BipedController:
         self.x_end = float(self._x[-1])
         self._end = [spline(self.x_end, k) for k in range(3)]
         n = len(gait.q[0])
-        self._f = Compiled(_torque_function(gait.robot))
-        qs = ca.SX.sym("q", n)
-        hp = sym["hip"](qs)
-        self._phase = Compiled(ca.Function("s", [qs], [ca.atan2(hp[1], hp[0])]))
+        self._f = Compiled(torque_function(gait.robot))
+        self._phase = Compiled(phase_function(gait.robot))
         self.n, self.last_h = n, np.zeros(n - 1)
 
     def phase(self, q) -> float:
@@ -114,6 +121,7 @@ class BipedRun:
     sim_seconds: float = 0.0
     mass_matrix_error: float = 0.0
     scuff_depth: float = 0.0  # deepest the swing foot went below the ground before touchdown could count (m)
+    native: bool = False  # the controller ran as MuJoCo's C callback
     t: list = field(default_factory=list)
     q: list = field(default_factory=list)
     root: list = field(default_factory=list)
@@ -168,10 +176,12 @@ class _Walker:
 
 
 def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD, timestep: float = 5e-4,
-               start_scale: float = 1.0, sample_every: int = 20, observers=(), pushes=()) -> BipedRun:
+               start_scale: float = 1.0, sample_every: int = 20, observers=(), pushes=(), native: bool = True) -> BipedRun:
     """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller.
     `observers` hear each BipedSample (.sample), BipedImpact (.impact) and push window (.disturbance) as it
-    happens; `pushes` (physics.values.Push on the "hip") act at the hip point, in the world frame."""
+    happens; `pushes` (physics.values.Push on the "hip") act at the hip point, in the world frame. `native`
+    runs the controller as MuJoCo's own C callback (physics.native_biped) where a C compiler is present,
+    else as a Python callback of the same compiled functions: the same numbers."""
     for push in pushes:
         if push.body != "hip":
             raise BadValue(f"a biped is pushed at its hip, not its {push.body!r} (Push(body='hip'))")
@@ -195,8 +205,11 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
         tau, h, _, _ = ctrl(q, qd)
         d.ctrl[act] = tau
 
+    so = native_biped.library(name) if native else None
+    source = native_biped.NativeBipedControl(so, ctrl) if so is not None else ctrl  # .last_h: the latest h
+    run.native = so is not None
     De = sym["De"]
-    mujoco.set_mjcb_control(callback)
+    mujoco.set_mjcb_control(source.callback if so is not None else callback)
     try:
         mujoco.mj_forward(w.m, w.d)
         M0 = w.mass_matrix()
@@ -225,7 +238,7 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
             if w.d.time - stats["t0"] > 4 * gait.period:
                 run.fell, run.fall_reason = True, f"no touchdown within {4 * gait.period:.2f} s at t = {w.d.time:.3f} s"
                 break
-            stats["h"] = max(stats["h"], float(np.abs(ctrl.last_h).max()))  # at this state: mj_step's forward
+            stats["h"] = max(stats["h"], float(np.abs(source.last_h).max()))  # at this state: mj_step's forward
             ef = np.flatnonzero(w.d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
             if ef.size >= 3:
                 stats["fn"] = min(stats["fn"], float(w.d.efc_force[ef[2]]))
@@ -235,7 +248,7 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                 run.root.append(root)
                 if observers:
                     smp = BipedSample(float(w.d.time), len(run.impacts), q, qd, float(root[0]), float(root[1]),
-                                      np.array(ctrl.last_h, float), w.d.ctrl[act].copy())
+                                      np.array(source.last_h, float), w.d.ctrl[act].copy())
                     for obs in observers:
                         obs.sample(smp)
             if pushes:
