@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from walkover.gait.biped import BipedGait
+from walkover.gait.biped_checks import check_biped
 from walkover.physics.biped import walk_biped
 from walkover.synthesis.biped import default_spec, synthesize_biped
 from walkover.theory.biped import load, relabelling, symbolic, wrap
@@ -169,6 +170,20 @@ def test_the_three_link_gait_swings_its_leg_under_the_hip_and_through_its_scuff(
     assert not run.fell and run.steps_completed == 3
     assert run.scuff_depth == pytest.approx(g.scuff_depth, rel=0.05)
     assert np.allclose([i.q_minus for i in run.impacts], g.q[-1], atol=1e-4)
+
+
+def test_synth_gives_a_biped_the_options_it_takes(tmp_path):
+    """--landing-speed, --friction and --nodes reach the gait problem (the file's spec records them, and `check`
+    finds the foot landing at the asked speed); compass gaits take them too."""
+    r = _cli("synth", "--robot", "acrobot", "--gait", "compass", "--landing-speed", "0.5", "--friction", "0.9",
+             "--nodes", "20", "-o", "cg.json", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    d = json.loads((tmp_path / "cg.json").read_text())
+    assert d["spec"]["landing_speed"] == 0.5 and d["spec"]["mu"] == 0.9 and d["spec"]["clearance"] == -0.05
+    assert len(d["theta"]) < 100  # 20 intervals' samples, not the default 30's
+    g = BipedGait.load(tmp_path / "cg.json")
+    landing = next(c for c in check_biped(g) if c["name"].startswith("the swing foot comes down"))
+    assert landing["passed"] and landing["value"] <= -0.49
 
 
 def test_the_native_callback_takes_the_python_callbacks_steps_exactly(threelink):

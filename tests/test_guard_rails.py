@@ -197,6 +197,12 @@ REFUSED = [
     (["synth", "--beta", "45", "--method", "bezier", "--degree", "40", "-o", "x.json"], "Bezier degree=40"),
     (["synth", "--beta", "45", "--method", "bezier", "--nodes", "100", "-o", "x.json"], "Gauss points"),
     (["synth", "--robot", "rabbit", "--phase", "swing", "-o", "x.json"], "--phase"),
+    (["synth", "--robot", "threelink", "--max-torque", "5", "-o", "x.json"], "--max-torque is the acrobot walkover's"),
+    (["synth", "--robot", "threelink", "--params", "m=1", "-o", "x.json"], "--params is the acrobot walkover's"),
+    (["synth", "--robot", "rabbit", "--beta", "45", "-o", "x.json"], "--beta is the acrobot walkover's"),
+    (["synth", "--robot", "threelink", "--landing-speed=-1", "-o", "x.json"], "--landing-speed=-1"),
+    (["synth", "--robot", "threelink", "--clearance", "2", "-o", "x.json"], "--clearance=2"),
+    (["synth", "--beta", "45", "--landing-speed", "0.2", "-o", "x.json"], "walking gaits"),
 ]
 if ROOT:
     UNWRITABLE = []  # root writes anywhere; the permission checks cannot be exercised

@@ -43,7 +43,7 @@ def cmd_robots(a) -> int:
 
 def synth_biped(a) -> int:
     """`walkover synth --robot threelink|rabbit`: a walking gait of the n-DOF VCG at a step length and speed."""
-    from walkover.common.values import real
+    from walkover.common.values import integer, real
     from walkover.synthesis.biped import default_spec, synthesize_biped
 
     if a.robot != "acrobot" and a.gait == "compass":
@@ -57,14 +57,15 @@ def synth_biped(a) -> int:
     a.speed = 0.6 if a.speed is None else a.speed
     real("--step-length", a.step_length, low=0.05, high=1.5)
     real("--speed", a.speed, low=0.05, high=3.0)
+    spec = _biped_spec(a, default_spec(a.robot, a.step_length, a.speed))
+    nodes = integer("--nodes (collocation intervals)", 30 if a.nodes is None else a.nodes, low=8, high=120)
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
-    spec = default_spec(a.robot, a.step_length, a.speed)
     kind = "compass" if a.robot == "acrobot" else "walking"
     progress(f"synthesizing a {a.robot} {kind} gait: step {a.step_length:g} m at {a.speed:g} m/s (building the NLP "
              "takes a while the first time) ...")
     try:
-        gait = synthesize_biped(a.robot, spec, progress=progress, method=a.method, degree=a.degree)
+        gait = synthesize_biped(a.robot, spec, nodes=nodes, progress=progress, method=a.method, degree=a.degree)
     except RuntimeError as e:
         print(f"walkover synth: {e}")
         if a.json:
@@ -82,6 +83,38 @@ def synth_biped(a) -> int:
     if a.json:
         emit_json(summary)
     return EXIT_OK
+
+
+# the walkover's synth options a biped gait takes, as its BipedSpec field (in the same sense: the swing foot's
+# clearance bump, the least theta_dot^2 along the step, J_reg's weight, the stance foot's friction cone and
+# least normal force), each with the bounds it is checked against
+BIPED_SPEC_OPTIONS = {"clearance": ("clearance", -0.2, 0.5), "epsilon": ("epsilon", 0.0, 100.0),
+                      "gamma": ("gamma", 0.0, 1.0), "friction": ("mu", 0.0, 5.0),
+                      "min_normal": ("f_min", -1e4, 1e4), "landing_speed": ("landing_speed", 0.0, 10.0)}
+# and those it does not: said, not ignored (option, its default)
+WALKOVER_ONLY = (("beta", None), ("slope", 0.0), ("cost", "J1"), ("tangent", "auto"), ("max_torque", None),
+                 ("impact_cone", None), ("no_budgets", False), ("no_pin", False), ("params", None),
+                 ("relabel", "physical"))
+
+
+def _biped_spec(a, spec):
+    """The robot's default request with the options given on the command line, checked; UsageError names an
+    option the bipeds do not take."""
+    from dataclasses import replace
+
+    from walkover.common.values import real
+
+    for name, default in WALKOVER_ONLY:
+        if getattr(a, name, default) != default:
+            raise UsageError(f"--{name.replace('_', '-')} is the acrobot walkover's; a biped gait takes --step-length, "
+                             "--speed, --clearance, --epsilon, --gamma, --friction, --min-normal, --landing-speed, "
+                             "--nodes and --method")
+    given = {}
+    for name, (field, low, high) in BIPED_SPEC_OPTIONS.items():
+        value = getattr(a, name, None)
+        if value is not None:
+            given[field] = real(f"--{name.replace('_', '-')}", value, low=low, high=high, strict=False)
+    return replace(spec, **given)
 
 
 def _refuse_walkover_options(a) -> None:

@@ -27,9 +27,9 @@ def cmd_synth(a) -> int:
         from walkover.cli.bipeds import synth_biped
 
         return synth_biped(a)
-    if a.step_length is not None or a.speed is not None:
-        raise UsageError("--step-length and --speed are for walking gaits: give --robot threelink or rabbit, or "
-                         "--gait compass")
+    if a.step_length is not None or a.speed is not None or a.landing_speed is not None:
+        raise UsageError("--step-length, --speed and --landing-speed are for walking gaits: give --robot threelink or "
+                         "rabbit, or --gait compass")
     if a.beta is None and not a.no_pin:
         raise UsageError("--beta is required (or --no-pin, which searches the aperture)")
     auto = a.beta == "auto"
@@ -183,8 +183,9 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
                    help="collocation intervals, B-spline spans or a Bezier design's Gauss points (default "
                         + ", ".join(f"{n} for {k}" for k, n in DEFAULT_NODES.items()) + f"; at least {MIN_NODES})")
     s.add_argument("--params", default=None, help="robot parameters, e.g. m=0.3,l=1,lc=0.4,Iz=0.025 (Table I default)")
-    s.add_argument("--clearance", type=finite_float, default=0.05,
-                   help="swing-foot clearance c (m): height >= c sin^2(pi theta/theta_b) (default 0.05)")
+    s.add_argument("--clearance", type=finite_float, default=None,
+                   help="swing-foot clearance c (m): height >= c sin^2(pi theta/theta_b) (default 0.05; a biped's own, "
+                        "-0.05 where straight legs scuff at mid-stance)")
     s.add_argument("--epsilon", type=finite_float, default=None,
                    help="energy margin epsilon of (34) (default 1.0, eased to 0.3 or 0.1 where 1.0 cannot be met, and "
                         "said so; an epsilon you give is kept)")
@@ -230,7 +231,8 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
     except ParamsError as e:
         raise UsageError(f"invalid parameters: {e}") from None
     ease = a.epsilon is None  # the default epsilon may be eased where it cannot be met; one you set may not
-    margins = Margins(epsilon=1.0 if ease else a.epsilon, clearance=a.clearance, gamma=a.gamma)
+    margins = Margins(epsilon=1.0 if ease else a.epsilon, clearance=0.05 if a.clearance is None else a.clearance,
+                      gamma=a.gamma)
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
@@ -281,6 +283,8 @@ def add_parser(sub) -> None:
                         "the reason no such walkover exists")
     s.add_argument("--step-length", type=finite_float, default=None, help="bipeds: step length (m, default 0.5)")
     s.add_argument("--speed", type=finite_float, default=None, help="bipeds: walking speed (m/s, default 0.6)")
+    s.add_argument("--landing-speed", type=finite_float, default=None,
+                   help="bipeds: least downward speed of the swing foot at touchdown (m/s, default 0.1)")
     s.add_argument("--beta", type=beta_arg, default=None,
                    help="leg aperture at impact, degrees, in [5, 170]; or 'auto': a decision variable in --beta-range, "
                         "chosen on the paper's problem (the budgets are then met at that aperture)")

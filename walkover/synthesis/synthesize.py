@@ -198,11 +198,17 @@ def _feasibility(params, beta_deg, relabel):
     return pr, adm
 
 
-def tangent_band(adm) -> tuple[float, float]:
-    """The free tangent's bounds (rad): Proposition 2's widest admissible interval, 2 degrees in from each end
-    (a quarter of it where it is narrower), so the optimizer starts clear of the conditions' boundary."""
+# the free tangent's bounds sit this far inside Proposition 2's band; from beta = 64 deg (Table I) the paper's
+# gaits press on them (benchmarks/continuation.py --bound-pad measures a narrower pad)
+BOUND_PAD_DEG = 2.0
+
+
+def tangent_band(adm, pad_deg: float = 2.0) -> tuple[float, float]:
+    """Proposition 2's widest admissible interval of tangents (rad), `pad_deg` in from each end (a quarter of it
+    where it is narrower): the free tangent's starts lie in the band padded by 2 degrees, clear of the
+    conditions' boundary, and its bounds are the band padded by BOUND_PAD_DEG."""
     lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
-    pad = min(math.radians(2.0), 0.25 * (hi - lo))
+    pad = min(math.radians(pad_deg), 0.25 * (hi - lo))
     return (lo + pad, hi - pad) if hi - lo > 1e-9 else (lo, hi)
 
 
@@ -366,8 +372,8 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     both = np.minimum(adm.conditions[2], adm.conditions[3])[adm.admissible]
     margins = replace(margins, transversality=min(margins.transversality, 0.5 * float(both.max())))
     if tangent_free:
-        bounds_phi = tangent_band(adm)
-        starts = [bounds_phi[0] + f * (bounds_phi[1] - bounds_phi[0]) for f in (0.5, 0.25, 0.75)]
+        inner, bounds_phi = tangent_band(adm), tangent_band(adm, BOUND_PAD_DEG)
+        starts = [inner[0] + f * (inner[1] - inner[0]) for f in (0.5, 0.25, 0.75)]
         if guess.tangent_deg is not None:
             starts = [min(max(math.radians(guess.tangent_deg), bounds_phi[0]), bounds_phi[1])]
     else:
