@@ -57,6 +57,18 @@ def continuation(s0: float, s1: float, s2: float, x: float) -> tuple[float, floa
     return S0 + S1 * (x - w), S1, S2
 
 
+# `continuation` for the native callbacks, operation for operation (Python's w**3 is C's pow), so that both
+# callbacks take the Python controllers' steps to the last bit
+CONTINUATION_C = r"""
+static void continuation(double s0, double s1, double s2, double x, double blend, double* S) {
+  double w = x < blend ? x : blend, a = s2 / blend;
+  double S2 = s2 - a * w, S1 = s1 + s2 * w - 0.5 * a * w * w;
+  double S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * pow(w, 3) / 6;
+  S[0] = S0 + S1 * (x - w); S[1] = S1; S[2] = S2;
+}
+"""
+
+
 class _Cubic:
     """Fast scalar evaluation of a scipy CubicSpline and its first two derivatives, with `continuation`
     past theta_b (the native callback computes the same)."""

@@ -15,12 +15,12 @@ import os
 import mujoco
 
 from walkover.physics.compiled import _flat, build_library
-from walkover.physics.controller import BLEND, ControllerOutput, phase_function, torque_function
+from walkover.physics.controller import BLEND, CONTINUATION_C, ControllerOutput, phase_function, torque_function
 
 WRAPPER = r"""
 #include <math.h>
 #include <mujoco/mujoco.h>
-
+""" + CONTINUATION_C + r"""
 static double in_phase[10], out_phase[1], in_tau[17], out_tau[4];
 static const double *arg_phase[16], *arg_tau[16];
 static double *res_phase[16], *res_tau[16];
@@ -58,11 +58,9 @@ void walkover_control(const mjModel* m, mjData* d) {
     const double* cc = coef + 4 * (nint - 1);
     double dx = knots[nint] - knots[nint - 1], x = th - knots[nint];
     double e0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
-    double e1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2], e2 = 6 * cc[0] * dx + 2 * cc[1];
-    double w = x < blend ? x : blend, a = e2 / blend;
-    S2 = e2 - a * w;
-    S1 = e1 + e2 * w - 0.5 * a * w * w;
-    S0 = e0 + e1 * w + 0.5 * e2 * w * w - a * w * w * w / 6 + S1 * (x - w);
+    double e1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2], e2 = 6 * cc[0] * dx + 2 * cc[1], S[3];
+    continuation(e0, e1, e2, x, blend, S);
+    S0 = S[0]; S1 = S[1]; S2 = S[2];
   } else {
     int lo = 0, hi = nint;             /* interval i with knots[i] <= th, clamped to [0, nint - 1] */
     while (hi - lo > 1) { int mid = (lo + hi) / 2; if (knots[mid] <= th) lo = mid; else hi = mid; }

@@ -12,14 +12,14 @@ import os
 import mujoco
 
 from walkover.physics.compiled import _flat, build_library
-from walkover.physics.controller import BLEND
+from walkover.physics.controller import BLEND, CONTINUATION_C
 
 MAXJ = 8  # actuated joints the C buffers hold (RABBIT has 4)
 
 WRAPPER = r"""
 #include <math.h>
 #include <mujoco/mujoco.h>
-
+""" + CONTINUATION_C + r"""
 #define MAXJ 8
 static double in_s[MAXJ + 1], out_s[1], in_tau[5 * MAXJ + 4], out_tau[4 * MAXJ];
 static const double *arg_s[16], *arg_tau[16];
@@ -47,12 +47,10 @@ void biped_control(const mjModel* mm, mjData* d) {
   double x = s_a - out_s[0];  /* increasing along the step */
   double* p0 = in_tau + 2 * n; double* p1 = p0 + m; double* p2 = p1 + m;
   if (x > x_end) {                /* controller.continuation, joint by joint */
-    double t = x - x_end, w = t < blend ? t : blend;
     for (int j = 0; j < m; j++) {
-      double e0 = end_val[0][j], e1 = end_val[1][j], e2 = end_val[2][j], a = e2 / blend;
-      double S2 = e2 - a * w, S1 = e1 + e2 * w - 0.5 * a * w * w;
-      double S0 = e0 + e1 * w + 0.5 * e2 * w * w - a * pow(w, 3) / 6;  /* Python's w**3 is pow */
-      p0[j] = S0 + S1 * (t - w); p1[j] = -S1; p2[j] = S2;
+      double S[3];
+      continuation(end_val[0][j], end_val[1][j], end_val[2][j], x - x_end, blend, S);
+      p0[j] = S[0]; p1[j] = -S[1]; p2[j] = S[2];
     }
   } else {
     int lo = 0, hi = nint;        /* interval i with knots[i] <= x, clamped to [0, nint - 1] */
