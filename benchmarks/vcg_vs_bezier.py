@@ -144,6 +144,7 @@ def figure(out: dict, path: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     probs = out["problems"]
     fig, axes = plt.subplots(2, 4, figsize=(12, 6.2))
@@ -175,6 +176,8 @@ def figure(out: dict, path: str) -> None:
     for name, m in marks.items():
         ax.scatter([], [], color="grey", marker=m, label=name)
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # matplotlib's minor labels overlap: these instead
+    ax.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10], ["0.1", "0.2", "0.5", "1", "2", "5", "10"])
     ax.set_xlabel("median IPOPT solve time (s)")
     ax.set_ylabel("success rate (passes check)")
     ax.set_ylim(-0.05, 1.05)
