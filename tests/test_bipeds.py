@@ -186,6 +186,18 @@ def test_synth_gives_a_biped_the_options_it_takes(tmp_path):
     assert landing["passed"] and landing["value"] <= -0.49
 
 
+def test_the_period_at_the_fixed_point_is_the_line_through_the_last_steps():
+    """Durations affine in the theta_dot^2 each step starts from give back the duration at the fixed point
+    exactly, from the last quarter of the steps (at least three); steps too alike for a line give the mean."""
+    from walkover.validation.evaluate import _period_at
+
+    fixed, T = 0.7, 0.8333
+    x = fixed + 0.2 * 0.78 ** np.arange(12)  # converging at eigenvalue 0.78
+    durations = T - 1.3 * (x - fixed) + np.r_[5.0, np.zeros(11)]  # the first step's outlier is not used
+    assert _period_at(fixed, x, durations, math.nan) == pytest.approx(T, abs=1e-12)
+    assert _period_at(fixed, np.full(5, fixed), np.full(5, T), 0.5) == 0.5
+
+
 def test_the_native_callback_takes_the_python_callbacks_steps_exactly(threelink):
     """The controller as MuJoCo's own C callback (phase, splines, continuation and torques in C) against the
     Python callback of the same compiled functions: the same impacts, samples and h, to the last bit."""
