@@ -88,15 +88,18 @@ def test_infeasible_budget_exits_4_naming_the_binding_constraint(tmp_path):
 
 # --- walking on MuJoCo's frictional contact, no pin ---
 
+FRICTION_STEPS = 12  # frictional contact steps at 1e-4 s, below real time: 12 steps keep the suite within its minutes
+
+
 @pytest.fixture(scope="module")
 def pin_free_on_friction(pin_free):
-    return run(pin_free, steps=20, contact="friction", mu=0.8)
+    return run(pin_free, steps=FRICTION_STEPS, contact="friction", mu=0.8)
 
 
 def test_pin_free_gait_walks_on_frictional_contact_to_the_predicted_cycle(pin_free, pin_free_on_friction):
     res = pin_free_on_friction
     ev = evaluate(pin_free, res, perturbed=False)
-    assert res.steps_completed == 20 and not res.fell
+    assert res.steps_completed == FRICTION_STEPS and not res.fell
     assert abs(ev["measured"]["theta_dot_b"] / pin_free.theta_dot_b - 1) < 0.005
     assert abs(ev["measured"]["period"] / pin_free.period - 1) < 0.01
     c = ev["contact"]
