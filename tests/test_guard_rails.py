@@ -249,6 +249,19 @@ def test_json_runs_print_an_error_object_on_exit_2(corpus, capsys):
     assert code == 2 and last["exit_code"] == 2 and "is the input" in last["error"]
 
 
+def test_a_biped_gait_file_is_a_gait_file_to_replace_and_a_foreign_one_is_not(tmp_path):
+    """A gait written again over an earlier biped gait file replaces it with a note (both schemas are gait files);
+    a JSON file of another schema stays refused without --force."""
+    from walkover.common.outputs import Output, OutputError, plan_outputs
+
+    (tmp_path / "tl.json").write_text('{"schema": "walkover.biped-gait/1", "robot": "threelink"}')
+    (tmp_path / "x.json").write_text('{"schema": "something.else/1"}')
+    notes = plan_outputs([Output("-o", str(tmp_path / "tl.json"), "gait")])
+    assert any("replacing the earlier gait file" in n for n in notes)
+    with pytest.raises(OutputError, match="not a gait file"):
+        plan_outputs([Output("-o", str(tmp_path / "x.json"), "gait")])
+
+
 def test_force_replaces_a_foreign_file_and_an_earlier_recording_is_replaced_with_a_note(corpus, capsys, tmp_path):
     import shutil
 

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 
 from walkover.common.values import BadValue
 
-# the first bytes of each kind of file walkover writes; a file that starts otherwise is "foreign"
+# the first bytes of each kind of file walkover writes, and a marker (or one of several) in its head; a file
+# that starts otherwise is "foreign"
 SIGNATURES = {
-    "gait": (b"{", b"walkover.gait/1"),  # JSON object whose first key is the schema
+    "gait": (b"{", (b"walkover.gait/1", b"walkover.biped-gait/1")),  # a JSON object whose first key is the schema
     "mcap": (b"\x89MCAP0\r\n", None),
     "rrd": (b"RRF2", None),
     "mp4": (b"", b"ftyp"),  # an ISO media file: a box of type 'ftyp' comes first
@@ -63,7 +64,8 @@ def _is_kind(path: str, kind: str) -> bool:
             head = fh.read(4096)
     except OSError:
         return False
-    return head.lstrip().startswith(magic) and (marker is None or marker in head)
+    markers = (marker,) if isinstance(marker, bytes) else (marker or ())
+    return head.lstrip().startswith(magic) and (not markers or any(m in head for m in markers))
 
 
 def _writable_place(out: Output) -> None:
