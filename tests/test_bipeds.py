@@ -184,6 +184,10 @@ def test_synth_gives_a_biped_the_options_it_takes(tmp_path):
     g = BipedGait.load(tmp_path / "cg.json")
     landing = next(c for c in check_biped(g) if c["name"].startswith("the swing foot comes down"))
     assert landing["passed"] and landing["value"] <= -0.49
+    # the compass gait is the acrobot's, yet its recording is a biped walk's: replayed as one
+    _cli("validate", "cg.json", "--steps", "3", "--record", "cg.mcap", cwd=tmp_path)
+    rp = _cli("replay", "cg.mcap", "--save", "cg.rrd", cwd=tmp_path)
+    assert rp.returncode == 0 and "samples of acrobot" in rp.stdout, rp.stderr
 
 
 def test_the_period_at_the_fixed_point_is_the_line_through_the_last_steps():
@@ -352,6 +356,22 @@ def test_a_biped_walk_is_recorded_to_mcap_and_replays(threelink_file, tmp_path):
     rrd = tmp_path / "replay.rrd"
     rp = _cli("replay", str(mcap), "--save", str(rrd), cwd=tmp_path)
     assert rp.returncode == 0 and rrd.stat().st_size > 0, rp.stderr
+    # two walks side by side: each under its own root, its impacts the recording's own
+    import rerun.chunk as rc
+
+    both = tmp_path / "both.rrd"
+    rp = _cli("replay", str(mcap), str(mcap), "--labels", "first,second", "--save", str(both), cwd=tmp_path)
+    assert rp.returncode == 0, rp.stderr
+    chunks = {}
+    for ch in rc.RrdReader(str(both)).store().stream():
+        chunks.setdefault(ch.entity_path, []).append(ch.to_record_batch())
+    for root in ("/runs/1", "/runs/2"):
+        assert all(f"{root}/{e}" in chunks for e in ("robot/world/links", "plots/q/q1", "events")), sorted(chunks)
+        measured = [v[0] for rb in chunks[f"{root}/plots/theta_dot/measured"] if "Scalars:scalars" in rb.schema.names
+                    for v in rb.column("Scalars:scalars").to_pylist()]
+        assert np.allclose(sorted(measured), sorted(i.theta_dot_minus for i in rec.impacts), rtol=0, atol=1e-12)
+    mixed = _cli("replay", str(mcap), str(tmp_path / "not-there.mcap"), "--save", str(tmp_path / "x.rrd"), cwd=tmp_path)
+    assert mixed.returncode == 2
 
 
 def test_a_pushed_biped_recovers_and_a_zero_push_changes_nothing(threelink_file):

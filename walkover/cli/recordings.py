@@ -15,7 +15,7 @@ def cmd_info(a) -> int:
     print(f"  {info['steps']} steps, {info['duration_s']:.2f} s of simulation, {info['messages']} messages")
     for topic, n in sorted(info["topics"].items()):
         print(f"    {topic:22s} {n}")
-    print(f"  robot: {info['robot_params'] if info['robot'] == 'acrobot' else info['robot']}")
+    print(f"  robot: {info['robot'] + ' (biped walk)' if info['biped'] else info['robot_params']}")
     print(f"  attachments: {', '.join(info['attachments']) or 'none'}")
     if info["finished_run"]:
         print(f"  checks passed: {info['checks_passed']}")
@@ -26,21 +26,30 @@ def cmd_info(a) -> int:
     return EXIT_OK
 
 
-def _replay_biped(a, recs, sink) -> int:
-    """A biped's recorded walk, reviewed as `validate --rerun` reviews it live."""
-    from walkover.recording.biped_review import BipedReview
+def _replay_biped(a, recs, sink, labels=None) -> int:
+    """A biped's recorded walk, reviewed as `validate --rerun` reviews it live; two, side by side."""
+    from walkover.recording.biped_review import BipedReview, biped_blueprint
 
-    if len(recs) > 1:
-        raise UsageError("comparing two biped walks side by side is not available yet; replay them one at a time")
-    rec = recs[0]
-    review = BipedReview(sink, rec.gait(), a.bind)
-    run = rec.biped_run()
-    review.walk(run)
+    gaits = [r.gait() for r in recs]
+    if len(recs) == 1:
+        review, runs = BipedReview(sink, gaits[0], a.bind), [recs[0].biped_run()]
+        review.walk(runs[0])
+    else:
+        names = [g.name for g in gaits]
+        labels = list(labels or (names if len(set(names)) == len(names) else [f"run {i + 1}" for i in range(len(recs))]))
+        roots, review, runs = [f"runs/{i + 1}" for i in range(len(recs))], None, []
+        for gait, rec, root, label in zip(gaits, recs, roots, labels):
+            one = BipedReview(sink, gait, a.bind, root=root, label=label, share=review,
+                              layout=biped_blueprint(roots, labels) if review is None else None)
+            runs.append(rec.biped_run())
+            one.walk(runs[-1])
+            review = review or one
     review.close()
     if a.save:
-        print(f"wrote {a.save} ({len(run.impacts)} steps, {len(run.t)} samples of {rec.robot}); open with: rerun {a.save}")
+        what = " and ".join(f"{len(run.impacts)} steps, {len(run.t)} samples of {rec.robot}" for run, rec in zip(runs, recs))
+        print(f"wrote {a.save} ({what}); open with: rerun {a.save}")
     else:
-        serve_until_interrupted(review, a.files[0])
+        serve_until_interrupted(review, " and ".join(a.files))
     return EXIT_OK
 
 
@@ -63,8 +72,10 @@ def cmd_replay(a) -> int:
             print(note, file=sys.stderr)
     recs = [read_recording(f) for f in a.files]
     sink = f"save:{a.save}" if a.save else "serve"
-    if any(r.robot != "acrobot" for r in recs):
-        return _replay_biped(a, recs, sink)
+    if any(r.biped for r in recs):
+        if not all(r.biped for r in recs):
+            raise UsageError("one recording is a biped's walk and one the walkover's run: compare two of a kind")
+        return _replay_biped(a, recs, sink, labels)
     review = replay(recs if len(recs) > 1 else recs[0], sink, bind=a.bind, labels=labels)
     if a.save:
         what = " and ".join(f"{len(r.impacts)} steps, {len(r.samples['t'])} samples" for r in recs)

@@ -272,6 +272,11 @@ class Recording:
         """The biped a BipedRecorder walked, or "acrobot" for the walkover's recordings."""
         return self.metadata.get("walkover", {}).get("robot") or "acrobot"
 
+    @property
+    def biped(self) -> bool:
+        """Whether a BipedRecorder wrote it (the acrobot's compass gait too), rather than the walkover's run."""
+        return "robot" in self.metadata.get("walkover", {})
+
     def gait(self):
         """The attached gait file as a Gait (a BipedGait for a biped's walk)."""
         from walkover.gait.biped import BipedGait
@@ -280,7 +285,7 @@ class Recording:
         if "gait.json" not in self.attachments:
             raise RecordingError(f"{self.path}: no gait attachment")
         d = json.loads(self.attachments["gait.json"])
-        return (Gait if self.robot == "acrobot" else BipedGait).from_dict(d)
+        return (BipedGait if self.biped else Gait).from_dict(d)
 
     def biped_run(self):
         """A biped recording as the walk it recorded (physics.biped.BipedRun), for its review."""
@@ -406,6 +411,7 @@ def recording_info(path: str) -> dict:
         "wall_clock_start": meta.get("walkover", {}).get("wall_clock_start"),
         "command": meta.get("walkover", {}).get("command"),
         "robot": meta.get("walkover", {}).get("robot") or "acrobot",
+        "biped": "robot" in meta.get("walkover", {}),
         "robot_params": meta.get("robot_params"),
         "settings": meta.get("settings"),
         "prediction": meta.get("prediction"),
