@@ -202,6 +202,15 @@ def test_the_period_at_the_fixed_point_is_the_line_through_the_last_steps():
     assert _period_at(fixed, np.full(5, fixed), np.full(5, T), 0.5) == 0.5
 
 
+def test_settling_steps_are_the_fewest_that_shrink_the_start_below_one_percent():
+    from walkover.validation.evaluate import settling_steps
+
+    for lam, p in ((0.776, 0.15), (0.645, 0.15), (0.3, 0.5)):
+        k = settling_steps(lam, p) - 2  # the steps for the deviation, then two for the fits
+        assert p * lam**k <= 0.01 < p * lam ** (k - 1)
+    assert settling_steps(0.5, 0.0) == 3
+
+
 def test_the_native_callback_takes_the_python_callbacks_steps_exactly(threelink):
     """The controller as MuJoCo's own C callback (phase, splines, continuation and torques in C) against the
     Python callback of the same compiled functions: the same impacts, samples and h, to the last bit."""

@@ -139,7 +139,7 @@ def validate_biped(a) -> int:
     """`walkover validate` of a biped gait file: walked in MuJoCo and compared with its predicted cycle."""
     from walkover.common.values import integer, real
     from walkover.gait.biped import BipedGait
-    from walkover.validation.evaluate import evaluate_biped
+    from walkover.validation.evaluate import evaluate_biped, settling_steps
     from walkover.workflows.experiments import plan_recording, recorded_biped_walk
 
     gait = BipedGait.load(a.gait)
@@ -167,6 +167,11 @@ def validate_biped(a) -> int:
     for c in checks:
         print(f"  [{'ok  ' if c['passed'] else 'FAIL'}] {c['name']:58s} {c['value']:>10.4g}  ({c['limit']})")
     print("all checks passed" if passed else "some checks FAILED")
+    settle = settling_steps(gait.eigenvalue, abs(a.perturb))
+    if not passed and not run.fell and a.steps < settle:
+        print(f"  note: the start's {abs(a.perturb):.0%} off the cycle shrinks by the eigenvalue {gait.eigenvalue:.3f} "
+              f"per step, so {a.steps} steps leave {abs(a.perturb) * gait.eigenvalue ** a.steps:.1%} of it; the period "
+              f"and force checks compare a settled walk: try --steps {settle}")
     _finish_biped_review(a.record, review)
     if a.json:
         emit_json({"gait": gait.name, "robot": gait.robot, "steps_completed": run.steps_completed, "fell": run.fell,

@@ -273,6 +273,14 @@ def evaluate_biped(gait, run, steps: int, perturbed: bool = True) -> dict:
             "predicted_min_normal_force": fn_pred}
 
 
+def settling_steps(eigenvalue: float, perturb: float, within: float = 0.01, fit: int = 2) -> int:
+    """Steps a walk started `perturb` off its cycle needs before the start's deviation, shrinking by the
+    eigenvalue per step, is below `within`, plus `fit` steps for the extrapolations to use."""
+    if perturb <= within or not 0.0 < eigenvalue < 1.0:
+        return fit + 1
+    return int(math.ceil(math.log(within / perturb) / math.log(eigenvalue))) + fit
+
+
 def _period_at(fixed: float, x: np.ndarray, durations: np.ndarray, settled: float) -> float:
     """A step's duration at the fixed point theta_dot^2 = `fixed`: near it the duration is affine in the
     theta_dot^2 the step starts from (at the impact before it), so a line through the last quarter (at least
