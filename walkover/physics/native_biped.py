@@ -11,6 +11,7 @@ import os
 
 import mujoco
 
+from walkover.physics.biped_control import phase_function, torque_function
 from walkover.physics.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C
 
@@ -77,8 +78,6 @@ void biped_control(const mjModel* mm, mjData* d) {
 def library(name: str):
     """Build (once, cached on disk by content hash) and load the robot's callback library; None without a
     compiler or a MuJoCo library to link against."""
-    from walkover.physics.biped import phase_function, torque_function
-
     fns = [_flat(phase_function(name)), _flat(torque_function(name))]
     for f in fns:
         if f.sz_w() > 65536 or f.sz_iw() > 256 or f.sz_arg() > 16 or f.sz_res() > 16:
