@@ -84,7 +84,7 @@ def check_biped(gait) -> list[dict]:
         check("walking speed matches the asked one: rel. error", abs(speed / gait.spec.speed - 1), "<= 2e-3",
               abs(speed / gait.spec.speed - 1) <= 2e-3)
         # the foot meets the ground moving down, or touchdown is no impact (the clearance allows a scuff)
-        vz = float((np.array(sym["swing_foot_jac"](q[-1])) @ field[-1])[1] * wb)
+        vz = float(curve_functions(name)["foot_vz"](q[-1], field[-1], z_b))
         check("the swing foot comes down at touchdown (m/s)", vz, f"<= -{gait.spec.landing_speed:g} (2 % slack)",
               vz <= -0.98 * gait.spec.landing_speed)
     return out

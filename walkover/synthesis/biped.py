@@ -49,7 +49,7 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     ocp.subject_to("terminal", "the trailing foot leaves the ground", trailing_vz, 0.0, np.inf)
     ocp.subject_to("terminal", "speed", p["step_length"] - p["speed"] * end["t"], 0.0, 0.0)
     # a foot that reached the ground from below (the clearance allows a scuff) would meet it without an impact
-    landing_vz = ca.mtimes(sym["swing_foot_jac"](end["q"])[1, :], end["dq"]) * ca.sqrt(ca.fmax(end["z"], 0.0))
+    landing_vz = curve["foot_vz"](end["q"], end["dq"], end["z"])
     ocp.subject_to("terminal", "the swing foot comes down onto the ground", -landing_vz - p["landing_speed"], 0.0, np.inf)
     ocp.subject_to("scalar", "swing foot lands at the step length", sym["swing_foot"](qm) - ca.vertcat(p["step_length"], 0.0),
                    0.0, 0.0)

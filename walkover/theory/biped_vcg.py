@@ -27,7 +27,8 @@ def drift(n: int) -> ca.DM:
 def curve_functions(name: str) -> dict[str, ca.Function]:
     """Along any regular VHC q = sigma(s) given by q, dq = sigma' and ddq = sigma'' (whatever its parameter s):
     Psi1, Psi2 of its reduced dynamics (15), and the actuated torques, the unactuated row and the stance foot's
-    force (tangential, normal) on the reduced dynamics' motion at s_dot^2 = w2."""
+    force (tangential, normal) on the reduced dynamics' motion at s_dot^2 = w2, and the swing foot's vertical
+    velocity there (at touchdown: whether the foot comes down onto the ground)."""
     robot, sym = load(name), symbolic(name)
     n = robot.n
     B = ca.DM(robot.B())
@@ -47,6 +48,9 @@ def curve_functions(name: str) -> dict[str, ca.Function]:
         "torques": ca.Function("torques", [q, dq, ddq, w2], [ca.mtimes(B.T, full), full[0]],
                                ["q", "dq", "ddq", "w2"], ["tau", "unactuated"]),
         "grf": ca.Function("grf", [q, dq, ddq, w2], [grf], ["q", "dq", "ddq", "w2"], ["grf"]),
+        "foot_vz": ca.Function("foot_vz", [q, dq, w2],
+                               [ca.mtimes(sym["swing_foot_jac"](q)[1, :], dq) * ca.sqrt(ca.fmax(w2, 0.0))],
+                               ["q", "dq", "w2"], ["vz"]),
     }
 
 
