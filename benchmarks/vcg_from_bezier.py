@@ -5,7 +5,8 @@ Solves the robot's default gait both ways (synthesis.biped, the Bezier design of
 stance leg), then the VCG problem again from the Bezier gait (its curve, u, theta_dot^2 and clock as the start),
 and prints each solve's cost as its transcription computes it, beside one independent re-evaluation on the
 gait file's samples: the torque integral w_cost int |tau|^2 / theta_dot / L dtheta with u' from a cubic spline
-of the samples (a smooth curve's cost, whatever the transcription), and J_reg = gamma int |u'|^2 dtheta.
+of the samples (a smooth curve's cost, whatever the transcription), and the VCG problem's smoothing term
+J_reg = gamma int |w''|^2 dtheta, w the actuated joints' slopes (its input), from the same spline.
 """
 from __future__ import annotations
 
@@ -20,24 +21,33 @@ from walkover.synthesis import biped as B
 from walkover.theory.biped_vcg import curve_functions, vcg_functions
 
 
+def _slopes(g):
+    """sigma' along the samples (from u and the VCG) and the actuated joints' slopes w, as cubic splines."""
+    F = vcg_functions(g.robot)
+    dq = np.array(F["field"](g.q.T, g.u.T, np.zeros_like(g.u).T)[0]).T
+    return dq, CubicSpline(g.theta, dq[:, 1:])
+
+
 def smooth_costs(g, spec) -> tuple[float, float, float]:
-    """(torque cost, J_reg, peak |tau|) of a gait's samples, u' from their cubic spline."""
+    """(torque cost, J_reg, peak |tau|) of a gait's samples, u' and w'' from their cubic splines."""
     F, C = vcg_functions(g.robot), curve_functions(g.robot)
     th, z = g.theta, cycle_profile(g)["z"]
     v = CubicSpline(th, g.u)(th, 1)
     dq, ddq = (np.array(x) for x in F["field"](g.q.T, g.u.T, v.T))
     tau = np.array(C["torques"](g.q.T, dq, ddq, z[None, :])[0])
     torque = spec.w_cost * trapezoid((tau**2).sum(0) / np.sqrt(z) / spec.step_length, th)
-    return float(torque), float(spec.gamma * trapezoid((v**2).sum(1), th)), float(np.abs(tau).max())
+    w2 = _slopes(g)[1](th, 2)
+    return float(torque), float(spec.gamma * trapezoid((w2**2).sum(1), th)), float(np.abs(tau).max())
 
 
-def vcg_from(g, spec, nodes: int = 30):
+def vcg_from(g, spec, nodes: int = B.NODES):
     """The VCG problem solved from gait g's curve: the Solution."""
     th, tau = g.theta, g.theta / g.theta[-1]
     z = cycle_profile(g)["z"]
     clock = np.r_[0.0, np.cumsum(np.diff(th) / np.sqrt(0.5 * (z[1:] + z[:-1])))]
-    v = CubicSpline(th, g.u)(th, 1)
-    rows = np.column_stack([g.q, g.u, z, clock])
+    dq, w = _slopes(g)
+    rows = np.column_stack([g.q, dq[:, 1:], z, clock])
+    v = w(th, 1)
 
     def x_guess(t):
         return np.column_stack([np.interp(np.atleast_1d(t), tau, c) for c in rows.T])
@@ -45,7 +55,7 @@ def vcg_from(g, spec, nodes: int = 30):
     def v_guess(t):
         return np.column_stack([np.interp(np.atleast_1d(t), tau, c) for c in v.T])
 
-    variables = {"theta_b": th[-1], "q_minus": g.q[-1], "u_a": g.u[0], "delta": g.delta, "z_a": z[0]}
+    variables = {"theta_b": th[-1], "q_minus": g.q[-1], "w_a": dq[0, 1:], "delta": g.delta, "z_a": z[0]}
     pars = {**{k: getattr(spec, k) for k in B.PARAMETERS}, "offset": np.array(g.solver["offset"])}
     return B.biped_nlp(g.robot, nodes, "vcg", B.BEZIER_DEGREE).solve(pars, variables, x_guess, v_guess)
 

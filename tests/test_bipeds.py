@@ -136,6 +136,24 @@ def test_every_vcg_solution_is_regular_by_mujocos_mass_matrix(threelink):
         assert (D @ dq)[0] == pytest.approx(-D[0, 0], rel=1e-12)
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_vcg_from_joint_slopes_is_the_vcg_with_d_inverse_b(name):
+    """sigma' = f + g~ w (the problem's input) and sigma' = f + D^-1 B u (38) are one system: with u the w amounts
+    to, the two give the same sigma', and sigma'' agrees once u' is the derivative of that u along the motion."""
+    import casadi as ca
+
+    F, n = vcg_functions(name), load(name).n
+    q, w, wr = ca.SX.sym("q", n), ca.SX.sym("w", n - 1), ca.SX.sym("wr", n - 1)
+    dq, ddq, u = F["slopes"](q, w, wr)
+    du = ca.jtimes(u, q, dq) + ca.jtimes(u, w, wr)  # d/dtheta u(q(theta), w(theta))
+    both = ca.Function("both", [q, w, wr], [dq, ddq, *F["field"](q, u, du)])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        a, b, c, e = (np.array(x).ravel() for x in both(rng.uniform(-1.5, 1.5, n), rng.normal(size=n - 1),
+                                                           rng.normal(size=n - 1)))
+        assert np.abs(a - c).max() < 1e-12 and np.abs(b - e).max() < 1e-9 * max(1.0, np.abs(b).max())
+
+
 def test_the_closed_form_virtual_mass_and_potential_match_integrating_37(threelink):
     g = threelink
     F = vcg_functions("threelink")

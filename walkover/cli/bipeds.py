@@ -44,7 +44,7 @@ def cmd_robots(a) -> int:
 def synth_biped(a) -> int:
     """`walkover synth --robot threelink|rabbit`: a walking gait of the n-DOF VCG at a step length and speed."""
     from walkover.common.values import integer, real
-    from walkover.synthesis.biped import default_spec, synthesize_biped
+    from walkover.synthesis.biped import NODES, default_spec, synthesize_biped
 
     if a.robot != "acrobot" and a.gait == "compass":
         raise UsageError("--gait compass is the acrobot's; the bipeds walk with their own gait")
@@ -58,7 +58,7 @@ def synth_biped(a) -> int:
     real("--step-length", a.step_length, low=0.05, high=1.5)
     real("--speed", a.speed, low=0.05, high=3.0)
     spec = _biped_spec(a, default_spec(a.robot, a.step_length, a.speed))
-    nodes = integer("--nodes (collocation intervals)", 30 if a.nodes is None else a.nodes, low=8, high=120)
+    nodes = integer("--nodes (collocation intervals)", NODES if a.nodes is None else a.nodes, low=8, high=120)
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
     kind = "compass" if a.robot == "acrobot" else "walking"

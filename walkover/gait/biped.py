@@ -28,7 +28,7 @@ class BipedSpec:
     epsilon1: float = 0.05
     epsilon2: float = 0.05
     clearance: float = 0.05
-    gamma: float = 1e-4
+    gamma: float = 1e-6  # weight of J_reg = int |w''|^2, w the actuated joints' slopes (the VCG problem's input)
     mu: float = 0.7
     f_min: float = 0.0
     w_cost: float = 1e-3  # weight of the torque cost (scales it near the constraints' size)

@@ -91,23 +91,24 @@ def _declared(ocp: Ocp, name: str, between: tuple = ()):
 
 @functools.cache
 def biped_problem(name: str) -> Ocp:
-    """States sigma, u, z = theta_dot^2 along the limit cycle (dz/dtheta = 2 (Psi1 + Psi2 z), (14)-(15)) and the
-    clock t; z(theta_a) = delta^2 z(theta_b) makes the step a fixed point, and z > 0 along it is (19b)."""
-    robot, sym, F = load(name), symbolic(name), vcg_functions(name)
+    """States sigma, the actuated joints' slopes w (the VCG's input in the form without D^-1, vcg_functions
+    "slopes"), z = theta_dot^2 along the limit cycle (dz/dtheta = 2 (Psi1 + Psi2 z), (14)-(15)) and the clock t;
+    z(theta_a) = delta^2 z(theta_b) makes the step a fixed point, and z > 0 along it is (19b)."""
+    robot, F = load(name), vcg_functions(name)
     n = robot.n
     ocp = Ocp()
-    q, u, z, t = ocp.state("q", n), ocp.state("u", n - 1), ocp.state("z"), ocp.state("t")
+    q, w, z, t = ocp.state("q", n), ocp.state("w", n - 1), ocp.state("z"), ocp.state("t")
     v = ocp.control("v", n - 1)
     theta_b = ocp.variable("theta_b", lb=0.05, ub=4.0)
-    qm, qp, delta, z_a, p, (u_a,) = _declared(ocp, name, (("u_a", n - 1),))
-    dq, ddq = F["field"](q, u, v)
-    dq_a = drift(n) + ca.mtimes(ca.solve(sym["D"](qp), ca.DM(robot.B())), u_a)
+    qm, qp, delta, z_a, p, (w_a,) = _declared(ocp, name, (("w_a", n - 1),))
+    dq, ddq, u = F["slopes"](q, w, v)
+    dq_a = F["slopes"](qp, w_a, ca.DM.zeros(n - 1))[0]
     ocp.subject_to("terminal", "final configuration q-", q - qm, 0.0, 0.0)
     psi1, psi2 = _walking(ocp, name, p, q, dq, ddq, z, ocp.tau, {"q": q, "dq": dq, "z": z, "t": t}, qm, qp, dq_a,
                           delta, z_a)
     zs = ca.fmax(z, 1e-6)
     ocp.ode, ocp.horizon = ca.vertcat(dq, v, 2 * (psi1 + psi2 * z), 1.0 / ca.sqrt(zs)), theta_b
-    ocp.x_initial = ca.vertcat(qp, u_a, z_a, 0.0)
+    ocp.x_initial = ca.vertcat(qp, w_a, z_a, 0.0)
     ocp.smoothing = p["gamma"] * ca.sumsqr(ocp.control_rate)
     for k, expr in (("q", q), ("u", u), ("theta", ocp.tau * theta_b), ("z", z), ("t", t)):
         ocp.output(k, expr)
@@ -165,7 +166,13 @@ class BipedSynthesisError(RuntimeError):
     def __init__(self, message: str, sol):
         super().__init__(message)
         self.status, self.iterations, self.solve_seconds = sol.status, sol.iterations, sol.solve_seconds
+
+
 BEZIER_DEGREE = 5  # the HZD literature's 4-6
+# MUMPS's weighted-matching permutation took most of IPOPT's time on these KKT systems and bought no
+# iterations (its row scaling, which the compass gait needs, stays on)
+IPOPT = (("ipopt.mumps_permuting_scaling", 0),)
+NODES = 24  # collocation intervals: 30 gave the same cycles to 1e-3 in theta_dot_b, at 1.4x the solve time
 
 
 @functools.cache
@@ -178,9 +185,9 @@ def biped_nlp(name: str, nodes: int, method: str = "vcg", degree: int = BEZIER_D
     folder = resources.files("walkover.mjcf")
     digest = hashlib.sha256(b"".join((folder / f"{name}{ext}").read_bytes() for ext in (".xml", ".py"))).hexdigest()
     if method == "bezier":
-        return nlp_cache.build(biped_bezier_problem(name, degree), Collocation(nodes, 3, "legendre"),
+        return nlp_cache.build(biped_bezier_problem(name, degree), Collocation(nodes, 3, "legendre", IPOPT),
                                ("biped-bezier", name, degree, digest))
-    return nlp_cache.build(biped_problem(name), Collocation(nodes, 3, "legendre"), ("biped", name, digest))
+    return nlp_cache.build(biped_problem(name), Collocation(nodes, 3, "legendre", IPOPT), ("biped", name, digest))
 
 
 def nominal_posture(name: str, step_length: float) -> np.ndarray:
@@ -200,7 +207,7 @@ def _bumps(n: int, shape: tuple, tau: np.ndarray) -> np.ndarray:
 
 def _guess(name: str, q_minus: np.ndarray, offset: np.ndarray, period: float, shape: tuple = ()):
     """A straight line in joint space from q+ to q- (plus a start's shape on the actuated joints), with u by
-    least squares on the VCG, delta by least squares on hybrid invariance, and the clock at the asked period."""
+    least squares on the VCG (and the actuated slopes w of its field), delta by least squares on hybrid invariance, and the clock at the asked period."""
     robot, sym, F = load(name), symbolic(name), vcg_functions(name)
     n = robot.n
     R, _ = relabelling(name)
@@ -213,22 +220,24 @@ def _guess(name: str, q_minus: np.ndarray, offset: np.ndarray, period: float, sh
     slopes = np.gradient(qs, tau * theta_b, axis=0)
     us = np.array([np.linalg.lstsq(np.linalg.solve(np.array(sym["D"](x)), robot.B()), d - f, rcond=None)[0]
                    for x, d in zip(qs, slopes)])
-    vs = np.gradient(us, tau * theta_b, axis=0)
+    # the VCG's slopes there, and the actuated joints' slopes w the problem carries
+    ws = np.array(F["field"](qs.T, us.T, np.zeros_like(us).T)[0]).T[:, 1:]
+    vs = np.gradient(ws, tau * theta_b, axis=0)
     z = np.full(len(tau), (theta_b / period) ** 2)
-    dq_b = np.array(F["field"](q_minus, us[-1], vs[-1])[0]).reshape(-1)
-    dq_a = np.array(F["field"](q_plus, us[0], vs[0])[0]).reshape(-1)
+    dq_b = np.array(F["slopes"](q_minus, ws[-1], vs[-1])[0]).reshape(-1)
+    dq_a = np.array(F["slopes"](q_plus, ws[0], vs[0])[0]).reshape(-1)
     qd_plus = np.array(F["impact"](q_minus, dq_b)[0]).reshape(-1)
     delta = float(np.clip(qd_plus @ dq_a / (dq_a @ dq_a), 0.1, 1.4))
 
     def x_guess(t):
         t = np.atleast_1d(t)
-        cols = [np.interp(t, tau, c) for c in np.column_stack([qs, us, z]).T]
+        cols = [np.interp(t, tau, c) for c in np.column_stack([qs, ws, z]).T]
         return np.column_stack([*cols, t * period])
 
     def v_guess(t):
         return np.column_stack([np.interp(np.atleast_1d(t), tau, c) for c in vs.T])
 
-    return x_guess, v_guess, {"theta_b": theta_b, "q_minus": q_minus, "u_a": us[0], "delta": delta, "z_a": z[0]}
+    return x_guess, v_guess, {"theta_b": theta_b, "q_minus": q_minus, "w_a": ws[0], "delta": delta, "z_a": z[0]}
 
 
 def _bezier_guess(name: str, degree: int, q_minus: np.ndarray, offset: np.ndarray, period: float, shape: tuple = ()):
@@ -251,7 +260,7 @@ def _bezier_guess(name: str, degree: int, q_minus: np.ndarray, offset: np.ndarra
         "alpha": inner.reshape(-1, order="F")}
 
 
-def synthesize_biped(name: str, spec: BipedSpec, nodes: int = 30, q_minus_guess=None, progress=None,
+def synthesize_biped(name: str, spec: BipedSpec, nodes: int = NODES, q_minus_guess=None, progress=None,
                      method: str = "vcg", degree: int | None = None, shape: tuple = ()) -> BipedGait:
     """Solve the biped gait problem; RuntimeError with IPOPT's status if it does not converge. `method`:
     "vcg" (the n-DOF VCG) or "bezier" (the HZD design of Section XI, `degree` M); `shape`: a start's shape."""

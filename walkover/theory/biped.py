@@ -129,6 +129,57 @@ def _kinematics(robot: Robot, q, pf):
     return phi, origin, com, point(robot.swing_foot), point(robot.hip)
 
 
+def angle_matrix(robot: Robot) -> np.ndarray:
+    """A with the links' absolute angles phi = A q (each hinge is relative to its parent)."""
+    A = np.zeros((robot.n, robot.n))
+    for k, link in enumerate(robot.links):
+        A[k, k] = 1.0
+        if link.parent >= 0:
+            A[k] += A[link.parent]
+    return A
+
+
+def _arms(robot: Robot) -> list[list[tuple[int, np.ndarray]]]:
+    """Each link's COM as the stance foot plus a sum of rotated arms: (link a, r) for R(phi_a) r."""
+    hinge, arms = [], []
+    for k, link in enumerate(robot.links):
+        hinge.append([] if link.parent < 0 else [*hinge[link.parent], (link.parent, np.array(link.pos))])
+        arms.append([*hinge[k], (k, np.array(link.com))])
+    return arms
+
+
+def _mass_matrix(robot: Robot, q, angles):
+    """D (n x n) and the foot block Sum m_k J_k (2 x n) of the extended mass matrix for a planar chain whose
+    absolute angles are phi = A q: with R' = R S, (R'(phi_a) r)^T R'(phi_b) s = r^T R(phi_b - phi_a) s, so D
+    is a sum over link pairs of constants times cos and sin of relative angles (q1 drops out, as it must)."""
+    n = robot.n
+    A = angle_matrix(robot)
+    cos_c, sin_c = np.zeros((n, n)), np.zeros((n, n))  # D = Sum_ab (cos_c cos + sin_c sin)(phi_b - phi_a) A_a A_b^T
+    foot = ca.SX.zeros(2, n)
+    for k, arms in enumerate(_arms(robot)):
+        m = robot.links[k].mass
+        for a, r in arms:
+            ca_, sa = ca.cos(angles[a]), ca.sin(angles[a])
+            foot += m * ca.mtimes(ca.vertcat(-sa * r[0] - ca_ * r[1], ca_ * r[0] - sa * r[1]), ca.DM(A[a]).T)
+            for b, s in arms:
+                cos_c[a, b] += m * (r @ s)
+                sin_c[a, b] += m * (r[1] * s[0] - r[0] * s[1])
+    D = ca.SX(ca.DM(sum(link.inertia * np.outer(A[k], A[k]) for k, link in enumerate(robot.links))))
+    for a in range(n):
+        D += ca.DM(cos_c[a, a] * np.outer(A[a], A[a]))
+        for b in range(a + 1, n):
+            rel = sum(float(c) * q[i] for i, c in enumerate(A[b] - A[a]) if c)
+            cb, sb = ca.cos(rel), ca.sin(rel)  # (phi_b - phi_a); the pair (b, a) has -sin
+            D += (cos_c[a, b] * cb + sin_c[a, b] * sb) * ca.DM(np.outer(A[a], A[b]))
+            D += (cos_c[b, a] * cb - sin_c[b, a] * sb) * ca.DM(np.outer(A[b], A[a]))
+    return D, foot
+
+
+def _velocity_terms(M, x, xd):
+    """C(x, xd) xd of the Lagrangian with kinetic energy xd^T M(x) xd / 2: d/dt (M xd) - dT/dx."""
+    return ca.jtimes(ca.mtimes(M, xd), x, xd) - ca.gradient(0.5 * ca.dot(xd, ca.mtimes(M, xd)), x)
+
+
 @functools.cache
 def symbolic(name: str) -> dict[str, ca.Function]:
     """CasADi functions of the robot's model; q the n hinges, qe = (x, z, q) with the stance foot free."""
@@ -138,21 +189,18 @@ def symbolic(name: str) -> dict[str, ca.Function]:
     pf, pfd = ca.SX.sym("pf", 2), ca.SX.sym("pfd", 2)
     qe, qed = ca.vertcat(pf, q), ca.vertcat(pfd, qd)
     phi, _, com, foot, hip = _kinematics(robot, q, pf)
-    T, P = 0, 0
-    for k, link in enumerate(robot.links):
-        v = ca.jtimes(com[k], qe, qed)
-        w = ca.jtimes(phi[k], qe, qed)
-        T += 0.5 * link.mass * ca.sumsqr(v) + 0.5 * link.inertia * w**2
-        P += link.mass * robot.g * com[k][1]
-    De = ca.hessian(T, qed)[0]
-    bias_e = ca.jtimes(ca.mtimes(De, qed), qe, qed) - ca.gradient(T, qe) + ca.gradient(P, qe)  # C qd + G, extended
+    P = sum(link.mass * robot.g * com[k][1] for k, link in enumerate(robot.links))
+    D, J = _mass_matrix(robot, q, phi)
+    mass = sum(link.mass for link in robot.links)
+    De = ca.vertcat(ca.horzcat(mass * ca.DM.eye(2), J), ca.horzcat(J.T, D))  # the COMs move with the free foot
+    T = 0.5 * ca.dot(qed, ca.mtimes(De, qed))
+    bias_e = _velocity_terms(De, qe, qed) + ca.gradient(P, qe)  # C qd + G, extended
 
     def pin(x):
         return ca.substitute([x], [ca.vertcat(pf, pfd)], [ca.DM.zeros(4)])[0]
 
-    D = pin(De[2:, 2:])
     gradP = pin(ca.gradient(P, q))
-    coriolis = pin(bias_e[2:]) - gradP
+    coriolis = pin(_velocity_terms(D, q, qd))
     E = ca.jacobian(foot, qe)  # the swing foot's Jacobian, extended
     # plastic impact (9): the swing foot stops, the stance foot is free; impulse on the landing foot
     K = ca.vertcat(ca.horzcat(De, -E.T), ca.horzcat(E, ca.DM.zeros(2, 2)))
@@ -162,7 +210,7 @@ def symbolic(name: str) -> dict[str, ca.Function]:
     foot_p, hip_p = pin(foot), pin(hip)
     return {
         "D": ca.Function("D", [q], [D]),
-        "De": ca.Function("De", [q], [pin(De)]),
+        "De": ca.Function("De", [q], [De]),
         "bias_e": ca.Function("bias_e", [q, qd], [pin(bias_e)]),
         "coriolis": ca.Function("coriolis", [q, qd], [coriolis]),
         "gradP": ca.Function("gradP", [q], [gradP]),
@@ -185,11 +233,7 @@ def relabelling(name: str) -> tuple[np.ndarray, np.ndarray]:
     follow from the links' absolute angles; a link whose direction reverses turns by pi)."""
     robot = load(name)
     n = robot.n
-    A = np.zeros((n, n))  # absolute angles phi = A q
-    for k, link in enumerate(robot.links):
-        A[k, k] = 1.0
-        if link.parent >= 0:
-            A[k] += A[link.parent]
+    A = angle_matrix(robot)
     names = [k.name for k in robot.links]
     S, shift = np.zeros((n, n)), np.zeros(n)  # phi+ = S phi- + shift
     for new, old, flip in robot.swap:

@@ -56,7 +56,8 @@ def curve_functions(name: str) -> dict[str, ca.Function]:
 
 @functools.cache
 def vcg_functions(name: str) -> dict[str, ca.Function]:
-    """sigma' and sigma'' of the extended VCG (38), Psi1, Psi2 (15), the closed-form M, dV/dtheta, the
+    """sigma' and sigma'' of the extended VCG (38), the same from the actuated joints' slopes w and their rate
+    (with the u they amount to), Psi1, Psi2 (15), the closed-form M, dV/dtheta, the
     post-impact velocity P Delta (relabelled) and the actuated torques on the limit cycle."""
     robot, sym, curve = load(name), symbolic(name), curve_functions(name)
     n = robot.n
@@ -74,12 +75,20 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
     dV = -gradP[0] * d11 / d11p**2
     w2 = ca.SX.sym("w2")  # theta_dot^2
     tau, unactuated = curve["torques"](q, dq, ddq, w2)
+    # the same VCG with the actuated joints' slopes w as its input: D^-1 B u = g~ w with g~ = [-D_1j / D11; I],
+    # the same columns since row 1 of D g~ vanishes; no solve with D, so its graph is a third the size
+    w, w_rate = ca.SX.sym("w", n - 1), ca.SX.sym("w_rate", n - 1)
+    slope1 = -ca.dot(D[0, 1:].T, w) / d11
+    dq_w = drift(n) + ca.vertcat(slope1, w)
+    ddq_w = ca.vertcat(ca.jtimes(slope1, q, dq_w) + ca.dot(ca.jacobian(slope1, w).T, w_rate), w_rate)
+    u_w = ca.mtimes(B.T, ca.mtimes(D, dq_w - drift(n)))
     R, _ = relabelling(name)
     qd_minus = ca.SX.sym("qd_minus", n)
     qe_plus, impulse = sym["impact"](q, ca.vertcat(0, 0, qd_minus))
     qd_plus = ca.mtimes(ca.DM(R), qe_plus[2:])
     return {
         "field": ca.Function("field", [q, u, v], [dq, ddq], ["q", "u", "v"], ["dq", "ddq"]),
+        "slopes": ca.Function("slopes", [q, w, w_rate], [dq_w, ddq_w, u_w], ["q", "w", "w_rate"], ["dq", "ddq", "u"]),
         "psi": ca.Function("psi", [q, u, v], [psi1, psi2]),
         "mv": ca.Function("mv", [q, q_plus], [M, dV]),
         "torques": ca.Function("torques", [q, u, v, w2], [tau, unactuated], ["q", "u", "v", "w2"], ["tau", "unactuated"]),
