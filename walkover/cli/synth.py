@@ -189,7 +189,8 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
     s.add_argument("--epsilon", type=finite_float, default=None,
                    help="energy margin epsilon of (34) (default 1.0, eased to 0.3 or 0.1 where 1.0 cannot be met, and "
                         "said so; an epsilon you give is kept)")
-    s.add_argument("--gamma", type=finite_float, default=1e-4, help="weight of the smoothing term J_reg (default 1e-4)")
+    s.add_argument("--gamma", type=finite_float, default=None,
+                   help="weight of the smoothing term J_reg (default 1e-4; for --robot, 1e-6 on the joints' slopes)")
     s.add_argument("--relabel", choices=["physical", "paper"], default="physical",
                    help="velocity relabelling at impact: physical (correct, default) or the paper's (11)")
 
@@ -232,7 +233,7 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
         raise UsageError(f"invalid parameters: {e}") from None
     ease = a.epsilon is None  # the default epsilon may be eased where it cannot be met; one you set may not
     margins = Margins(epsilon=1.0 if ease else a.epsilon, clearance=0.05 if a.clearance is None else a.clearance,
-                      gamma=a.gamma)
+                      **({} if a.gamma is None else {"gamma": a.gamma}))
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
