@@ -1,12 +1,11 @@
-"""RABBIT: does the VCG problem, started from the Bezier design's optimum, keep that gait's lower cost?
+"""RABBIT: the VCG problem against the Bezier design on one request, and the VCG problem started from the Bezier optimum.
 
 Run: .venv/bin/python benchmarks/vcg_from_bezier.py [--robot rabbit]
 Solves the robot's default gait both ways (synthesis.biped, the Bezier design of degree 5 in the virtual
 stance leg), then the VCG problem again from the Bezier gait (its curve, u, theta_dot^2 and clock as the start),
 and prints each solve's cost as its transcription computes it, beside one independent re-evaluation on the
 gait file's samples: the torque integral w_cost int |tau|^2 / theta_dot / L dtheta with u' from a cubic spline
-of the samples (a smooth curve's cost, whatever the transcription), and the VCG problem's smoothing term
-J_reg = gamma int |w''|^2 dtheta, w the actuated joints' slopes (its input), from the same spline.
+of the samples (a smooth curve's cost, whatever the transcription), and the peak torque.
 """
 from __future__ import annotations
 
@@ -28,16 +27,15 @@ def _slopes(g):
     return dq, CubicSpline(g.theta, dq[:, 1:])
 
 
-def smooth_costs(g, spec) -> tuple[float, float, float]:
-    """(torque cost, J_reg, peak |tau|) of a gait's samples, u' and w'' from their cubic splines."""
+def smooth_costs(g, spec) -> tuple[float, float]:
+    """(torque cost, peak |tau|) of a gait's samples, u' from their cubic spline."""
     F, C = vcg_functions(g.robot), curve_functions(g.robot)
     th, z = g.theta, cycle_profile(g)["z"]
     v = CubicSpline(th, g.u)(th, 1)
     dq, ddq = (np.array(x) for x in F["field"](g.q.T, g.u.T, v.T))
     tau = np.array(C["torques"](g.q.T, dq, ddq, z[None, :])[0])
     torque = spec.w_cost * trapezoid((tau**2).sum(0) / np.sqrt(z) / spec.step_length, th)
-    w2 = _slopes(g)[1](th, 2)
-    return float(torque), float(spec.gamma * trapezoid((w2**2).sum(1), th)), float(np.abs(tau).max())
+    return float(torque), float(np.abs(tau).max())
 
 
 def vcg_from(g, spec, nodes: int = B.NODES):
@@ -68,12 +66,12 @@ def main() -> None:
     bez = B.synthesize_biped(a.robot, spec, method="bezier")
     vcg = B.synthesize_biped(a.robot, spec)
     warm = vcg_from(bez, spec)
-    print(f"{'solve':34s} {'cost (its transcription)':>24s} {'torque cost (samples)':>22s} {'J_reg (samples)':>15s} "
+    print(f"{'solve':34s} {'cost (its transcription)':>24s} {'torque cost (samples)':>22s} "
           f"{'peak |tau| (N m)':>16s} {'iterations':>10s}")
     for name, g in (("Bezier design, degree 5", bez), ("VCG, default start", vcg)):
-        t, r, pk = smooth_costs(g, spec)
-        print(f"{name:34s} {g.solver['cost']:24.4f} {t:22.4f} {r:15.4f} {pk:16.1f} {g.solver['iterations']:10d}")
-    print(f"{'VCG, started from the Bezier gait':34s} {warm.cost:24.4f} {'':>22s} {'':>15s} {'':>16s} "
+        t, pk = smooth_costs(g, spec)
+        print(f"{name:34s} {g.solver['cost']:24.4f} {t:22.4f} {pk:16.1f} {g.solver['iterations']:10d}")
+    print(f"{'VCG, started from the Bezier gait':34s} {warm.cost:24.4f} {'':>22s} {'':>16s} "
           f"{warm.iterations:10d}  ({warm.status})")
 
 

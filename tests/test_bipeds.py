@@ -178,27 +178,31 @@ def _swings_forward_under_the_hip(g):
 
 
 def test_the_three_link_gait_swings_its_leg_under_the_hip_and_through_its_scuff(threelink):
-    """Straight legs of equal length pass the ground at mid-stance: the gait's swing foot dips there (the
-    clearance allows it), touchdown detection ignores the dip and measures it, and every impact is a real one,
-    at the step length."""
+    """Straight legs of equal length cannot clear the ground at mid-stance (the foot is at l (cos a_stance - 1)
+    when the swing leg points down): the gait's swing foot meets or dips below it there (the clearance allows
+    it), touchdown detection ignores that and measures it, and every impact is a real one, at the step length."""
     g = threelink
     _swings_forward_under_the_hip(g)
-    assert g.scuff_depth > 1e-3 and g.q[0, 2] < math.pi < g.q[-1, 2]  # q3 passes pi: the legs pass each other
+    assert g.q[0, 2] < math.pi < g.q[-1, 2]  # q3 passes pi: the legs pass each other
+    foot_z = np.array(symbolic("threelink")["swing_foot"](g.q[1:-1].T))[1]
+    assert foot_z.min() < 1e-3 and g.scuff_depth == pytest.approx(max(0.0, -foot_z.min()), abs=1e-12)
     run = walk_biped(g, steps=3)
     assert not run.fell and run.steps_completed == 3
-    assert run.scuff_depth == pytest.approx(g.scuff_depth, rel=0.05)
+    assert run.scuff_depth == pytest.approx(g.scuff_depth, rel=0.05, abs=1e-4)
     assert np.allclose([i.q_minus for i in run.impacts], g.q[-1], atol=1e-4)
 
 
 def test_synth_gives_a_biped_the_options_it_takes(tmp_path):
-    """--landing-speed, --friction and --nodes reach the gait problem (the file's spec records them, and `check`
+    """--landing-speed, --friction and --nodes reach the gait problem, and what is not given keeps the biped's
+    default (the file's spec records them, and `check`
     finds the foot landing at the asked speed); compass gaits take them too."""
     r = _cli("synth", "--robot", "acrobot", "--gait", "compass", "--landing-speed", "0.5", "--friction", "0.9",
              "--nodes", "20", "-o", "cg.json", "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     d = json.loads((tmp_path / "cg.json").read_text())
     assert d["spec"]["landing_speed"] == 0.5 and d["spec"]["mu"] == 0.9 and d["spec"]["clearance"] == -0.05
-    assert len(d["theta"]) < 100  # 20 intervals' samples, not the default 30's
+    assert d["spec"]["gamma"] == default_spec("acrobot").gamma  # the biped's own weight, not the walkover's
+    assert len(d["theta"]) == 1 + 4 * 20  # 20 intervals of 3 Legendre points and their ends
     g = BipedGait.load(tmp_path / "cg.json")
     landing = next(c for c in check_biped(g) if c["name"].startswith("the swing foot comes down"))
     assert landing["passed"] and landing["value"] <= -0.49

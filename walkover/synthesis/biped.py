@@ -170,8 +170,9 @@ class BipedSynthesisError(RuntimeError):
 
 BEZIER_DEGREE = 5  # the HZD literature's 4-6
 # MUMPS's weighted-matching permutation took most of IPOPT's time on these KKT systems and bought no
-# iterations (its row scaling, which the compass gait needs, stays on)
-IPOPT = (("ipopt.mumps_permuting_scaling", 0),)
+# iterations (its row scaling, which the compass gait needs, stays on); the monotone barrier update
+# halved the three-link biped's iterations
+IPOPT = (("ipopt.mumps_permuting_scaling", 0), ("ipopt.mu_strategy", "monotone"))
 NODES = 24  # collocation intervals: 30 gave the same cycles to 1e-3 in theta_dot_b, at 1.4x the solve time
 
 
