@@ -173,7 +173,7 @@ BEZIER_DEGREE = 5  # the HZD literature's 4-6
 # iterations (its row scaling, which the compass gait needs, stays on); the monotone barrier update
 # halved the three-link biped's iterations
 IPOPT = (("ipopt.mumps_permuting_scaling", 0), ("ipopt.mu_strategy", "monotone"))
-NODES = 24  # collocation intervals: 30 gave the same cycles to 1e-3 in theta_dot_b, at 1.4x the solve time
+NODES = 24  # collocation intervals: 30 moved theta_dot_b by at most 2.2e-4 rad/s, at 1.4x the solve time
 
 
 @functools.cache

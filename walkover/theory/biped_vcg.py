@@ -76,7 +76,7 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
     w2 = ca.SX.sym("w2")  # theta_dot^2
     tau, unactuated = curve["torques"](q, dq, ddq, w2)
     # the same VCG with the actuated joints' slopes w as its input: D^-1 B u = g~ w with g~ = [-D_1j / D11; I],
-    # the same columns since row 1 of D g~ vanishes; no solve with D, so its graph is a third the size
+    # the same columns since row 1 of D g~ vanishes; no solve with D, so its graph is a fifth the size
     w, w_rate = ca.SX.sym("w", n - 1), ca.SX.sym("w_rate", n - 1)
     slope1 = -ca.dot(D[0, 1:].T, w) / d11
     dq_w = drift(n) + ca.vertcat(slope1, w)
