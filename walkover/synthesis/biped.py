@@ -208,7 +208,8 @@ def _bumps(n: int, shape: tuple, tau: np.ndarray) -> np.ndarray:
 
 def _guess(name: str, q_minus: np.ndarray, offset: np.ndarray, period: float, shape: tuple = ()):
     """A straight line in joint space from q+ to q- (plus a start's shape on the actuated joints), with u by
-    least squares on the VCG (and the actuated slopes w of its field), delta by least squares on hybrid invariance, and the clock at the asked period."""
+    least squares on the VCG (and the actuated slopes w of its field), delta by least squares on hybrid
+    invariance, and the clock at the asked period."""
     robot, sym, F = load(name), symbolic(name), vcg_functions(name)
     n = robot.n
     R, _ = relabelling(name)
