@@ -415,29 +415,56 @@ def _listening_ports() -> dict[int, set[str]]:
     return out
 
 
-def test_serve_binds_to_loopback_only(corpus):
+def _serve(corpus, sigint_ignored=False):
+    """`walkover replay run.mcap --serve` once it serves (SIGINT ignored from the start, as in a shell's
+    background job, if asked)."""
     ports = (9876, 9090)
     if any(p in _listening_ports() for p in ports):
         pytest.skip("a rerun server already listens on 9876/9090")
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored else None
     proc = subprocess.Popen([sys.executable, "-m", "walkover", "replay", "run.mcap", "--serve"], cwd=corpus,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ignore)
+    deadline = time.monotonic() + 60
+    line = ""
+    while "serving" not in line:  # the review is sent and walkover waits for Ctrl-C
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"walkover did not serve: {proc.communicate()}")
+        line = proc.stderr.readline()
+    return proc, ports
+
+
+def _stopped(proc, ports, sig):
+    """Send `sig`; walkover must exit 0 and take the server with it."""
+    proc.send_signal(sig)
     try:
-        deadline = time.monotonic() + 60
-        line = ""
-        while "serving" not in line:  # the review is sent and walkover waits for Ctrl-C
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            line = proc.stderr.readline()
-        listening = _listening_ports()
-        for p in ports:  # 0100007F is 127.0.0.1 in /proc's byte order
-            assert listening[p] <= {"0100007F", "00000000000000000000000001000000"}, listening[p]
-    finally:
-        proc.send_signal(signal.SIGINT)
         proc.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
     assert proc.returncode == 0
     deadline = time.monotonic() + 10
     while any(p in _listening_ports() for p in ports) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not any(p in _listening_ports() for p in ports)  # the server went away with walkover
+
+
+def test_serve_binds_to_loopback_only(corpus):
+    proc, ports = _serve(corpus)
+    try:
+        listening = _listening_ports()
+        for p in ports:  # 0100007F is 127.0.0.1 in /proc's byte order
+            assert listening[p] <= {"0100007F", "00000000000000000000000001000000"}, listening[p]
+    finally:
+        _stopped(proc, ports, signal.SIGINT)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_served_review_stops_on_ctrl_c_or_sigterm_even_started_in_the_background(corpus, sig):
+    """Started with SIGINT ignored (a shell's `&`), walkover still stops on Ctrl-C as it says, and SIGTERM
+    (`kill`) does not leave the server, which runs in a session of its own, behind."""
+    proc, ports = _serve(corpus, sigint_ignored=True)
+    _stopped(proc, ports, sig)
 
 
 KILL_AFTER = """

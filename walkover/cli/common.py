@@ -39,7 +39,15 @@ def progress(msg: str) -> None:
 
 
 def serve_until_interrupted(review, what: str) -> None:
-    """Keep a served rerun review up until Ctrl-C, then stop its server."""
+    """Keep a served rerun review up until Ctrl-C or SIGTERM, then stop its server."""
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    # a shell's background job starts with SIGINT ignored, and SIGTERM's default would end walkover without
+    # the exit handlers, leaving the server (its own session) running: both end the wait here instead
+    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:  # the announcement inside: a Ctrl-C right after it is the normal way to stop
         print(f"serving {what} until Ctrl-C (rerun --connect {review.url})", file=sys.stderr, flush=True)
         while True:
@@ -47,6 +55,8 @@ def serve_until_interrupted(review, what: str) -> None:
     except KeyboardInterrupt:
         pass
     finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         review.stop()
 
 
