@@ -149,18 +149,18 @@ def _arms(robot: Robot) -> list[list[tuple[int, np.ndarray]]]:
 
 
 def _mass_matrix(robot: Robot, q, angles):
-    """D (n x n) and the foot block Sum m_k J_k (2 x n) of the extended mass matrix for a planar chain whose
+    """D (n x n) and the momentum block Sum m_k dCOM_k/dq (2 x n) of the extended mass matrix, for a chain whose
     absolute angles are phi = A q: with R' = R S, (R'(phi_a) r)^T R'(phi_b) s = r^T R(phi_b - phi_a) s, so D
     is a sum over link pairs of constants times cos and sin of relative angles (q1 drops out, as it must)."""
     n = robot.n
     A = angle_matrix(robot)
     cos_c, sin_c = np.zeros((n, n)), np.zeros((n, n))  # D = Sum_ab (cos_c cos + sin_c sin)(phi_b - phi_a) A_a A_b^T
-    foot = ca.SX.zeros(2, n)
+    momentum = ca.SX.zeros(2, n)
     for k, arms in enumerate(_arms(robot)):
         m = robot.links[k].mass
         for a, r in arms:
             ca_, sa = ca.cos(angles[a]), ca.sin(angles[a])
-            foot += m * ca.mtimes(ca.vertcat(-sa * r[0] - ca_ * r[1], ca_ * r[0] - sa * r[1]), ca.DM(A[a]).T)
+            momentum += m * ca.mtimes(ca.vertcat(-sa * r[0] - ca_ * r[1], ca_ * r[0] - sa * r[1]), ca.DM(A[a]).T)
             for b, s in arms:
                 cos_c[a, b] += m * (r @ s)
                 sin_c[a, b] += m * (r[1] * s[0] - r[0] * s[1])
@@ -172,7 +172,7 @@ def _mass_matrix(robot: Robot, q, angles):
             cb, sb = ca.cos(rel), ca.sin(rel)  # (phi_b - phi_a); the pair (b, a) has -sin
             D += (cos_c[a, b] * cb + sin_c[a, b] * sb) * ca.DM(np.outer(A[a], A[b]))
             D += (cos_c[b, a] * cb - sin_c[b, a] * sb) * ca.DM(np.outer(A[b], A[a]))
-    return D, foot
+    return D, momentum
 
 
 def _velocity_terms(M, x, xd):
