@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from walkover.gait.biped import BipedGait
-from walkover.gait.biped_checks import check_biped
+from walkover.gait.biped_checks import check_biped, cycle_profile
 from walkover.physics.biped import walk_biped
 from walkover.synthesis.biped import default_spec, synthesize_biped
 from walkover.theory.biped import load, relabelling, symbolic, wrap
@@ -190,6 +190,24 @@ def test_the_three_link_gait_swings_its_leg_under_the_hip_and_through_its_scuff(
     assert not run.fell and run.steps_completed == 3
     assert run.scuff_depth == pytest.approx(g.scuff_depth, rel=0.05, abs=1e-4)
     assert np.allclose([i.q_minus for i in run.impacts], g.q[-1], atol=1e-4)
+
+
+def test_a_torque_budget_bounds_the_motors_and_one_no_gait_meets_exits_4(threelink, tmp_path):
+    """--max-torque is a hard budget for a biped: `check` recomputes the cycle's torques from the samples and
+    finds them within it, well below the unbudgeted gait's peak, and the gait walks; a budget no gait meets
+    exits 4, writes nothing and says, in N m, what the request needs without it."""
+    free_peak = float(np.abs(cycle_profile(threelink)["tau"]).max())
+    budget = round(0.75 * free_peak, 1)
+    r = _cli("synth", "--robot", "threelink", "--max-torque", str(budget), "-o", "b.json", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    g = BipedGait.load(tmp_path / "b.json")
+    peak = next(c for c in check_biped(g) if c["name"] == "peak motor torque on the cycle (N m)")
+    assert g.spec.max_torque == budget and peak["passed"] and peak["value"] < 0.8 * free_peak
+    run = walk_biped(g, steps=3)
+    assert not run.fell and run.steps_completed == 3
+    r = _cli("synth", "--robot", "threelink", "--max-torque", "2", "-o", "x.json", cwd=tmp_path)
+    assert r.returncode == 4 and "within 2 N m" in r.stdout and f"{free_peak:.3g} N m" in r.stdout
+    assert not (tmp_path / "x.json").exists()
 
 
 def test_synth_gives_a_biped_the_options_it_takes(tmp_path):

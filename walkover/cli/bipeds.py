@@ -67,13 +67,22 @@ def synth_biped(a) -> int:
     try:
         gait = synthesize_biped(a.robot, spec, nodes=nodes, progress=progress, method=a.method, degree=a.degree)
     except RuntimeError as e:
-        print(f"walkover synth: {e}")
+        message = str(e)
+        if spec.max_torque is not None:
+            message += f"; asked: every motor within {spec.max_torque:g} N m. " + _unbudgeted_peak(a, spec, nodes)
+        print(f"walkover synth: {message}")
         if a.json:
-            emit_json({"error": str(e), "exit_code": EXIT_SOLVER})
+            emit_json({"error": message, "exit_code": EXIT_SOLVER})
         return EXIT_SOLVER
     gait.save(a.output)
+    import numpy as np
+
+    from walkover.gait.biped_checks import cycle_profile
+
+    tau = cycle_profile(gait)["tau"]
     summary = {"robot": gait.robot, "gait": "compass" if a.robot == "acrobot" else "walking",
-               "scuff_depth": gait.scuff_depth, "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
+               "scuff_depth": gait.scuff_depth, "peak_torque": None if tau is None else float(np.abs(tau).max()),
+               "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
                "eigenvalue": gait.eigenvalue, "theta_dot_b": gait.theta_dot_b, "period": gait.period,
                "theta_b": gait.theta_b, **gait.solver}
     print(f"wrote {a.output}")
@@ -85,15 +94,35 @@ def synth_biped(a) -> int:
     return EXIT_OK
 
 
+def _unbudgeted_peak(a, spec, nodes: int) -> str:
+    """What the same request needs without the torque budget: the number a failed budget is measured against."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from walkover.gait.biped_checks import cycle_profile
+    from walkover.synthesis.biped import synthesize_biped
+
+    progress("solving the same request without the torque budget, to compare ...")
+    try:
+        free = synthesize_biped(a.robot, replace(spec, max_torque=None), nodes=nodes, method=a.method, degree=a.degree)
+    except RuntimeError:
+        return "Without the budget the request has no gait either: the budget is not what fails"
+    tau = cycle_profile(free)["tau"]
+    peak = float(np.abs(tau).max()) if tau is not None else float("nan")
+    return f"Without it, the request's gait needs {peak:.3g} N m: raise --max-torque towards that"
+
+
 # the walkover's synth options a biped gait takes, as its BipedSpec field (in the same sense: the swing foot's
 # clearance bump, the least theta_dot^2 along the step, J_reg's weight, the stance foot's friction cone and
-# least normal force), each with the bounds it is checked against
+# least normal force, every motor's torque bound), each with the bounds it is checked against
 BIPED_SPEC_OPTIONS = {"clearance": ("clearance", -0.2, 0.5), "epsilon": ("epsilon", 0.0, 100.0),
                       "gamma": ("gamma", 0.0, 1.0), "friction": ("mu", 0.0, 5.0),
-                      "min_normal": ("f_min", -1e4, 1e4), "landing_speed": ("landing_speed", 0.0, 10.0)}
+                      "min_normal": ("f_min", -1e4, 1e4), "landing_speed": ("landing_speed", 0.0, 10.0),
+                      "max_torque": ("max_torque", 0.0, 1e4)}
 # and those it does not: said, not ignored (option, its default)
-WALKOVER_ONLY = (("beta", None), ("slope", 0.0), ("cost", "J1"), ("tangent", "auto"), ("max_torque", None),
-                 ("impact_cone", None), ("no_budgets", False), ("no_pin", False), ("params", None),
+WALKOVER_ONLY = (("beta", None), ("slope", 0.0), ("cost", "J1"), ("tangent", "auto"), ("impact_cone", None),
+                 ("no_budgets", False), ("no_pin", False), ("params", None),
                  ("relabel", "physical"))
 
 
@@ -108,7 +137,7 @@ def _biped_spec(a, spec):
         if getattr(a, name, default) != default:
             raise UsageError(f"--{name.replace('_', '-')} is the acrobot walkover's; a biped gait takes --step-length, "
                              "--speed, --clearance, --epsilon, --gamma, --friction, --min-normal, --landing-speed, "
-                             "--nodes and --method")
+                             "--max-torque, --nodes and --method")
     given = {}
     for name, (field, low, high) in BIPED_SPEC_OPTIONS.items():
         value = getattr(a, name, None)

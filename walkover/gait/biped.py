@@ -34,6 +34,7 @@ class BipedSpec:
     w_cost: float = 1e-3  # weight of the torque cost (scales it near the constraints' size)
     hip_rate: float = 0.05  # least forward hip motion per radian of theta (m/rad)
     landing_speed: float = 0.1  # least downward speed of the swing foot at touchdown (m/s)
+    max_torque: float | None = None  # every motor's |tau| along the limit cycle at most this (N m); None: no budget
 
 
 @dataclass

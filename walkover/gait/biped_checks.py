@@ -18,8 +18,8 @@ from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
 
 def cycle_profile(gait, delta: float | None = None) -> dict:
     """The limit cycle along the samples for the impact's delta (the gait's unless given): z = theta_dot^2 from
-    (14)-(15) (z' = 2 Psi1 + 2 Psi2 z, linear in z, so the fixed point is one division) and the stance foot's
-    force on it (None where z is not positive throughout: no cycle)."""
+    (14)-(15) (z' = 2 Psi1 + 2 Psi2 z, linear in z, so the fixed point is one division), the stance foot's
+    force and the motor torques on it (None where z is not positive throughout: no cycle)."""
     delta = gait.delta if delta is None else delta
     name = gait.robot
     F, curve = vcg_functions(name), curve_functions(name)
@@ -32,10 +32,11 @@ def cycle_profile(gait, delta: float | None = None) -> dict:
     z_b = G[-1] / (1 - delta**2 * Phi[-1])
     z = Phi * delta**2 * z_b + G
     if not (z_b > 0 and np.all(z > 0)):
-        return {"z": z, "z_b": z_b, "grf": None}
+        return {"z": z, "z_b": z_b, "grf": None, "tau": None}
     dq, ddq = (np.array(x) for x in F["field"](q.T, u.T, v.T))
     grf = np.array(curve["grf"](q.T, dq, ddq, z[None, :])).T
-    return {"z": z, "z_b": z_b, "grf": grf}
+    tau = np.array(curve["torques"](q.T, dq, ddq, z[None, :])[0]).T
+    return {"z": z, "z_b": z_b, "grf": grf, "tau": tau}
 
 
 def check_biped(gait) -> list[dict]:
@@ -87,6 +88,11 @@ def check_biped(gait) -> list[dict]:
         vz = float(curve_functions(name)["foot_vz"](q[-1], field[-1], z_b))
         check("the swing foot comes down at touchdown (m/s)", vz, f"<= -{gait.spec.landing_speed:g} (2 % slack)",
               vz <= -0.98 * gait.spec.landing_speed)
+        if gait.spec.max_torque is not None:
+            # the samples' spline has a smooth u', the transcription a stepped one: a few percent apart at peaks
+            peak = float(np.abs(cyc["tau"]).max())
+            check("peak motor torque on the cycle (N m)", peak, f"<= {gait.spec.max_torque:g} (5 % slack)",
+                  peak <= 1.05 * gait.spec.max_torque)
     return out
 
 

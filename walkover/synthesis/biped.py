@@ -22,7 +22,7 @@ from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
 
 PARAMETERS = ("step_length", "speed", "epsilon", "epsilon1", "epsilon2", "clearance", "gamma", "mu", "f_min", "w_cost",
-              "hip_rate", "landing_speed")
+              "hip_rate", "landing_speed", "max_torque")
 
 
 def _description(name: str):
@@ -34,12 +34,13 @@ def default_spec(name: str, step_length: float = 0.5, speed: float = 0.6) -> Bip
     return BipedSpec(step_length, speed, clearance=_description(name).CLEARANCE)
 
 
-def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, qp, dq_a, delta, z_a, measure=1.0):
+def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, qp, dq_a, delta, z_a, measure=1.0,
+             budget: bool = False):
     """What a walking gait must meet whatever represents its curve, given along it in the VCG clock theta
     (q, dq = sigma', ddq = sigma'', z = theta_dot^2 and phase = theta / theta_b at a path point; `end` the
     same at theta_b with the clock t there; dq_a = sigma'(theta_a)): hybrid invariance, the fixed point,
-    the impact's cone, the step, (19) with margins, the stance foot's cone, clearance, the limits and the
-    cost. `measure` is dtheta per unit of the Ocp's independent variable."""
+    the impact's cone, the step, (19) with margins, the stance foot's cone, clearance, the limits, the
+    torque budget if asked and the cost. `measure` is dtheta per unit of the Ocp's independent variable."""
     sym, F, curve = symbolic(name), vcg_functions(name), curve_functions(name)
     qd_plus, impulse, trailing_vz = F["impact"](end["q"], end["dq"])
     ocp.subject_to("terminal", "hybrid invariance", qd_plus - delta * dq_a, 0.0, 0.0)
@@ -61,6 +62,9 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     ocp.subject_to("path", "swing-foot clearance", foot[1] - p["clearance"] * ca.sin(math.pi * phase) ** 2, 0.0, np.inf)
     psi1, psi2 = curve["psi"](q, dq, ddq)
     tau, _ = curve["torques"](q, dq, ddq, z)
+    if budget:
+        ocp.subject_to("path", "motor torque budget |tau| <= max_torque (N m)",
+                       ca.vertcat(p["max_torque"] - tau, p["max_torque"] + tau), 0.0, np.inf)
     grf = curve["grf"](q, dq, ddq, z)
     ocp.subject_to("path", "stance foot: normal force and friction cone",
                    ca.vertcat(grf[1] - p["f_min"], p["mu"] * grf[1] - grf[0], p["mu"] * grf[1] + grf[0]), 0.0, np.inf)
@@ -90,7 +94,7 @@ def _declared(ocp: Ocp, name: str, between: tuple = ()):
 
 
 @functools.cache
-def biped_problem(name: str) -> Ocp:
+def biped_problem(name: str, budget: bool = False) -> Ocp:
     """States sigma, the actuated joints' slopes w (the VCG's input in the form without D^-1, vcg_functions
     "slopes"), z = theta_dot^2 along the limit cycle (dz/dtheta = 2 (Psi1 + Psi2 z), (14)-(15)) and the clock t;
     z(theta_a) = delta^2 z(theta_b) makes the step a fixed point, and z > 0 along it is (19b)."""
@@ -105,7 +109,7 @@ def biped_problem(name: str) -> Ocp:
     dq_a = F["slopes"](qp, w_a, ca.DM.zeros(n - 1))[0]
     ocp.subject_to("terminal", "final configuration q-", q - qm, 0.0, 0.0)
     psi1, psi2 = _walking(ocp, name, p, q, dq, ddq, z, ocp.tau, {"q": q, "dq": dq, "z": z, "t": t}, qm, qp, dq_a,
-                          delta, z_a)
+                          delta, z_a, budget=budget)
     zs = ca.fmax(z, 1e-6)
     ocp.ode, ocp.horizon = ca.vertcat(dq, v, 2 * (psi1 + psi2 * z), 1.0 / ca.sqrt(zs)), theta_b
     ocp.x_initial = ca.vertcat(qp, w_a, z_a, 0.0)
@@ -116,7 +120,7 @@ def biped_problem(name: str) -> Ocp:
 
 
 @functools.cache
-def biped_bezier_problem(name: str, degree: int) -> Ocp:
+def biped_bezier_problem(name: str, degree: int, budget: bool = False) -> Ocp:
     """The HZD design of Section XI for a planar biped: the actuated joints q2..qn are Bezier polynomials of
     `degree` in the normalized phase tau of xi = c . q (c the robot's BEZIER_PHASE), their end coefficients
     q+ and q-, the inner ones decision variables; states z = theta_dot^2, the clock t and the VCG clock
@@ -145,7 +149,7 @@ def biped_bezier_problem(name: str, degree: int) -> Ocp:
     ddq = ca.jacobian(dq, tau) / rate
     ends = {k: ca.substitute(dq, tau, ca.DM(v)) for k, v in (("a", 0.0), ("b", 1.0))}
     psi1, psi2 = _walking(ocp, name, p, q, dq, ddq, z, th / theta_b, {"q": qm, "dq": ends["b"], "z": z, "t": t}, qm, qp,
-                          ends["a"], delta, z_a, measure=rate)
+                          ends["a"], delta, z_a, measure=rate, budget=budget)
     ocp.subject_to("path", "regularity (12)", rate - REGULARITY * theta_b, 0.0, np.inf)
     ocp.subject_to("terminal", "theta(1) = theta_b", th - theta_b, 0.0, 0.0)
     zs = ca.fmax(z, 1e-6)
@@ -177,18 +181,19 @@ NODES = 24  # collocation intervals: 30 moved theta_dot_b by at most 2.2e-4 rad/
 
 
 @functools.cache
-def biped_nlp(name: str, nodes: int, method: str = "vcg", degree: int = BEZIER_DEGREE):
+def biped_nlp(name: str, nodes: int, method: str = "vcg", degree: int = BEZIER_DEGREE, budget: bool = False):
     """The built NLP, kept on disk (nlp_cache); the robot's MJCF and description are in the key, since their
-    numbers are inside the expression graph."""
+    numbers are inside the expression graph. `budget`: with the motor torque budget's rows."""
     import hashlib
     from importlib import resources
 
     folder = resources.files("walkover.mjcf")
     digest = hashlib.sha256(b"".join((folder / f"{name}{ext}").read_bytes() for ext in (".xml", ".py"))).hexdigest()
     if method == "bezier":
-        return nlp_cache.build(biped_bezier_problem(name, degree), Collocation(nodes, 3, "legendre", IPOPT),
-                               ("biped-bezier", name, degree, digest))
-    return nlp_cache.build(biped_problem(name), Collocation(nodes, 3, "legendre", IPOPT), ("biped", name, digest))
+        return nlp_cache.build(biped_bezier_problem(name, degree, budget), Collocation(nodes, 3, "legendre", IPOPT),
+                               ("biped-bezier", name, degree, budget, digest))
+    return nlp_cache.build(biped_problem(name, budget), Collocation(nodes, 3, "legendre", IPOPT),
+                           ("biped", name, budget, digest))
 
 
 def nominal_posture(name: str, step_length: float) -> np.ndarray:
@@ -278,8 +283,10 @@ def synthesize_biped(name: str, spec: BipedSpec, nodes: int = NODES, q_minus_gue
         x_guess, v_guess, variables = _bezier_guess(name, degree, q_minus, offset, period, shape)
     else:
         x_guess, v_guess, variables = _guess(name, q_minus, offset, period, shape)
-    nlp = biped_nlp(name, nodes, method, degree)
+    budget = spec.max_torque is not None
+    nlp = biped_nlp(name, nodes, method, degree, budget)
     pars = {**{k: getattr(spec, k) for k in PARAMETERS}, "offset": offset}
+    pars["max_torque"] = spec.max_torque if budget else 0.0  # a parameter only the budgeted NLP reads
     sol = nlp.solve(pars, variables, x_guess, v_guess, progress=progress)
     if not sol.success:
         worst = max(sol.violations, key=sol.violations.get)
