@@ -241,6 +241,10 @@ def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3,
     # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian
     ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) \
         if grf and scheme in ("legendre", "radau") else ()
+    if scheme == "spline" and not grf:
+        # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
+        # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
+        ipopt = (("ipopt.mumps_permuting_scaling", 0), ("ipopt.mu_oracle", "probing"))
     if scheme == "spline":
         ocp, method = graph_problem(relabel, tangent_free, grf, beta_free), Spline(nodes, degree, 3, SPLINE_EXTRA, ipopt)
     elif scheme == "bezier":  # one span of `degree`: quadratures and path constraints on `nodes` Gauss points
