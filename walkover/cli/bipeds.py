@@ -75,13 +75,10 @@ def synth_biped(a) -> int:
             emit_json({"error": message, "exit_code": EXIT_SOLVER})
         return EXIT_SOLVER
     gait.save(a.output)
-    import numpy as np
+    from walkover.gait.biped_checks import peak_torque
 
-    from walkover.gait.biped_checks import cycle_profile
-
-    tau = cycle_profile(gait)["tau"]
     summary = {"robot": gait.robot, "gait": "compass" if a.robot == "acrobot" else "walking",
-               "scuff_depth": gait.scuff_depth, "peak_torque": None if tau is None else float(np.abs(tau).max()),
+               "scuff_depth": gait.scuff_depth, "peak_torque": peak_torque(gait),
                "step_length": spec.step_length, "speed": gait.speed, "delta": gait.delta,
                "eigenvalue": gait.eigenvalue, "theta_dot_b": gait.theta_dot_b, "period": gait.period,
                "theta_b": gait.theta_b, **gait.solver}
@@ -98,9 +95,7 @@ def _unbudgeted_peak(a, spec, nodes: int) -> str:
     """What the same request needs without the torque budget: the number a failed budget is measured against."""
     from dataclasses import replace
 
-    import numpy as np
-
-    from walkover.gait.biped_checks import cycle_profile
+    from walkover.gait.biped_checks import peak_torque
     from walkover.synthesis.biped import synthesize_biped
 
     progress("solving the same request without the torque budget, to compare ...")
@@ -108,9 +103,9 @@ def _unbudgeted_peak(a, spec, nodes: int) -> str:
         free = synthesize_biped(a.robot, replace(spec, max_torque=None), nodes=nodes, method=a.method, degree=a.degree)
     except RuntimeError:
         return "Without the budget the request has no gait either: the budget is not what fails"
-    tau = cycle_profile(free)["tau"]
-    peak = float(np.abs(tau).max()) if tau is not None else float("nan")
-    return f"Without it, the request's gait needs {peak:.3g} N m: raise --max-torque towards that"
+    peak = peak_torque(free)
+    return f"Without it, the request's gait needs {peak if peak is not None else float('nan'):.3g} N m: raise " \
+           "--max-torque towards that"
 
 
 # the walkover's synth options a biped gait takes, as its BipedSpec field (in the same sense: the swing foot's

@@ -39,6 +39,12 @@ def cycle_profile(gait, delta: float | None = None) -> dict:
     return {"z": z, "z_b": z_b, "grf": grf, "tau": tau}
 
 
+def peak_torque(gait, profile: dict | None = None) -> float | None:
+    """The largest |motor torque| on the gait's limit cycle (N m), from its samples; None without a cycle."""
+    tau = (cycle_profile(gait) if profile is None else profile)["tau"]
+    return None if tau is None else float(np.abs(tau).max())
+
+
 def check_biped(gait) -> list[dict]:
     """The checks as rows {name, value, limit, passed}."""
     name, n = gait.robot, len(gait.q[0])
@@ -90,10 +96,10 @@ def check_biped(gait) -> list[dict]:
               vz <= -0.98 * gait.spec.landing_speed)
         if gait.spec.max_torque is not None:
             # the samples' spline has a smooth u', the transcription a stepped one: a few percent apart at peaks
-            peak = float(np.abs(cyc["tau"]).max())
+            peak = peak_torque(gait, cyc)
             check("peak motor torque on the cycle (N m)", peak, f"<= {gait.spec.max_torque:g} (5 % slack)",
                   peak <= 1.05 * gait.spec.max_torque)
     return out
 
 
-__all__ = ["check_biped"]
+__all__ = ["check_biped", "cycle_profile", "peak_torque"]

@@ -155,7 +155,7 @@ def biped_bezier_problem(name: str, degree: int, budget: bool = False) -> Ocp:
     zs = ca.fmax(z, 1e-6)
     ocp.ode = ca.vertcat(2 * (psi1 + psi2 * z) * rate, rate / ca.sqrt(zs), rate)
     ocp.x_initial = ca.vertcat(z_a, 0.0, 0.0)
-    u = ca.mtimes(ca.DM(robot.B()).T, ca.mtimes(D, dq - drift(n)))  # sigma' = f + D^-1 B u
+    u = curve_functions(name)["u"](q, dq)
     for k, expr in (("q", q), ("u", u), ("theta", th), ("z", z), ("t", t)):
         ocp.output(k, expr)
     return ocp

@@ -27,8 +27,9 @@ def drift(n: int) -> ca.DM:
 def curve_functions(name: str) -> dict[str, ca.Function]:
     """Along any regular VHC q = sigma(s) given by q, dq = sigma' and ddq = sigma'' (whatever its parameter s):
     Psi1, Psi2 of its reduced dynamics (15), and the actuated torques, the unactuated row and the stance foot's
-    force (tangential, normal) on the reduced dynamics' motion at s_dot^2 = w2, and the swing foot's vertical
-    velocity there (at touchdown: whether the foot comes down onto the ground)."""
+    force (tangential, normal) on the reduced dynamics' motion at s_dot^2 = w2, the swing foot's vertical
+    velocity there (at touchdown: whether the foot comes down onto the ground), and the VCG's input u that the
+    curve amounts to in theta's parametrization (sigma' = f + D^-1 B u, so u = B^T D (sigma' - f))."""
     robot, sym = load(name), symbolic(name)
     n = robot.n
     B = ca.DM(robot.B())
@@ -48,6 +49,7 @@ def curve_functions(name: str) -> dict[str, ca.Function]:
         "torques": ca.Function("torques", [q, dq, ddq, w2], [ca.mtimes(B.T, full), full[0]],
                                ["q", "dq", "ddq", "w2"], ["tau", "unactuated"]),
         "grf": ca.Function("grf", [q, dq, ddq, w2], [grf], ["q", "dq", "ddq", "w2"], ["grf"]),
+        "u": ca.Function("u", [q, dq], [ca.mtimes(B.T, ca.mtimes(D, dq - drift(n)))], ["q", "dq"], ["u"]),
         "foot_vz": ca.Function("foot_vz", [q, dq, w2],
                                [ca.mtimes(sym["swing_foot_jac"](q)[1, :], dq) * ca.sqrt(ca.fmax(w2, 0.0))],
                                ["q", "dq", "w2"], ["vz"]),
@@ -81,7 +83,7 @@ def vcg_functions(name: str) -> dict[str, ca.Function]:
     slope1 = -ca.dot(D[0, 1:].T, w) / d11
     dq_w = drift(n) + ca.vertcat(slope1, w)
     ddq_w = ca.vertcat(ca.jtimes(slope1, q, dq_w) + ca.dot(ca.jacobian(slope1, w).T, w_rate), w_rate)
-    u_w = ca.mtimes(B.T, ca.mtimes(D, dq_w - drift(n)))
+    u_w = curve["u"](q, dq_w)
     R, _ = relabelling(name)
     qd_minus = ca.SX.sym("qd_minus", n)
     qe_plus, impulse = sym["impact"](q, ca.vertcat(0, 0, qd_minus))
