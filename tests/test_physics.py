@@ -158,6 +158,17 @@ def test_gait_walks_and_converges_to_prediction(runs, name):
 
 
 @pytest.mark.parametrize("name", ["J1", "J2"])
+def test_the_converged_cycle_repeats_from_step_to_step(runs, name):
+    """Issue #14's clean measurement at the default 0.5 ms: the cycle's theta_dot at impact is steady to 1e-5 from
+    step to step (the start's 15 % has decayed to 1e-7 by then), and the measured eigenvalue is the predicted one
+    within 0.002. A cubic curve (S'' with a kink at every sample) made J1 wander by 4e-5."""
+    g, res, ev = runs[name]
+    w = np.array([i.theta_dot_minus for i in res.impacts[-6:]])
+    assert np.abs(np.diff(w)).max() / w.mean() < 1e-5
+    assert ev["measured"]["eigenvalue"] == pytest.approx(ev["predicted"]["eigenvalue"], abs=2e-3)
+
+
+@pytest.mark.parametrize("name", ["J1", "J2"])
 def test_physics_identities_along_the_run(runs, name):
     g, res, ev = runs[name]
     assert ev["mass_matrix_error"] < 1e-9

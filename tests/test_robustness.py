@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from walkover.common.values import BadValue
-from walkover.physics.controller import BLEND, VHCController, _Cubic
+from walkover.physics.controller import BLEND, VHCController, _Curve
 from walkover.physics.runner import SampledController, Sensing, run
 from walkover.physics.scene import Walker
 from walkover.physics.servo import ServoHip, ServoSetpoint, graph_pieces
@@ -37,12 +37,26 @@ def test_sensor_noise_is_seeded(gait_j1):
     assert max(abs(x / gait_j1.theta_dot_b - 1) for x in wa) < 2e-2  # small noise: still the same walk
 
 
-def test_the_constraint_runs_on_past_theta_b_c2_then_straight(gait_j1):
-    c = _Cubic(gait_j1.curve.S)
-    tb = c.x[-1]
-    assert np.allclose(c(tb - 1e-12), c(tb + 1e-12), rtol=0, atol=1e-8)  # value, slope and curvature
-    a, b = c(tb + 2 * BLEND), c(tb + 3 * BLEND)
-    assert a[2] == b[2] == 0.0 and a[1] == b[1] and b[0] == pytest.approx(a[0] + a[1] * BLEND, abs=1e-12)
+def test_the_constraint_runs_on_beyond_both_ends_c2_then_straight(gait_j1):
+    c = _Curve(gait_j1.curve.S)
+    for end, out in ((c.x[-1], 1.0), (c.x[0], -1.0)):  # past theta_b, and rolled back before 0
+        assert np.allclose(c(end - out * 1e-12), c(end + out * 1e-12), rtol=0, atol=1e-8)  # value, slope, curvature
+        a, b = c(end + out * 2 * BLEND), c(end + out * 3 * BLEND)
+        assert a[2] == b[2] == 0.0 and a[1] == b[1] and b[0] == pytest.approx(a[0] + out * a[1] * BLEND, abs=1e-12)
+
+
+def test_the_curve_is_a_quintic_through_the_samples_clamped_to_u_at_both_ends(gait_j1):
+    """S is C4 (so the closed loop has no kink at the samples), passes through every sample and has S' = u at the
+    ends (footnote 8); inside, S' follows the samples' u to 0.1 %."""
+    g, S = gait_j1, gait_j1.curve.S
+    assert S.c.shape[0] == 6
+    s = g.curve.coords.s(g.q)
+    assert np.allclose(S(g.theta), s, rtol=0, atol=1e-12)
+    assert S(g.theta[[0, -1]], 1) == pytest.approx(g.u[[0, -1]], abs=1e-10)
+    inner = g.theta[1:-1]
+    for k in range(1, 5):  # derivatives up to the fourth agree from both sides of every inner sample
+        assert np.allclose(S(inner - 1e-13, k), S(inner + 1e-13, k), rtol=1e-5, atol=1e-5 * np.abs(S(inner, k)).max())
+    assert np.abs(S(g.theta, 1) - g.u).max() < 1e-3 * np.abs(g.u).max()
 
 
 def test_a_lighter_robot_than_the_controller_thinks_still_lands_and_walks(gait_j1):

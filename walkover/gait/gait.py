@@ -1,7 +1,7 @@
 """The gait: a VHC q = sigma(theta), its implicit form h(q), and the versioned JSON gait file.
 
 The curve is held in the commuting coordinates of `vcg`: s = S(theta) with t = t(q+) + theta, S a
-cubic spline through the samples clamped to the endpoint controls u_a, u_b (footnote 8). Then
+quintic spline through the samples clamped to the endpoint controls u_a, u_b (footnote 8). Then
 sigma solves the VCG exactly with u = S', hybrid invariance holds exactly at the ends, and
 h(q) = s(q) - S(t(q) - t(q+)) is a global implicit form with dh, d2h for a controller.
 """
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PPoly, make_interp_spline
 
 from walkover.common.files import regular_file, write_atomic
 from walkover.common.values import BadValue, instance, json_safe
@@ -28,6 +28,10 @@ SCHEMA = "walkover.gait/1"
 MIN_SAMPLES = 200
 MAX_SAMPLES = 20_000  # synthesis writes 801; checks and the controller's spline grow with the count
 MAX_FILE_BYTES = 50_000_000
+# S is C4: the controller's torque uses S'', and a cubic's piecewise-linear S'' puts a kink in the closed loop at
+# every sample, which RK4 crosses at a phase of its grid that differs from step to step (the measured cycle then
+# wandered by 4e-5 from step to step at 0.5 ms; with a quintic it repeats to 1e-10)
+CURVE_DEGREE = 5
 
 
 class GaitFileError(BadValue):
@@ -40,7 +44,7 @@ class Curve:
 
     coords: Coordinates
     t_plus: float
-    S: CubicSpline
+    S: PPoly  # degree CURVE_DEGREE on each interval between samples
     theta_b: float
     samples: tuple = ()  # (theta, q2) the curve was built from: Newton's start when inverting s = G(q2)
 
@@ -101,12 +105,22 @@ def implicit_function() -> ca.Function:
                        ["q", "S", "p", "f_sign", "t_plus"], ["theta", "h", "dh", "d2h"])
 
 
+def clamped_spline(theta, s, u) -> PPoly:
+    """S of degree CURVE_DEGREE through (theta, s) with S' = u and S'' = u' (from the samples of u) at both ends,
+    as a piecewise polynomial with one interval per pair of samples (Taylor coefficients at each left end)."""
+    du = CubicSpline(theta, u)([theta[0], theta[-1]], 1)
+    b = make_interp_spline(theta, s, k=CURVE_DEGREE, bc_type=([(1, u[0]), (2, du[0])], [(1, u[-1]), (2, du[1])]))
+    k = CURVE_DEGREE
+    c = [b(theta[:-1], k - j) / math.factorial(k - j) for j in range(k + 1)]
+    return PPoly(np.array(c), theta)
+
+
 def build_curve(params: Params, f_sign: float, theta, q, u) -> Curve:
     """Clamped spline of s against theta through the samples (footnote 8, in (t, s))."""
     coords = Coordinates(params, f_sign)
     theta, q, u = np.asarray(theta, float), np.asarray(q, float), np.asarray(u, float)
     t_plus = float(coords.t(q[0])[0])
-    S = CubicSpline(theta, coords.s(q), bc_type=((1, u[0]), (1, u[-1])))
+    S = clamped_spline(theta, coords.s(q), u)
     return Curve(coords, t_plus, S, float(theta[-1]), (theta, q[:, 1]))
 
 

@@ -41,52 +41,59 @@ def torque_function() -> ca.Function:
     return ca.Function("tau_star", [q, qd, S3, K, p, fs, tp], [tau, h, hdot, ca.mtimes(dtheta, qd)])
 
 
-BLEND = 0.002  # rad of theta past theta_b over which the continuation's curvature fades to zero
+BLEND = 0.002  # rad of theta beyond either end of the curve over which the continuation's curvature fades to zero
 
 
 def continuation(s0: float, s1: float, s2: float, x: float) -> tuple[float, float, float]:
-    """S, S', S'' at x = theta - theta_b past the curve's end: S'' fades linearly from the end's value to 0
-    over BLEND, then S runs on along a straight line. C2 at theta_b, so a touchdown a little late sees no
-    torque jump, while a step that arrives off the curve keeps driving the swing foot down to the ground
-    (the cubic's own extrapolation, like a parabola, can turn it back up so that it misses the ground)."""
-    w = min(x, BLEND)
-    a = s2 / BLEND
-    S2 = s2 - a * w
-    S1 = s1 + s2 * w - 0.5 * a * w * w
-    S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * w**3 / 6
+    """S, S', S'' at x = theta - theta_end beyond an end of the curve (x > 0 past theta_b, x < 0 before 0): S''
+    fades linearly from the end's value to 0 over BLEND, then S runs on along a straight line. C2 at the end, so
+    a touchdown a little late sees no torque jump, while a step that arrives off the curve keeps driving the
+    swing foot down to the ground (a polynomial's own extrapolation can turn it back up so that it misses the
+    ground, and the quintic's grows fast: S'' = 480 at 0.09 rad before 0 on the J1 gait, against -2.5 at 0)."""
+    w = min(max(x, -BLEND), BLEND)
+    r, a = abs(w), s2 / BLEND
+    S2 = s2 - a * r
+    S1 = s1 + s2 * w - 0.5 * a * w * r
+    S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * w * w * r / 6
     return S0 + S1 * (x - w), S1, S2
 
 
-# `continuation` for the native callbacks, operation for operation (Python's w**3 is C's pow), so that both
-# callbacks take the Python controllers' steps to the last bit
+# `continuation` for the native callbacks, operation for operation, so that both callbacks take the Python
+# controllers' steps to the last bit
 CONTINUATION_C = r"""
 static void continuation(double s0, double s1, double s2, double x, double blend, double* S) {
-  double w = x < blend ? x : blend, a = s2 / blend;
-  double S2 = s2 - a * w, S1 = s1 + s2 * w - 0.5 * a * w * w;
-  double S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * pow(w, 3) / 6;
+  double w = x < -blend ? -blend : (x < blend ? x : blend), r = fabs(w), a = s2 / blend;
+  double S2 = s2 - a * r, S1 = s1 + s2 * w - 0.5 * a * w * r;
+  double S0 = s0 + s1 * w + 0.5 * s2 * w * w - a * w * w * r / 6;
   S[0] = S0 + S1 * (x - w); S[1] = S1; S[2] = S2;
 }
 """
 
 
-class _Cubic:
-    """Fast scalar evaluation of a scipy CubicSpline and its first two derivatives, with `continuation`
-    past theta_b (the native callback computes the same)."""
+class _Curve:
+    """Fast scalar evaluation of the gait's quintic S (gait.CURVE_DEGREE) and its first two derivatives, with
+    `continuation` beyond both ends (the native callback computes the same, operation for operation)."""
 
     def __init__(self, spline):
+        if spline.c.shape[0] != 6:
+            raise ValueError(f"the controller evaluates quintic curves, got degree {spline.c.shape[0] - 1}")
         self.x = spline.x.tolist()
-        self.c = spline.c.T.tolist()  # per interval: c3, c2, c1, c0
+        self.c = spline.c.T.tolist()  # per interval: c5, c4, c3, c2, c1, c0
         self.n = len(self.x) - 2
-        self.end = self._piece(self.n, self.x[-1])
+        self.start, self.end = self._piece(0, self.x[0]), self._piece(self.n, self.x[-1])
 
     def _piece(self, i: int, t: float) -> tuple[float, float, float]:
-        c3, c2, c1, c0 = self.c[i]
+        c5, c4, c3, c2, c1, c0 = self.c[i]
         dx = t - self.x[i]
-        return (((c3 * dx + c2) * dx + c1) * dx + c0, (3 * c3 * dx + 2 * c2) * dx + c1, 6 * c3 * dx + 2 * c2)
+        return (((((c5 * dx + c4) * dx + c3) * dx + c2) * dx + c1) * dx + c0,
+                (((5 * c5 * dx + 4 * c4) * dx + 3 * c3) * dx + 2 * c2) * dx + c1,
+                ((20 * c5 * dx + 12 * c4) * dx + 6 * c3) * dx + 2 * c2)
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         if t > self.x[-1]:
             return continuation(*self.end, t - self.x[-1])
+        if t < self.x[0]:
+            return continuation(*self.start, t - self.x[0])
         return self._piece(min(max(bisect.bisect_right(self.x, t) - 1, 0), self.n), t)
 
 
@@ -125,7 +132,7 @@ class VHCController:
         # the controller's own clock t(q) uses the controller's model; t+ follows from the gait's q+
         coords = Coordinates(self.params, gait.f_sign)
         t_plus = float(coords.t(gait.q[0])[0])
-        self._S = _Cubic(gait.curve.S)
+        self._S = _Curve(gait.curve.S)
         self._phase, self._tau = _compiled()
         tail = [*self.params.vector(), gait.f_sign, t_plus]
         self._phase_tail = tail

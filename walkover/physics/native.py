@@ -54,21 +54,30 @@ void walkover_control(const mjModel* m, mjData* d) {
   phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
   double th = out_phase[0];
   double S0, S1, S2;
-  if (th > knots[nint]) {              /* past theta_b: controller.continuation */
-    const double* cc = coef + 4 * (nint - 1);
-    double dx = knots[nint] - knots[nint - 1], x = th - knots[nint];
-    double e0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
-    double e1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2], e2 = 6 * cc[0] * dx + 2 * cc[1], S[3];
-    continuation(e0, e1, e2, x, blend, S);
-    S0 = S[0]; S1 = S[1]; S2 = S[2];
+  const double* cc;
+  double dx, beyond = 0.0;             /* beyond an end: controller.continuation from that end */
+  if (th > knots[nint]) {
+    cc = coef + 6 * (nint - 1);
+    dx = knots[nint] - knots[nint - 1];
+    beyond = th - knots[nint];
+  } else if (th < knots[0]) {
+    cc = coef;
+    dx = 0.0;
+    beyond = th - knots[0];
   } else {
-    int lo = 0, hi = nint;             /* interval i with knots[i] <= th, clamped to [0, nint - 1] */
+    int lo = 0, hi = nint;             /* interval i with knots[i] <= th < knots[i + 1], the last one closed */
     while (hi - lo > 1) { int mid = (lo + hi) / 2; if (knots[mid] <= th) lo = mid; else hi = mid; }
-    const double* cc = coef + 4 * lo;
-    double dx = th - knots[lo];
-    S0 = ((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3];
-    S1 = (3 * cc[0] * dx + 2 * cc[1]) * dx + cc[2];
-    S2 = 6 * cc[0] * dx + 2 * cc[1];
+    cc = coef + 6 * lo;
+    dx = th - knots[lo];
+  }
+  /* the quintic's Horner forms, as controller._Curve */
+  S0 = ((((cc[0] * dx + cc[1]) * dx + cc[2]) * dx + cc[3]) * dx + cc[4]) * dx + cc[5];
+  S1 = (((5 * cc[0] * dx + 4 * cc[1]) * dx + 3 * cc[2]) * dx + 2 * cc[3]) * dx + cc[4];
+  S2 = ((20 * cc[0] * dx + 12 * cc[1]) * dx + 6 * cc[2]) * dx + 2 * cc[3];
+  if (beyond != 0.0) {
+    double S[3];
+    continuation(S0, S1, S2, beyond, blend, S);
+    S0 = S[0]; S1 = S[1]; S2 = S[2];
   }
   in_tau[0] = q1; in_tau[1] = q2; in_tau[2] = v1; in_tau[3] = v2; in_tau[4] = S0; in_tau[5] = S1; in_tau[6] = S2;
   tau_star_flat(arg_tau, res_tau, iw_buf, w_buf, 0);
@@ -260,7 +269,7 @@ class NativeLoop:
         self._phase_tail = (arr * 8)(*ctrl._phase_tail)
         self._tau_tail = (arr * 10)(*ctrl._tau_tail)
         self._knots = (arr * len(S.x))(*S.x)
-        self._coef = (arr * (4 * len(S.c)))(*[v for row in S.c for v in row])
+        self._coef = (arr * (6 * len(S.c)))(*[v for row in S.c for v in row])
         qa, va = walker.qpos.address, walker.qvel.address
         lim = ctrl.torque_limit
         so.walkover_configure(self._phase_tail, self._tau_tail, self._knots, self._coef, S.n + 1, qa["q1"], qa["q2"],
