@@ -145,3 +145,17 @@ def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch, sch
     entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
     again = nlp_cache.build(ocp, method, ("test",))
     assert again.n_w == built.n_w and entry.stat().st_size > 1000
+
+
+def test_a_smoothed_gait_without_a_limit_cycle_is_a_synthesis_failure_not_a_traceback(gait_j1):
+    """At beta = 120 deg (Proposition 2's sliver) IPOPT can converge to a curve whose smoothed form fails (19): the
+    re-check reports it as exit 4, so the retries go on, where computing the cycle's budgets raised ValueError."""
+    import dataclasses
+
+    from walkover.gait.specs import NO_BUDGETS
+    from walkover.synthesis.synthesize import _rechecked
+
+    no_cycle = dataclasses.replace(gait_j1, theta_dot_b=math.inf, name="no-cycle")
+    with pytest.raises(SynthesisError, match="no limit cycle") as e:
+        _rechecked(no_cycle, NO_BUDGETS)
+    assert e.value.code == 4 and e.value.details["after_smoothing"]

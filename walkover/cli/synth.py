@@ -7,7 +7,7 @@ import sys
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
 from walkover.common.outputs import Output, plan_outputs
 from walkover.common.values import integer
-from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MAX_BEZIER_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
+from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, FALLBACK_SCHEME, MAX_BEZIER_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
 from walkover.theory.params import Params, ParamsError
 
 
@@ -68,14 +68,15 @@ def cmd_synth(a) -> int:
             progress(f"  the optimizer chose beta = {best.beta_deg:.4f} deg in [{beta_range[0]:g}, {beta_range[1]:g}]")
             gait = best if not budgets.active else synthesize_as_asked(
                 params, best.beta_deg, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets, problem["defaults"],
-                problem["ease"], progress, a.transcription, a.degree, a.phase)
+                problem["ease"], progress, a.transcription, a.degree, a.phase, problem["fallback"])
             gait.solver["beta_range_deg"] = list(beta_range)
         elif steepest:  # margins and budgets are hard here: a slope counts only if the gait meets them all
             gait = synthesize_steepest(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
                                        progress, scheme=a.transcription, degree=a.degree, phase=a.phase)
         else:
             gait = synthesize_as_asked(params, a.beta, a.cost, a.tangent, a.nodes, a.relabel, margins, budgets,
-                                       problem["defaults"], problem["ease"], progress, a.transcription, a.degree, a.phase)
+                                       problem["defaults"], problem["ease"], progress, a.transcription, a.degree, a.phase,
+                                       problem["fallback"])
     except SynthesisError as e:
         print(f"walkover synth: {e}", file=sys.stderr)
         if a.json:
@@ -98,8 +99,9 @@ def _write_gait(a, gait) -> int:
     for text in describe_unmet(summary.get("unmet_budgets", {})):
         print(f"  budget not met: {text} (the nearest gait: the least excess the solver could reach; pass looser "
               "budgets to meet them)")
-    if "eased" in gait.solver:
-        print(f"  note: {gait.solver['eased']}")
+    for key in ("eased", "fallback"):
+        if key in gait.solver:
+            print(f"  note: {gait.solver[key]}")
     if a.json:
         emit_json(summary)
     return EXIT_OK
@@ -178,7 +180,9 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
                         "literature's), the legs' bisector q1 + q2/2, or the swing leg's angle q1 + q2")
     s.add_argument("--transcription", choices=[t for t in TRANSCRIPTIONS if t != "bezier"], default=None,
                    help=f"how the VCG problem becomes an NLP: collocation of the extended VCG (38) on Legendre or Radau "
-                        f"points, or B-splines of q2(theta) in the commuting coordinates (default {SCHEME})")
+                        f"points, or B-splines of q2(theta) in the commuting coordinates (default: {SCHEME}, and "
+                        f"{FALLBACK_SCHEME} where it finds no gait; a transcription you name is the only one tried)")
+    s.set_defaults(fallback=None)
     s.add_argument("--nodes", type=int, default=None,
                    help="collocation intervals, B-spline spans or a Bezier design's Gauss points (default "
                         + ", ".join(f"{n} for {k}" for k, n in DEFAULT_NODES.items()) + f"; at least {MIN_NODES})")
@@ -208,8 +212,8 @@ def resolve_nodes(a) -> None:
             integer("--nodes (a Bezier design's Gauss points)", a.nodes, low=MIN_NODES, high=MAX_BEZIER_NODES)
     elif a.degree is not None or a.phase is not None:
         raise UsageError("--degree and --phase are the Bezier design's: give them with --method bezier")
-    if a.transcription is None:
-        a.transcription = SCHEME
+    if a.transcription is None:  # the collocation, and the graph formulation where it finds no gait
+        a.transcription, a.fallback = SCHEME, FALLBACK_SCHEME
     if a.nodes is None:
         a.nodes = DEFAULT_NODES[a.transcription]
 
@@ -240,7 +244,7 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
         raise UsageError("--no-budgets contradicts --max-torque/--min-normal/--friction/--impact-cone; pick one")
     defaults = not budgets.active and not a.no_budgets
     return {"params": params, "margins": margins, "budgets": DEFAULT_BUDGETS if defaults else budgets,
-            "defaults": defaults, "ease": ease, "scheme": a.transcription, "degree": a.degree,
+            "defaults": defaults, "ease": ease, "scheme": a.transcription, "fallback": a.fallback, "degree": a.degree,
             "phase": a.phase}
 
 

@@ -62,7 +62,7 @@ def cmd_sweep(a) -> int:
                "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
     if pb["scheme"] != SCHEME:  # only then, so the keys of sweeps on the default transcription stay as they were
         problem["scheme"] = pb["scheme"]
-    problem.update({k: pb[k] for k in ("degree", "phase") if pb[k] is not None})
+    problem.update({k: pb[k] for k in ("degree", "phase", "fallback") if pb[k] is not None})
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
     rows = run_sweep(specs, a.output, a.workers, a.executor)

@@ -5,6 +5,7 @@ and the solve, smoothing and re-check of Section IX."""
 # collocation of (38) on Legendre or Radau points; B-splines of the graph; a Bezier design (Section XI)
 TRANSCRIPTIONS = ("legendre", "radau", "spline", "bezier")
 SCHEME = "legendre"  # the default transcription
+FALLBACK_SCHEME = "spline"  # the command line's, where SCHEME finds no gait (Proposition 2's sliver, beta 130-150)
 NODES = 40  # collocation intervals of the default transcription
 # intervals, B-spline spans, or the Bezier polynomial's Gauss points (where its constraints and quadratures hold)
 DEFAULT_NODES = {"legendre": NODES, "radau": NODES, "spline": 12, "bezier": 16}

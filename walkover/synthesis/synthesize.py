@@ -478,6 +478,9 @@ def _rechecked(gait: Gait, budgets: Budgets) -> Gait:
     """The smoothed gait's budgets and G.A-G.C, measured again; SynthesisError(4) if they fail."""
     gait.limits = budgets.to_dict()
     gait.name += _budget_suffix(budgets)
+    if not math.isfinite(gait.theta_dot_b):  # the solver's curve met (19), the smoothed one does not: no cycle
+        raise SynthesisError(4, "the smoothed gait has no limit cycle: conditions (19) fail on its curve. Try more "
+                             "--nodes.", {"after_smoothing": True})
     gait.budgets = demands(gait)
     over = budget_violations(gait.budgets, budgets)
     if over:
@@ -567,10 +570,12 @@ def _margin_ladder(margins: Margins, ease: bool) -> list[Margins]:
 def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
                       nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                       ease: bool = True, progress=None, scheme: str = SCHEME, degree: int | None = None,
-                      phase: str | None = None):
+                      phase: str | None = None, fallback: str | None = None):
     """The paper's problem (no budgets) with retries: a smaller energy margin epsilon of (34) where the
-    asked one cannot be met (if `ease`), and finer nodes where the smoothed curve misses a re-check.
-    Returns (gait, solution); the gait's `margins` say which epsilon it was solved with."""
+    asked one cannot be met (if `ease`), finer nodes where the smoothed curve misses a re-check, and, if
+    every try fails and `fallback` names another transcription, the same tries on that one (at its own
+    default resolution; `solver["fallback"]` says so). Returns (gait, solution); the gait's `margins` say
+    which epsilon it was solved with, its `solver["scheme"]` which transcription."""
     nodes = _resolution(scheme, nodes)
     finer = max(nodes, RETRY_NODES[scheme][0])
     tries = [(m, [nodes, finer]) for m in _margin_ladder(margins, ease)]
@@ -581,12 +586,35 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
         if first.code != 4:
             raise
         tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
-        raise SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {finer} {_unit(scheme)})",
-                             first.details) from None
+        failure = SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {finer} {_unit(scheme)})",
+                                 first.details)
+        if fallback is None or fallback == scheme:
+            raise failure from None
+        return _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme,
+                            fallback, phase)
     if m is not margins:
         gait.solver["eased"] = f"epsilon {margins.epsilon:g} of (34) could not be met; solved with {m.epsilon:g}"
         if progress:
             progress(f"  note: {gait.solver['eased']}")
+    return gait, sol
+
+
+def _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme, fallback, phase):
+    """synthesize_robust's tries again on the fallback transcription, after `failure` on `scheme`."""
+    if progress:
+        progress(f"  no gait on {scheme} collocation; the same problem on "
+                 f"{_method_text(fallback, _resolution(fallback, None), _degree(fallback, None))}:")
+    try:
+        gait, sol = synthesize_robust(params, beta_deg, cost, tangent, None, relabel, margins, ease, progress, fallback,
+                                      None, phase)
+    except SynthesisError as second:
+        if second.code != 4:
+            raise
+        raise SynthesisError(4, f"{failure}; on {fallback} too: {second}", second.details) from None
+    gait.solver["fallback"] = (f"{scheme} collocation found no gait ({str(failure).split(';')[0]}); "
+                               f"solved on {gait.solver['method']}")
+    if progress:
+        progress(f"  note: {gait.solver['fallback']}")
     return gait, sol
 
 
@@ -624,7 +652,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                               nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
                               ease: bool = False, scheme: str = SCHEME, degree: int | None = None,
-                      phase: str | None = None) -> Gait:
+                              phase: str | None = None, fallback: str | None = None) -> Gait:
     """The gait problem under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
     The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
@@ -633,14 +661,17 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     solved at 0.3); more nodes keep the smoothed curve inside a budget its spline overshot (beta = 20).
     `hard`: budgets no retry meets raise SynthesisError(4) naming the binding constraint. Otherwise
     the nearest gait is returned (`_nearest`: the budgets made elastic), with `solver["budgets_met"]
-    = False` and, per budget not met, what was asked and what was achieved.
+    = False` and, per budget not met, what was asked and what was achieved. `fallback`: the transcription to
+    solve the unbudgeted problem on where `scheme` finds no gait; the budgets are then met on it too.
     """
     if progress:
         progress("  first without budgets, for comparison:")
     nodes = _resolution(scheme, nodes)
-    finer = max(nodes, RETRY_NODES[scheme][1])
     plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress,
-                                         scheme, degree, phase)
+                                         scheme, degree, phase, fallback)
+    if plain.solver["scheme"] != scheme:  # solved on the fallback: the budgeted solves start from its solution
+        scheme, nodes, degree = plain.solver["scheme"], _resolution(plain.solver["scheme"], None), None
+    finer = max(nodes, RETRY_NODES[scheme][1])
     needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
     eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
     tries = [(m, [nodes, finer]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
@@ -649,7 +680,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
         gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
                                     scheme=scheme, degree=degree, phase=phase)
-        gait.solver.update(unbudgeted=needed, budgets_met=True)
+        gait.solver.update(unbudgeted=needed, budgets_met=True, **_fallback_note(plain))
         return gait
     except SynthesisError as e:
         first = e
@@ -660,13 +691,24 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                              first.details)
     best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme,
                     degree, phase)
-    best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets))
+    best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets),
+                       **_fallback_note(plain))
     # never a plain name
     best.name = _gait_name(params, beta_deg, cost, relabel) + _method_tag(best) + "-nearest" + _budget_suffix(budgets)
     if progress:
         progress("  the budgets cannot all be met; the nearest gait reached: "
                  + "; ".join(describe_unmet(best.solver["unmet_budgets"])))
     return best
+
+
+# the elastic solve's start: each excess this fraction (of the torque, of 2 m g) beyond what the unbudgeted gait
+# needs; IPOPT's path from there is fragile (beta = 55: no convergence from 1 %, the same nearest gait, 25.6 N m
+# against 318, from 2 % and from 5 %), so a second start follows a failed first
+ELASTIC_SLACKS = (0.01, 0.05)
+
+
+def _fallback_note(plain: Gait) -> dict:
+    return {"fallback": plain.solver["fallback"]} if "fallback" in plain.solver else {}
 
 
 def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, plain, plain_sol, progress,
@@ -676,34 +718,40 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
     where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
     tau_max, f_min = _nlp_limits(params, budgets)
     need_tau, need_fn = plain.budgets["tau_peak"], plain.budgets["grf_min_normal"]
-    excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, 1.01 * need_tau - tau_max),
-              "fn_excess": 0.0 if budgets.min_normal is None else
-              max(0.0, f_min - need_fn + 0.01 * _nlp_weight(params))}
-    if progress:
-        progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess {excess['tau_excess']:.4g} "
-                 f"N m, {excess['fn_excess']:.4g} N)")
-    try:
-        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree,
-                              progress=progress, warm=plain_sol, warm_only=True, elastic=excess, phase=phase)
-    except SynthesisError as e:
+    for slack in ELASTIC_SLACKS:
+        excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, (1 + slack) * need_tau - tau_max),
+                  "fn_excess": 0.0 if budgets.min_normal is None else
+                  max(0.0, f_min - need_fn + slack * _nlp_weight(params))}
         if progress:
-            progress(f"  the elastic solve failed too ({e}); the nearest gait is the unbudgeted one")
-        return plain
-    return gait
+            progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess "
+                     f"{excess['tau_excess']:.4g} N m, {excess['fn_excess']:.4g} N)")
+        try:
+            gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree,
+                                  progress=progress, warm=plain_sol, warm_only=True, elastic=excess, phase=phase)
+            return gait
+        except SynthesisError as e:
+            if progress:
+                progress(f"  the elastic solve did not converge ({str(e).split(';')[0]})")
+    if progress:
+        progress("  the nearest gait is the unbudgeted one")
+    return plain
 
 
 def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int | None, relabel: str,
                         margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None,
-                        scheme: str = SCHEME, degree: int | None = None,
-                      phase: str | None = None) -> Gait:
+                        scheme: str = SCHEME, degree: int | None = None, phase: str | None = None,
+                        fallback: str | None = None) -> Gait:
     """What `walkover synth` and every point of `walkover sweep` solve: under budgets, the defaults
     yielding the nearest gait where they cannot be met and budgets given staying hard; without
-    budgets, the paper's problem. `ease`: the default epsilon may be eased."""
+    budgets, the paper's problem. `ease`: the default epsilon may be eased. `fallback`: where `scheme`
+    finds no gait for the unbudgeted problem, solve on this transcription instead (the command line's
+    FALLBACK_SCHEME when no --transcription is given)."""
     if budgets.active:
         return synthesize_within_budgets(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress,
-                                         hard=not defaults, ease=ease, scheme=scheme, degree=degree, phase=phase)
+                                         hard=not defaults, ease=ease, scheme=scheme, degree=degree, phase=phase,
+                                         fallback=fallback)
     return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress, scheme,
-                             degree, phase)[0]
+                             degree, phase, fallback)[0]
 
 
 def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float], cost: str = "J1",

@@ -73,7 +73,7 @@ def sweep_point(spec: dict) -> dict:
                                 Margins(**pb.get("margins", {})), Budgets(**pb["budgets"]) if "budgets" in pb else
                                 NO_BUDGETS, pb.get("defaults", False), pb.get("ease", False),
                                 scheme=pb.get("scheme", SCHEME), degree=pb.get("degree"),
-                                phase=pb.get("phase"))
+                                phase=pb.get("phase"), fallback=pb.get("fallback"))
     except SynthesisError as e:
         # exit 3: Proposition 1 or 2 says no gait exists; exit 4: IPOPT did not converge (or budgets given failed)
         row.update(status="no_gait" if e.code == 3 else "not_converged", exit_code=e.code, message=str(e))
