@@ -80,3 +80,42 @@ def test_the_steepest_slope_is_bracketed_to_a_tenth_of_a_degree_and_walks():
     res = run(g, steps=20, initial_theta_dot=1.15 * g.delta * g.theta_dot_b)
     verdict = evaluate(g, res, perturbed=True)
     assert verdict["passed"] and not res.fell, [c for c in verdict["checks"] if not c["passed"]]
+
+
+def test_proposition_2s_sliver_has_gaits_on_the_b_splines_that_walk_in_mujoco():
+    """beta = 140 deg lies in Proposition 2's sliver (tangents 278.75-286.25 deg for Table I). The collocation's
+    smoothed curve misses the re-checks there; the same problem on the B-splines of the graph formulation gives a
+    gait that passes every check, with its tangent inside the band, and MuJoCo walks it to the predicted cycle."""
+    import math
+
+    from walkover.physics.runner import run
+    from walkover.theory.vcg import admissible_tangents
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    with pytest.raises(SynthesisError) as e:
+        synthesize_robust(Params(), 140.0, ease=False)
+    assert e.value.code == 4
+    gait, _ = synthesize_robust(Params(), 140.0, ease=False, fallback="spline")
+    assert gait.solver["scheme"] == "spline" and "legendre collocation found no gait" in gait.solver["fallback"]
+    assert check_gait(gait).passed
+    (lo, hi), = admissible_tangents(Params(), math.radians(140.0)).degrees()
+    assert lo <= gait.tangent_deg <= hi
+    res = run(gait, steps=30, initial_theta_dot=start_speed(gait, 0.05))
+    assert not res.fell and res.steps_completed == 30
+    ev = evaluate(gait, res)
+    assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=2e-3)
+    assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.02)
+    assert ev["passed"], [c for c in ev["checks"] if not c["passed"]]
+
+
+@pytest.mark.slow
+def test_synth_falls_back_to_the_b_splines_only_when_no_transcription_is_named(tmp_path):
+    out = tmp_path / "g.json"
+    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "140", "--no-budgets", "-o", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "note: legendre collocation found no gait" in r.stdout
+    assert Gait.load(out).solver["scheme"] == "spline"
+    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "140", "--no-budgets", "--transcription",
+                        "legendre", "-o", str(tmp_path / "h.json")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 4 and not (tmp_path / "h.json").exists()

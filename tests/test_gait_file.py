@@ -64,6 +64,8 @@ def _tamper(gait, tmp_path, change):
     (lambda d: d.update(beta_deg=50.0), "endpoint"),
     (lambda d: d.pop("delta"), "missing field 'delta'"),
     (lambda d: d.update(theta=list(reversed(d["theta"]))), "increase"),
+    (lambda d: d.update(curve_degree=4), "curve_degree"),
+    (lambda d: d.update(curve_degree=True), "curve_degree"),
 ])
 def test_malformed_files_are_refused(gait_j1, tmp_path, change, match):
     with pytest.raises(GaitFileError, match=match):
@@ -79,3 +81,30 @@ def test_not_json_and_missing_file(tmp_path):
     (tmp_path / "list.json").write_text("[1, 2]")
     with pytest.raises(GaitFileError, match="one JSON object"):
         Gait.load(tmp_path / "list.json")
+
+
+def test_a_file_without_curve_degree_is_read_with_the_cubic_it_was_written_with(gait_j1, tmp_path):
+    """Files written before the quintic curve name no degree; their claimed budgets were computed on the clamped
+    cubic, so they are read with it and their claims hold. The controller evaluates that cubic exactly (its Horner
+    forms with c5 = c4 = 0 reduce to the cubic's own)."""
+    import dataclasses
+
+    from scipy.interpolate import CubicSpline
+
+    from walkover.physics.controller import _Curve
+    from walkover.theory.cycle import demands
+
+    legacy = dataclasses.replace(gait_j1, curve_degree=3)
+    legacy.budgets = demands(legacy)
+    d = legacy.to_dict()
+    d.pop("curve_degree")
+    (tmp_path / "old.json").write_text(json.dumps(d))
+    g = Gait.load(tmp_path / "old.json")
+    assert g.curve_degree == 3 and isinstance(g.curve.S, CubicSpline)
+    assert gait_j1.curve_degree == 5 and gait_j1.curve.S.c.shape[0] == 6
+    c, S = _Curve(g.curve.S), g.curve.S
+    for t in np.random.default_rng(3).uniform(0.0, g.theta_b, 200):
+        i = min(int(np.searchsorted(S.x, t, side="right")) - 1, len(S.x) - 2)
+        c3, c2, c1, c0 = S.c[:, i]
+        dx = t - S.x[i]
+        assert c(t) == ((((c3 * dx + c2) * dx + c1) * dx + c0), (3 * c3 * dx + 2 * c2) * dx + c1, 6 * c3 * dx + 2 * c2)

@@ -1,7 +1,8 @@
 """The gait: a VHC q = sigma(theta), its implicit form h(q), and the versioned JSON gait file.
 
 The curve is held in the commuting coordinates of `vcg`: s = S(theta) with t = t(q+) + theta, S a
-quintic spline through the samples clamped to the endpoint controls u_a, u_b (footnote 8). Then
+quintic spline through the samples clamped to the endpoint controls u_a, u_b (footnote 8; files written
+before the quintic say nothing and are read with the clamped cubic they were written with). Then
 sigma solves the VCG exactly with u = S', hybrid invariance holds exactly at the ends, and
 h(q) = s(q) - S(t(q) - t(q+)) is a global implicit form with dh, d2h for a controller.
 """
@@ -30,8 +31,11 @@ MAX_SAMPLES = 20_000  # synthesis writes 801; checks and the controller's spline
 MAX_FILE_BYTES = 50_000_000
 # S is C4: the controller's torque uses S'', and a cubic's piecewise-linear S'' puts a kink in the closed loop at
 # every sample, which RK4 crosses at a phase of its grid that differs from step to step (the measured cycle then
-# wandered by 4e-5 from step to step at 0.5 ms; with a quintic it repeats to 1e-10)
+# wandered by 4e-5 from step to step at 0.5 ms; with a quintic it repeats to 1e-10). A file says which it was
+# written with: the budgets it claims were computed on that curve (files without the field: the cubic).
 CURVE_DEGREE = 5
+CURVE_DEGREES = (3, 5)
+LEGACY_CURVE_DEGREE = 3
 
 
 class GaitFileError(BadValue):
@@ -105,22 +109,24 @@ def implicit_function() -> ca.Function:
                        ["q", "S", "p", "f_sign", "t_plus"], ["theta", "h", "dh", "d2h"])
 
 
-def clamped_spline(theta, s, u) -> PPoly:
-    """S of degree CURVE_DEGREE through (theta, s) with S' = u and S'' = u' (from the samples of u) at both ends,
-    as a piecewise polynomial with one interval per pair of samples (Taylor coefficients at each left end)."""
+def clamped_spline(theta, s, u, degree: int = CURVE_DEGREE) -> PPoly:
+    """S of `degree` through (theta, s) with S' = u at both ends (footnote 8), as a piecewise polynomial with one
+    interval per pair of samples. The quintic also has S'' = u' (from the samples of u) at both ends; its
+    coefficients are the Taylor coefficients at each interval's left end."""
+    if degree == 3:
+        return CubicSpline(theta, s, bc_type=((1, u[0]), (1, u[-1])))
     du = CubicSpline(theta, u)([theta[0], theta[-1]], 1)
-    b = make_interp_spline(theta, s, k=CURVE_DEGREE, bc_type=([(1, u[0]), (2, du[0])], [(1, u[-1]), (2, du[1])]))
-    k = CURVE_DEGREE
-    c = [b(theta[:-1], k - j) / math.factorial(k - j) for j in range(k + 1)]
+    b = make_interp_spline(theta, s, k=degree, bc_type=([(1, u[0]), (2, du[0])], [(1, u[-1]), (2, du[1])]))
+    c = [b(theta[:-1], degree - j) / math.factorial(degree - j) for j in range(degree + 1)]
     return PPoly(np.array(c), theta)
 
 
-def build_curve(params: Params, f_sign: float, theta, q, u) -> Curve:
+def build_curve(params: Params, f_sign: float, theta, q, u, degree: int = CURVE_DEGREE) -> Curve:
     """Clamped spline of s against theta through the samples (footnote 8, in (t, s))."""
     coords = Coordinates(params, f_sign)
     theta, q, u = np.asarray(theta, float), np.asarray(q, float), np.asarray(u, float)
     t_plus = float(coords.t(q[0])[0])
-    S = clamped_spline(theta, coords.s(q), u)
+    S = clamped_spline(theta, coords.s(q), u, degree)
     return Curve(coords, t_plus, S, float(theta[-1]), (theta, q[:, 1]))
 
 
@@ -147,6 +153,7 @@ class Gait:
     budgets: dict = field(default_factory=dict)  # what the gait asks of the robot (budgets.budgets)
     limits: dict = field(default_factory=dict)  # the budgets it was synthesized under (None: no limit)
     name: str = ""
+    curve_degree: int = CURVE_DEGREE  # the spline S is read back with (LEGACY_CURVE_DEGREE for older files)
 
     @property
     def beta(self) -> float:
@@ -154,7 +161,7 @@ class Gait:
 
     @functools.cached_property
     def curve(self) -> Curve:
-        return build_curve(self.params, self.f_sign, self.theta, self.q, self.u)
+        return build_curve(self.params, self.f_sign, self.theta, self.q, self.u, self.curve_degree)
 
     @functools.cached_property
     def model(self) -> Acrobot:
@@ -182,6 +189,7 @@ class Gait:
             "theta": self.theta.tolist(),
             "q": self.q.tolist(),
             "u": self.u.tolist(),
+            "curve_degree": self.curve_degree,
         }
 
     def save(self, path: str | os.PathLike) -> None:
@@ -286,10 +294,14 @@ def _parse(d) -> Gait:
     limits = d.get("limits", {})
     if not all(isinstance(x, dict) for x in (margins, solver, budgets, limits)):
         raise GaitFileError("'margins', 'solver', 'budgets' and 'limits' must be objects")
+    degree = d.get("curve_degree", LEGACY_CURVE_DEGREE)
+    if isinstance(degree, bool) or degree not in CURVE_DEGREES:
+        raise GaitFileError(f"'curve_degree' must be one of {CURVE_DEGREES} (the spline S is read back with), got "
+                            f"{degree!r}")
     return Gait(
         params=params, beta_deg=beta_deg, cost=str(d.get("cost", "")), tangent_deg=_number(d, "tangent_deg"),
         relabel=relabel, theta=theta, q=q, u=u, delta=_number(d, "delta"), eigenvalue=_number(d, "eigenvalue"),
         theta_dot_b=_number(d, "theta_dot_b", finite=False), period=_number(d, "period", finite=False),
         theta_b=_number(d, "theta_b"), f_sign=f_sign, margins=margins, solver=solver, budgets=budgets,
-        limits=limits, name=str(d.get("name", "")),
+        limits=limits, name=str(d.get("name", "")), curve_degree=int(degree),
     )

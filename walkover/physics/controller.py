@@ -11,6 +11,7 @@ import functools
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from walkover.common.values import real
 from walkover.gait.gait import Gait, implicit_function
@@ -71,14 +72,17 @@ static void continuation(double s0, double s1, double s2, double x, double blend
 
 
 class _Curve:
-    """Fast scalar evaluation of the gait's quintic S (gait.CURVE_DEGREE) and its first two derivatives, with
+    """Fast scalar evaluation of the gait's S (quintic, or a legacy file's cubic) and its first two derivatives, with
     `continuation` beyond both ends (the native callback computes the same, operation for operation)."""
 
     def __init__(self, spline):
-        if spline.c.shape[0] != 6:
-            raise ValueError(f"the controller evaluates quintic curves, got degree {spline.c.shape[0] - 1}")
+        k = spline.c.shape[0]
+        if k not in (4, 6):
+            raise ValueError(f"the controller evaluates cubic and quintic curves, got degree {k - 1}")
         self.x = spline.x.tolist()
-        self.c = spline.c.T.tolist()  # per interval: c5, c4, c3, c2, c1, c0
+        # per interval: c5, c4, c3, c2, c1, c0; a cubic's c5 = c4 = 0, which the Horner forms below reduce to the
+        # cubic's own exactly (0 * dx + 0 = 0 and 0 + c3 = c3 in floating point)
+        self.c = np.vstack([np.zeros((6 - k, spline.c.shape[1])), spline.c]).T.tolist()
         self.n = len(self.x) - 2
         self.start, self.end = self._piece(0, self.x[0]), self._piece(self.n, self.x[-1])
 
