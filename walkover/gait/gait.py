@@ -48,7 +48,7 @@ class Curve:
 
     coords: Coordinates
     t_plus: float
-    S: PPoly  # degree CURVE_DEGREE on each interval between samples
+    S: PPoly  # of the gait's curve_degree on each interval between samples
     theta_b: float
     samples: tuple = ()  # (theta, q2) the curve was built from: Newton's start when inverting s = G(q2)
 
