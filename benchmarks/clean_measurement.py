@@ -56,8 +56,9 @@ def main() -> None:
     ap.add_argument("--timesteps", default="5e-4,2.5e-4", help="the physics timesteps (s) of --gaits, comma-separated")
     ap.add_argument("--gaits-only", action="store_true", help="--gaits without the gains table")
     a = ap.parse_args()
+    timesteps = [float(x) for x in a.timesteps.split(",")]
     if a.gaits_only:
-        return by_gait(a.steps, [float(x) for x in a.timesteps.split(",")])
+        return by_gait(a.steps, timesteps)
     g = synthesize(Params(), a.beta, "J1")
     print(f"| kp | kd | timestep (s) | step-to-step change of theta_dot at impact (rel.) | eigenvalue error "
           f"(predicted {g.eigenvalue:.5f}) | impact vs (9), same extended state (rad/s) | impact vs still-foot map "
@@ -73,7 +74,7 @@ def main() -> None:
               f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} | "
               f"{ev['impact_map_error_still_foot']:.1e} | {fn.max() - fn.min():.1e} |", flush=True)
     if a.gaits:
-        by_gait(a.steps, [float(x) for x in a.timesteps.split(",")])
+        by_gait(a.steps, timesteps)
 
 
 if __name__ == "__main__":

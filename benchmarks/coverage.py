@@ -11,13 +11,12 @@ import argparse
 import math
 import time
 
-import numpy as np
-
 from walkover.gait.checks import check_gait
 from walkover.synthesis import FALLBACK_SCHEME
 from walkover.synthesis.synthesize import DEFAULT_BUDGETS, SynthesisError, synthesize_robust, synthesize_within_budgets
 from walkover.theory.params import Params
 from walkover.theory.vcg import admissible_tangents
+from walkover.workflows.sweep import frange
 
 
 def _timed(f):
@@ -26,11 +25,6 @@ def _timed(f):
         return f(), None, time.perf_counter() - t0
     except SynthesisError as e:
         return None, e, time.perf_counter() - t0
-
-
-def _range(text: str) -> list[float]:
-    lo, hi, step = (float(x) for x in text.split(":"))
-    return list(np.arange(lo, hi + 1e-9, step))
 
 
 def main() -> None:
@@ -44,7 +38,7 @@ def main() -> None:
     print("| beta (deg) | Prop. 2 tangents (deg) | --no-budgets | transcription | epsilon | check | wall (s) | "
           "default budgets | peak torque (N m) | min Fn (N) | check | wall (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    betas = [b for part in a.beta.split(",") for b in _range(part)]
+    betas = [b for part in a.beta.split(",") for b in frange(part)]
     for beta in betas:
         adm = admissible_tangents(params, math.radians(beta), "physical")
         band = "none" if adm.empty else ", ".join(f"[{x:.1f}, {y:.1f}]" for x, y in adm.degrees())
