@@ -1,6 +1,9 @@
-"""Recording overhead on validate: MCAP on and rerun save on, against both off.
+"""Recording overhead on validate: MCAP and rerun save as `walkover validate` writes them, against both off.
 
-Run: .venv/bin/python benchmarks/bench_recording.py [--repeats 5] [--steps 10]
+Run: .venv/bin/python benchmarks/bench_recording.py [--repeats 5] [--steps 20]
+The beta = 45 deg J2 gait on MuJoCo's weld and on the exact hinge. "off" is the run alone; the
+other rows are workflows.experiments.recorded_run, the path `walkover validate` takes, timed until
+the files are finished (its observers write from a second thread while the C loop steps).
 """
 from __future__ import annotations
 
@@ -11,45 +14,40 @@ import tempfile
 import time
 
 from walkover.physics.runner import run
-from walkover.recording.mcap import Recorder
-from walkover.recording.review import LiveReview, Review
 from walkover.synthesis.synthesize import synthesize
 from walkover.theory.params import Params
+from walkover.workflows.experiments import recorded_run
 
 
-def once(gait, steps, mcap: bool, rrd: bool, folder: str) -> float:
+def once(gait, steps, contact: str, mcap: bool, rrd: bool, folder: str) -> tuple[float, float]:
+    """(wall seconds until every file is finished, simulated seconds)."""
     t0 = time.perf_counter()
-    review = Review(f"save:{os.path.join(folder, 'b.rrd')}" if rrd else "none", gait.name, gait.params)
-    live = LiveReview(review) if rrd else None
     if mcap:
-        with Recorder(os.path.join(folder, "b.mcap"), gait, gait.params) as rec:
-            run(gait, steps=steps, observers=[rec] + ([live] if live else []))
+        res, *_ = recorded_run(gait, steps, lambda r: {}, record=os.path.join(folder, "b.mcap"), contact=contact,
+                               rerun=f"save:{os.path.join(folder, 'b.rrd')}" if rrd else "none")
     else:
-        run(gait, steps=steps, observers=[live] if live else [])
-    if live:
-        live.flush()
-        review.close()
-    return time.perf_counter() - t0
+        res = run(gait, steps=steps, contact=contact)
+    return time.perf_counter() - t0, res.sim_seconds
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=20)
     a = ap.parse_args()
     gait = synthesize(Params(), 45, "J2")
     run(gait, steps=1)
-    rows = []
+    print(f"| pin | recording | median wall (s), {a.steps} steps | real-time factor | overhead | runs |")
+    print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as folder:
-        for label, mcap, rrd in (("off", False, False), ("MCAP", True, False), ("rerun save", False, True),
-                                 ("MCAP + rerun save", True, True)):
-            times = [once(gait, a.steps, mcap, rrd, folder) for _ in range(a.repeats)]
-            rows.append((label, statistics.median(times)))
-    base = rows[0][1]
-    print(f"| recording | median wall (s), {a.steps} steps | overhead | runs |")
-    print("|---|---|---|---|")
-    for label, t in rows:
-        print(f"| {label} | {t:.2f} | {100 * (t / base - 1):+.0f}% | {a.repeats} |")
+        for contact in ("pin", "hinge"):
+            base = None
+            for label, mcap, rrd in (("off", False, False), ("MCAP", True, False), ("MCAP + rerun save", True, True)):
+                runs = [once(gait, a.steps, contact, mcap, rrd, folder) for _ in range(a.repeats)]
+                wall = statistics.median(w for w, _ in runs)
+                base = base or wall
+                print(f"| {'weld' if contact == 'pin' else contact} | {label} | {wall:.2f} | {runs[0][1] / wall:.1f}x | "
+                      f"{100 * (wall / base - 1):+.0f}% | {a.repeats} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """How clean a pinned measurement is: the converged cycle's step-to-step wander against gains and timestep.
 
 Run: .venv/bin/python benchmarks/clean_measurement.py [--steps 24] [--beta 45] [--gaits | --gaits-only]
-     [--timesteps 5e-4,2.5e-4]
+     [--timesteps 5e-4,2.5e-4] [--contacts pin,hinge]
 The beta = 45 deg J1 gait (the paper's problem) walks from a +15 % start; over the second half of
 the steps each row gives the largest step-to-step change of theta_dot at impact (relative), the
 measured eigenvalue's error, the impact map's error against (9) on the same extended state and
@@ -33,17 +33,17 @@ def _gaits():
             ("J1, lc = 0.4", synthesize(Params(lc=0.4), 45.0, "J1"))]
 
 
-def by_gait(steps: int, timesteps: list[float]) -> None:
-    print("\n| gait | timestep (s) | step-to-step change of theta_dot at impact (rel.) | fixed-point rel. error | "
-          "eigenvalue error | impact vs (9) (rad/s) |")
-    print("|---|---|---|---|---|---|")
+def by_gait(steps: int, timesteps: list[float], contacts: list[str]) -> None:
+    print("\n| gait | stance foot | timestep (s) | step-to-step change of theta_dot at impact (rel.) | "
+          "fixed-point rel. error | eigenvalue error | impact vs (9) (rad/s) |")
+    print("|---|---|---|---|---|---|---|")
     for name, g in _gaits():
-        for dt in timesteps:
-            r = run(g, steps=steps, initial_theta_dot=start_speed(g, 0.15), timestep=dt)
+        for contact, dt in ((c, dt) for c in contacts for dt in timesteps):
+            r = run(g, steps=steps, initial_theta_dot=start_speed(g, 0.15), timestep=dt, contact=contact)
             ev = evaluate(g, r)
             w = np.array([i.theta_dot_minus for i in r.impacts[len(r.impacts) // 2:]])
             fp = abs(ev["measured"]["theta_dot_b"] / g.theta_dot_b - 1)
-            print(f"| {name} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | {fp:.1e} | "
+            print(f"| {name} | {'weld' if contact == 'pin' else contact} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | {fp:.1e} | "
                   f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} |",
                   flush=True)
 
@@ -55,10 +55,13 @@ def main() -> None:
     ap.add_argument("--gaits", action="store_true", help="also the README's gaits at the default gains")
     ap.add_argument("--timesteps", default="5e-4,2.5e-4", help="the physics timesteps (s) of --gaits, comma-separated")
     ap.add_argument("--gaits-only", action="store_true", help="--gaits without the gains table")
+    ap.add_argument("--contacts", default="pin", help="--gaits: the stance feet, comma-separated (pin: MuJoCo's weld; "
+                                                      "hinge: the exact hinge)")
     a = ap.parse_args()
     timesteps = [float(x) for x in a.timesteps.split(",")]
+    contacts = a.contacts.split(",")
     if a.gaits_only:
-        return by_gait(a.steps, timesteps)
+        return by_gait(a.steps, timesteps, contacts)
     g = synthesize(Params(), a.beta, "J1")
     print(f"| kp | kd | timestep (s) | step-to-step change of theta_dot at impact (rel.) | eigenvalue error "
           f"(predicted {g.eigenvalue:.5f}) | impact vs (9), same extended state (rad/s) | impact vs still-foot map "
@@ -74,7 +77,7 @@ def main() -> None:
               f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} | "
               f"{ev['impact_map_error_still_foot']:.1e} | {fn.max() - fn.min():.1e} |", flush=True)
     if a.gaits:
-        by_gait(a.steps, timesteps)
+        by_gait(a.steps, timesteps, contacts)
 
 
 if __name__ == "__main__":

@@ -27,12 +27,14 @@ def _reduced(g):
 BASE = {"i": 0, "j": 0, "key": "k", "steps": 5, "tol": 0.01, "off": "h", "push_step": 2, "push_duration": 0.45}
 
 
-@pytest.mark.parametrize("push", [(-0.9, 0.3), (-1.5, 0.5), (1.5, 0.2)])
-def test_a_pushed_walk_in_mujoco_follows_the_reduced_model(gait_j1, j1_file, push):
+@pytest.mark.parametrize("push, contact", [((-0.9, 0.3), "pin"), ((-1.5, 0.5), "pin"), ((1.5, 0.2), "pin"),
+                                           ((-1.5, 0.5), "hinge")])
+def test_a_pushed_walk_in_mujoco_follows_the_reduced_model(gait_j1, j1_file, push, contact):
     """The hip push enters the zero dynamics through push_terms (J_hip^T F on the unactuated row): MuJoCo's
-    theta_dot at every impact, before and after the push, agrees with the reduced model to 5e-4."""
+    theta_dot at every impact, before and after the push, agrees with the reduced model to 5e-4, on the weld
+    and on the exact hinge."""
     g = gait_j1
-    spec = {**BASE, "gait": j1_file, "mode": "pushes", "x": push[0], "y": push[1]}
+    spec = {**BASE, "gait": j1_file, "mode": "pushes", "x": push[0], "y": push[1], "contact": contact}
     row = basin_point(spec)
     th, p1, p2, gain = _reduced(g)
     p = _push(g, spec)
@@ -113,6 +115,13 @@ def test_basin_command_maps_resumes_and_refuses_bad_input(j1_file, tmp_path):
     assert res["counts"]["fell"] >= 2  # the grid's slow column (0.2 x the cycle's theta_dot) rolls back
     again = _cli("basin", j1_file, "--grid", "2", "--steps", "3", "--workers", "1", "-o", str(out), cwd=tmp_path)
     assert again.returncode == 0 and "4 of 4 points already done" in again.stderr
+    # the exact hinge is another map (its points are walked, not the weld's reused) with the same classes
+    hinge = _cli("basin", j1_file, "--grid", "2", "--steps", "3", "--workers", "1", "--contact", "hinge", "-o", str(out),
+                 "--json", cwd=tmp_path)
+    assert hinge.returncode == 0 and "already done" not in hinge.stderr, hinge.stderr
+    rows = json.loads(hinge.stdout.strip().splitlines()[-1])["points"]
+    assert sorted((p["i"], p["j"], p["class"]) for p in rows) == \
+        sorted((p["i"], p["j"], p["class"]) for p in on_file["points"])
     for bad, match in ((["--grid", "1"], "--grid=1 must be >= 2"), (["--x", "3:1"], "needs A < B"),
                        (["--pushes", "--y", "0:2"], "within 0:1")):
         r = _cli("basin", j1_file, *bad, "-o", str(tmp_path / "bad"), cwd=tmp_path)

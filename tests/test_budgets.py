@@ -127,6 +127,27 @@ def test_pin_free_gait_slips_when_friction_is_below_its_need(pin_free):
     assert res.fell and "slid" in res.fall_reason and res.max_slip > 0.04
 
 
+def test_the_frictional_c_step_loop_takes_the_python_loops_steps(pin_free, gait_j1):
+    """The C step loop on frictional contact (contact force, the trailing foot's contact coming back, slip and lift)
+    against the Python loop with the same native controller: the same physics steps, impacts and falls."""
+    from walkover.physics.native import library
+
+    if library() is None or not library().stepping:
+        pytest.skip("no C compiler or no libmujoco to link: the Python loop is the only one")
+    need = pin_free.budgets["grf_max_friction_ratio"]
+    for gait, mu, steps in ((pin_free, 0.8, 2), (pin_free, 0.5 * need, 3), (gait_j1, 0.8, 2)):
+        a, b = (run(gait, steps=steps, contact="friction", mu=mu, native=n) for n in (True, "callback"))
+        assert a.physics_steps == b.physics_steps and (a.fell, a.fall_reason) == (b.fell, b.fall_reason)
+        assert [i.theta_dot_minus for i in a.impacts] == [i.theta_dot_minus for i in b.impacts]
+        assert (a.max_slip, a.max_stance_lift) == (b.max_slip, b.max_stance_lift)
+        for x, y in zip(a.impacts, b.impacts):
+            assert (x.contact_lost, x.stance_lift, x.foot_drift) == (y.contact_lost, y.stance_lift, y.foot_drift)
+            assert x.grf_min_normal == pytest.approx(y.grf_min_normal, rel=1e-12, abs=1e-12)
+        for f in ("q", "qd", "tau", "h", "hip", "swing_foot"):
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
+        assert np.allclose(a.grf, b.grf, rtol=1e-12, atol=1e-12)
+
+
 def test_gait_that_needs_the_pin_loses_its_footing_on_frictional_contact(gait_j1):
     assert gait_j1.budgets["grf_min_normal"] < 0  # the pin must pull
     res = run(gait_j1, steps=3, contact="friction", mu=0.8)

@@ -77,7 +77,7 @@ def cmd_basin(a) -> int:
         real("--push-duration", a.push_duration, low=0.0, high=10.0)
     check_run_arguments(gait, a.steps)
     _folder_outputs(a.output, ("basin.json", "basin_map.png"), a.gait)
-    grid = default_grid(gait, a.grid, mode, a.off, a.steps, x, y, a.push_step, a.push_duration, a.tol)
+    grid = default_grid(gait, a.grid, mode, a.off, a.steps, x, y, a.push_step, a.push_duration, a.tol, a.contact)
     progress(f"basin of {a.gait}: {a.grid} x {a.grid} {'pushes' if a.pushes else 'starts'}, {a.steps} steps each, "
              f"{a.workers} worker(s) -> {a.output}/")
     rows = run_basin(os.path.abspath(a.gait), _digest(a.gait), grid, a.output, a.workers, a.executor)
@@ -130,7 +130,7 @@ def cmd_robustness(a) -> int:
     _folder_outputs(a.output, ("robustness.json", "robustness.png", "robustness_map.png"), a.gait)
     real("--kp", a.kp, low=0.0)
     real("--kd", a.kd, low=0.0)
-    todo = specs(os.path.abspath(a.gait), _digest(a.gait), axes, pair, a.steps, a.seed, (a.kp, a.kd))
+    todo = specs(os.path.abspath(a.gait), _digest(a.gait), axes, pair, a.steps, a.seed, (a.kp, a.kd), a.contact)
     progress(f"robustness of {a.gait}: {len(todo)} runs of {a.steps} steps ({', '.join(axes)}"
              f"{'; map ' + ' x '.join(pair) if pair else ''}), {a.workers} worker(s) -> {a.output}/")
     rows = run_robustness(todo, a.output, a.workers, a.executor)
@@ -150,6 +150,9 @@ def cmd_robustness(a) -> int:
 
 def _campaign_args(p) -> None:
     add_executor_arguments(p)
+    p.add_argument("--contact", choices=["pin", "hinge"], default="pin",
+                   help="the stance foot: pin, MuJoCo's weld (default); hinge, an exact hinge to the ground, moved at "
+                        "each impact (no constraint to solve, about 1.8x faster)")
     p.add_argument("-o", "--output", required=True, help="output folder (finished points are kept: a rerun resumes)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
 

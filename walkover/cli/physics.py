@@ -170,7 +170,7 @@ def _report_physics(out: dict, res) -> None:
     for k in ("theta_dot_b", "eigenvalue", "period"):
         print(f"  {k:14s} {_number(p[k], '12.5f'):>12s} {_number(m[k], '12.5f'):>12s}")
     g, c = out["grf"], out["contact"]
-    who = "contact" if c["mode"] == "friction" else "pin"
+    who = {"friction": "contact", "hinge": "hinge"}.get(c["mode"], "pin")
     print(f"  stance-foot normal force ({who}): min {_number(g['min_normal'], '.3f', 'N')} (predicted "
           f"{_number(g['predicted_min_normal'], '.3f', 'N')}, weight {g['weight']:.3f} N); max |Ft|/Fn "
           f"{_friction_ratio(g['max_friction_ratio'])}", end="")
@@ -241,9 +241,11 @@ def cmd_disturb(a) -> int:
 def _physics_args(p: argparse.ArgumentParser, steps: int) -> None:
     p.add_argument("gait", help="gait file written by 'walkover synth'")
     p.add_argument("--steps", type=int, default=steps, help=f"impacts to simulate (default {steps})")
-    p.add_argument("--contact", choices=["pin", "friction"], default="pin",
-                   help="pin: a weld holds the stance foot (the paper's assumption, default); friction: no pin, "
-                        "0.2 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see the README)")
+    p.add_argument("--contact", choices=["pin", "hinge", "friction"], default="pin",
+                   help="pin: a weld holds the stance foot (the paper's assumption, default); hinge: the stance foot is "
+                        "an exact hinge to the ground, moved at each impact (no constraint to solve, faster); friction: "
+                        "no pin, 0.2 mm feet on MuJoCo's frictional contact (reports slip, lift and lost contact; see "
+                        "the README)")
     p.add_argument("--mu", type=finite_float, default=0.6, help="friction coefficient for --contact friction")
     p.add_argument("--robot-params", default=None,
                    help="simulate a robot with other parameters than the gait's (model mismatch), e.g. m=0.33")

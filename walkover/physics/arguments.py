@@ -17,7 +17,7 @@ from walkover.theory.params import Params
 # contacts misbehave under RK4's stages (theta_dot at impact off by up to 12 %), so semi-implicit
 # Euler, whose held torque biases the pin-free gait by -0.2 % in theta_dot_b (+1.7 % in its very
 # sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
-DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "friction": (1e-4, "euler")}
+DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "hinge": (5e-4, "rk4"), "friction": (1e-4, "euler")}
 MAX_STEPS = 10_000  # about 4 hours of walking at the paper's gait; more is a typo
 TIMESTEP_RANGE = (1e-5, 5e-3)  # s: below, a step takes minutes; above, RK4 misses touchdowns
 MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)

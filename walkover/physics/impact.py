@@ -81,7 +81,8 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
     q_minus, qd_minus = walker.coordinates()
     thd_minus = ctrl(q_minus, qd_minus).theta_dot
     old = walker.stance
-    # the extended state the impact acts on: the stance foot is soft-pinned and moves a little (up to 4e-5 m/s)
+    # the extended state the impact acts on: the stance foot is soft-pinned and moves a little (up to 4e-5 m/s);
+    # on the hinge it is at rest
     foot_v = walker.R.T @ (walker.foot_jacobian(old) @ d.qvel)
     friction = walker.contact == "friction"
     if friction:
@@ -89,17 +90,21 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
     else:
         moved = float(np.linalg.norm(walker.stance_foot() - foot_start[:2]))
         lift = lost = 0.0  # frictional quantities
-        d.eq_active[walker.eq[old]] = 0  # the impact frees the trailing foot
-    walker.swap_legs()  # the landing leg becomes the root of MuJoCo's chain
-    landing, trailing = 1, 2
-    qvel, impulse = walker.plastic_impact(landing)
-    trailing_vz = float((walker.R.T @ (walker.foot_jacobian(trailing) @ qvel))[1])
-    if not friction:
-        walker.set_anchor(landing)
-        d.eq_active[walker.eq[landing]] = 1
-    if not friction or (impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]):
-        d.qvel[:] = qvel
-    mujoco.mj_forward(m, d)
+    if walker.contact == "hinge":
+        impulse, trailing_vz = walker.hinge_impact()
+    else:
+        if not friction:
+            d.eq_active[walker.eq[old]] = 0  # the impact frees the trailing foot
+        walker.swap_legs()  # the landing leg becomes the root of MuJoCo's chain
+        landing, trailing = 1, 2
+        qvel, impulse = walker.plastic_impact(landing)
+        trailing_vz = float((walker.R.T @ (walker.foot_jacobian(trailing) @ qvel))[1])
+        if not friction:
+            walker.set_anchor(landing)
+            d.eq_active[walker.eq[landing]] = 1
+        if not friction or (impulse[1] > 0 and abs(impulse[0]) <= mu * impulse[1]):
+            d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
     q_plus, qd_plus = walker.coordinates()
     hp, hdp = ctrl.constraint_error(q_plus, qd_plus)
     qed_plus, _ = analytic.impact_ext(q_minus, np.r_[qd_minus, foot_v])

@@ -2,8 +2,8 @@
 joint reading and the spline lookup, so RK4's four controller evaluations per step cost no Python.
 
 Same numbers as the Python callback (a test holds them equal); used when a C compiler is present,
-otherwise the Python callback runs. With frictional contact leg 1 is always the stance leg
-(Walker.swap_legs), so the pins' state is not read.
+otherwise the Python callback runs. With frictional contact and on the hinge leg 1 is always the stance
+leg (Walker.swap_legs), so the pins' state is not read.
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import glob
 import os
 
 import mujoco
+import numpy as np
 
 from walkover.physics.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C, ControllerOutput, phase_function, torque_function
@@ -32,6 +33,13 @@ static double limit = 0.0, blend = 0.002;
 double walkover_last[5];
 
 static double wrap(double x, double low) { return x - 2 * M_PI * floor((x - low) / (2 * M_PI)); }
+
+/* scene._wrap to the bit: Python's float modulo, (x - low) % (2 pi) + low */
+static double py_wrap(double x, double low) {
+  double r = fmod(x - low, 2 * M_PI);
+  if (r != 0.0) { if (r < 0.0) r += 2 * M_PI; } else r = copysign(0.0, 2 * M_PI);
+  return r + low;
+}
 
 void walkover_configure(const double* phase_tail, const double* tau_tail, double* k, double* c, int n,
                         int qadr1, int qadr2, int vadr1, int vadr2, int eq, int hip, int lim_on, double lim,
@@ -88,11 +96,11 @@ void walkover_control(const mjModel* m, mjData* d) {
   walkover_last[3] = th; walkover_last[4] = out_tau[3];
 }
 
-/* The run loop's physics steps (runner.Episode.loop, pinned, leg 1 standing) without leaving C: the same
+/* The run loop's physics steps (runner.Episode.loop, pinned or on the hinge, leg 1 standing) without leaving C: the same
    checks and measurements in the same order. It returns to Python for everything else. */
 #define MAXPUSH 8
 typedef struct {
-  int sw_site, st_site, hip_site, eq, qa1, euler, sample_every, npush, state_size;
+  int sw_site, st_site, hip_site, eq, qa1, euler, sample_every, npush, state_size, root;
   double cs, sn, theta_b, max_step_time, step_start;
   int push_body[MAXPUSH], push_site[MAXPUSH], push_state[MAXPUSH];
   double push_f[MAXPUSH][2], push_t0[MAXPUSH], push_t1[MAXPUSH];
@@ -100,7 +108,13 @@ typedef struct {
   long k, k_step;
   int have_prev, penetrations, below;
   double prev_height, fn_min, ratio_max, h_max, stance_lift, min_h;
-  double sw[2], st[2], hip[2], grf[2], q1;  /* at the state of the last return (for a sample) */
+  /* frictional contact: the feet's geoms, the step's start (stance foot x, z, leg angle), the run's extremes */
+  int friction, st_geom, sw_geom;
+  long lost;
+  double clearance, foot_radius, lift_failure, slip_failure, foot_start[3], max_slip, max_lift;
+  /* samples, a row of SAMPLE_COLUMNS each, written here until the buffer is full (then LOOP_SAMPLE) */
+  int qa2, va1, va2, nrows, cap;
+  double* rows;
 } walkover_loop_t;
 
 enum { LOOP_TOUCHDOWN = 1, LOOP_FALL = 2, LOOP_PUSH = 3, LOOP_SAMPLE = 4, LOOP_BUDGET = 5 };
@@ -125,7 +139,20 @@ static void set_pushes(const mjModel* m, mjData* d, const walkover_loop_t* s) {
   }
 }
 
-int walkover_steps(const mjModel* m, mjData* d, walkover_loop_t* s, int entry, long budget) {
+/* Walker.contact_force on the stance foot: the floor's force on it, world axes */
+static void contact_force(const mjModel* m, const mjData* d, int gid, double* out) {
+  double f6[6];
+  out[0] = out[1] = out[2] = 0.0;
+  for (int i = 0; i < d->ncon; i++) {
+    const mjContact* c = d->contact + i;
+    if (c->geom[0] != gid && c->geom[1] != gid) continue;
+    mj_contactForce(m, d, i, f6);
+    double sign = c->geom[1] == gid ? 1.0 : -1.0;
+    for (int r = 0; r < 3; r++) out[r] += sign * (c->frame[r] * f6[0] + c->frame[3 + r] * f6[1] + c->frame[6 + r] * f6[2]);
+  }
+}
+
+int walkover_steps(mjModel* m, mjData* d, walkover_loop_t* s, int entry, long budget) {
   double sw[2], st[2];
   for (long n = 0; n < budget; n++) {
     slope_xy(s, d->site_xpos + 3 * s->sw_site, sw);
@@ -134,12 +161,21 @@ int walkover_steps(const mjModel* m, mjData* d, walkover_loop_t* s, int entry, l
     if (entry == 0) {
       if (s->have_prev && sw[1] <= 0.0 && 0.0 < s->prev_height && sw[0] > st[0] && th > 0.5 * s->theta_b)
         return LOOP_TOUCHDOWN;
-      double hip[2], q1 = wrap(d->qpos[s->qa1], -M_PI / 2);
+      /* the trailing foot's contact comes back once it has cleared the ground (physics.impact) */
+      if (s->friction && !m->geom_contype[s->sw_geom] && sw[1] > s->clearance)
+        m->geom_contype[s->sw_geom] = m->geom_conaffinity[s->sw_geom] = 1;
+      double hip[2], q1 = wrap(d->qpos[s->qa1], -M_PI / 2), slip = 0.0;
       slope_xy(s, d->site_xpos + 3 * s->hip_site, hip);
       int finite = 1;
       for (int i = 0; i < m->nv; i++) finite &= isfinite(d->qvel[i]);
+      if (s->friction) {               /* impact.stance_slip: the rolling taken out */
+        slip = fabs(st[0] - s->foot_start[0] + s->foot_radius * (q1 - s->foot_start[2]));
+        s->max_slip = fmax(s->max_slip, slip);
+        s->max_lift = fmax(s->max_lift, st[1]);
+      }
       if (!(0.0 <= q1 && q1 <= M_PI) || hip[1] < 0.0 || th < -0.05 * s->theta_b ||
-          d->time - s->step_start > s->max_step_time || !finite)
+          d->time - s->step_start > s->max_step_time || !finite ||
+          (s->friction && (st[1] > s->lift_failure || slip > s->slip_failure)))
         return LOOP_FALL;
       for (int k = 0; k < s->npush; k++)
         if ((s->push_t0[k] <= d->time && d->time < s->push_t1[k]) != s->push_state[k]) return LOOP_PUSH;
@@ -147,23 +183,39 @@ int walkover_steps(const mjModel* m, mjData* d, walkover_loop_t* s, int entry, l
     if (entry <= 1) {
       double fw[3] = {0, 0, 0}, grf[2];
       int found = 0;
+      if (s->friction) {
+        contact_force(m, d, s->st_geom, fw);
+        found = 3;
+      } else if (s->eq < 0) {          /* the hinge: its reaction on the root leg, as Walker.pin_force */
+        mj_rnePostConstraint(m, d);
+        for (; found < 3; found++) fw[found] = d->cfrc_int[6 * s->root + 3 + found];
+      }
       for (int i = 0; i < d->nefc && found < 3; i++)
         if (d->efc_type[i] == mjCNSTR_EQUALITY && d->efc_id[i] == s->eq) fw[found++] = d->efc_force[i];
       slope_xy(s, fw, grf);
       if (found < 3) grf[0] = grf[1] = 0.0;
       s->stance_lift = fmax(s->stance_lift, st[1]);
-      s->fn_min = fmin(s->fn_min, grf[1]);
-      s->ratio_max = fmax(s->ratio_max, grf[1] > 0 ? fabs(grf[0]) / grf[1] : INFINITY);
+      if (!s->friction || s->k > s->k_step) {  /* a contact's force in its very first step is still building up */
+        s->lost += grf[1] <= 0.0;
+        s->fn_min = fmin(s->fn_min, grf[1]);
+        s->ratio_max = fmax(s->ratio_max, grf[1] > 0 ? fabs(grf[0]) / grf[1] : INFINITY);
+      }
       s->h_max = fmax(s->h_max, fabs(walkover_last[1]));
       if (0.0 < th && th < 0.98 * s->theta_b) {
         s->min_h = fmin(s->min_h, sw[1]);
         if (sw[1] < -1e-4 && !s->below) s->penetrations++;
         s->below = sw[1] < -1e-4;
       }
-      if (s->k % s->sample_every == 0) {
-        slope_xy(s, d->site_xpos + 3 * s->hip_site, s->hip);
-        s->sw[0] = sw[0]; s->sw[1] = sw[1]; s->st[0] = st[0]; s->st[1] = st[1]; s->grf[0] = grf[0]; s->grf[1] = grf[1];
-        return LOOP_SAMPLE;
+      if (s->k % s->sample_every == 0) {  /* the columns of native.SAMPLE_COLUMNS */
+        double* row = s->rows + 18 * s->nrows++;
+        row[0] = d->time; row[1] = th; row[2] = walkover_last[4];
+        row[3] = py_wrap(d->qpos[s->qa1], -M_PI / 2); row[4] = py_wrap(d->qpos[s->qa2], -M_PI);
+        row[5] = d->qvel[s->va1]; row[6] = d->qvel[s->va2];
+        row[7] = walkover_last[0]; row[8] = walkover_last[1]; row[9] = walkover_last[2];
+        row[10] = grf[0]; row[11] = grf[1];
+        slope_xy(s, d->site_xpos + 3 * s->hip_site, row + 12);
+        row[14] = sw[0]; row[15] = sw[1]; row[16] = st[0]; row[17] = st[1];
+        if (s->nrows == s->cap) return LOOP_SAMPLE;
       }
     }
     mj_getState(m, d, s->prev_state, mjSTATE_INTEGRATION);
@@ -207,6 +259,10 @@ def library():
 
 
 MAXPUSH = 8
+# a sample row as walkover_steps writes it: the Sample's fields that change within a step
+SAMPLE_COLUMNS = ("t", "theta", "theta_dot", "q1", "q2", "qd1", "qd2", "tau", "h", "hdot", "grf_tangential",
+                  "grf_normal", "hip_x", "hip_z", "swing_x", "swing_z", "stance_x", "stance_z")
+SAMPLE_ROWS = 1024  # rows buffered in C before it returns to Python with them
 TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET = 1, 2, 3, 4, 5  # why walkover_steps returned
 _i, _d = ctypes.c_int, ctypes.c_double
 
@@ -215,19 +271,23 @@ class LoopState(ctypes.Structure):
     """walkover_loop_t: the run loop's configuration and the measurements it carries between calls."""
 
     _fields_ = [(n, _i) for n in ("sw_site", "st_site", "hip_site", "eq", "qa1", "euler", "sample_every", "npush",
-                                  "state_size")] + \
+                                  "state_size", "root")] + \
                [(n, _d) for n in ("cs", "sn", "theta_b", "max_step_time", "step_start")] + \
                [("push_body", _i * MAXPUSH), ("push_site", _i * MAXPUSH), ("push_state", _i * MAXPUSH),
                 ("push_f", (_d * 2) * MAXPUSH), ("push_t0", _d * MAXPUSH), ("push_t1", _d * MAXPUSH),
                 ("prev_state", ctypes.POINTER(_d)), ("k", ctypes.c_long), ("k_step", ctypes.c_long)] + \
                [(n, _i) for n in ("have_prev", "penetrations", "below")] + \
                [(n, _d) for n in ("prev_height", "fn_min", "ratio_max", "h_max", "stance_lift", "min_h")] + \
-               [(n, _d * 2) for n in ("sw", "st", "hip", "grf")] + [("q1", _d)]
+               [(n, _i) for n in ("friction", "st_geom", "sw_geom")] + [("lost", ctypes.c_long)] + \
+               [(n, _d) for n in ("clearance", "foot_radius", "lift_failure", "slip_failure")] + \
+               [("foot_start", _d * 3)] + [(n, _d) for n in ("max_slip", "max_lift")] + \
+               [(n, _i) for n in ("qa2", "va1", "va2", "nrows", "cap")] + [("rows", ctypes.POINTER(_d))]
 
 
 class NativeSteps:
-    """Physics steps of a pinned run in C (walkover_steps) until something needs Python: a touchdown, a
-    possible fall, a push starting or ending, a sample, or `budget` steps (so Ctrl-C is seen)."""
+    """Physics steps of a run in C (walkover_steps) until something needs Python: a touchdown, a
+    possible fall, a push starting or ending, a full sample buffer, or `budget` steps (so Ctrl-C is seen).
+    Samples wait in `rows` (SAMPLE_COLUMNS) until then."""
 
     BUDGET_STEPS = 20_000
 
@@ -235,9 +295,14 @@ class NativeSteps:
         self.so, self.walker = so, walker
         s = self.state = LoopState()
         s.sw_site, s.st_site, s.hip_site = walker.site["foot2"], walker.site["foot1"], walker.site["hip"]
-        s.eq, s.qa1 = walker.eq[1], walker.qpos.address["q1"]
+        s.eq, s.qa1, s.root = walker.eq.get(1, -1), walker.qpos.address["q1"], walker.body["leg1"]
+        s.qa2, s.va1, s.va2 = walker.qpos.address["q2"], walker.qvel.address["q1"], walker.qvel.address["q2"]
+        self.rows = np.zeros((SAMPLE_ROWS, len(SAMPLE_COLUMNS)))
+        s.rows, s.cap = self.rows.ctypes.data_as(ctypes.POINTER(_d)), SAMPLE_ROWS
         s.euler = int(walker.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER)
         s.cs, s.sn = walker._cs
+        s.friction = int(walker.contact == "friction")
+        s.st_geom, s.sw_geom = walker._foot_geom[1], walker._foot_geom[2]
         self._prev = prev_state  # the numpy buffer locate_touchdown rolls back to; C writes into it
         s.prev_state = prev_state.ctypes.data_as(ctypes.POINTER(_d))
         s.state_size = prev_state.size
@@ -256,6 +321,11 @@ class NativeSteps:
     def __call__(self, entry: int) -> int:
         return self.so.walkover_steps(self._m, self._d, ctypes.byref(self.state), entry, self.BUDGET_STEPS)
 
+    def take_samples(self) -> list[list[float]]:
+        """The rows written since the last call, as Python floats."""
+        n, self.state.nrows = self.state.nrows, 0
+        return self.rows[:n].tolist()
+
 
 class NativeLoop:
     """Configure the native callback for one controller and walker; `last` reads its latest output."""
@@ -273,7 +343,7 @@ class NativeLoop:
         qa, va = walker.qpos.address, walker.qvel.address
         lim = ctrl.torque_limit
         so.walkover_configure(self._phase_tail, self._tau_tail, self._knots, self._coef, S.n + 1, qa["q1"], qa["q2"],
-                              va["q1"], va["q2"], -1 if walker.contact == "friction" else walker.eq[1],
+                              va["q1"], va["q2"], -1 if walker.contact != "pin" else walker.eq[1],
                               walker.ctrl.address["hip"], 0 if lim is None else 1, 0.0 if lim is None else float(lim),
                               BLEND)
         self.callback = ctypes.cast(so.walkover_control, self.CALLBACK)
@@ -285,4 +355,4 @@ class NativeLoop:
         return ControllerOutput(v[0], v[1], v[2], v[3], v[4])
 
 
-__all__ = ["library", "NativeLoop", "NativeSteps", "LoopState", "MAXPUSH"]
+__all__ = ["library", "NativeLoop", "NativeSteps", "LoopState", "MAXPUSH", "SAMPLE_COLUMNS"]

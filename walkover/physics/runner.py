@@ -12,6 +12,7 @@ import collections
 import contextlib
 import dataclasses
 import math
+import operator
 import threading
 import time
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from walkover.physics import KD, KP
 from walkover.physics.arguments import DEFAULT_STEPPING, MAX_STEPS, check_run_arguments
 from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
-from walkover.physics.scene import FORCE, TORQUE, Walker
+from walkover.physics.scene import FOOT_RADIUS, FORCE, TORQUE, Walker
 from walkover.physics.servo import ServoHip, ServoSetpoint
 from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
 from walkover.theory.model import Acrobot, symbolic
@@ -100,7 +101,7 @@ def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True,
             mujoco.set_mjcb_control(None)
         return
     loop = None
-    if native and (walker.contact == "pin" or walker.stance_leg == 1):
+    if native and (walker.contact != "friction" or walker.stance_leg == 1):
         from walkover.physics.native import NativeLoop, library
 
         so = library()
@@ -126,6 +127,8 @@ def _mass_matrix_error(walker: Walker, De) -> float:
     """|T^T M_mujoco T - D_e(q)|: MuJoCo's mass matrix against the analytic extended model."""
     q, _ = walker.coordinates()
     M = walker.mass_matrix()
+    if walker.contact == "hinge":  # the foot's rows of D_e need free feet: the pinned block D(q) is what it has
+        return float(np.abs(M - De(q)[:2, :2]).max())
     T = walker.extended_velocity_map(q)
     return float(np.abs(T.T @ M @ T - De(q)).max())
 
@@ -285,6 +288,9 @@ class Episode:
         n.have_prev, n.prev_height = self.prev_height is not None, self.prev_height or 0.0
         n.fn_min, n.ratio_max, n.h_max, n.stance_lift, n.below = s.fn_min, s.ratio_max, s.h_max, s.stance_lift, s.below
         n.penetrations, n.min_h = self.penetrations, self.min_h
+        n.lost, n.max_slip, n.max_lift = s.lost, self.max_slip, self.max_lift
+        for i, v in enumerate(s.foot_start):
+            n.foot_start[i] = v
         for i, on in enumerate(self.push_state):
             n.push_state[i] = on
 
@@ -293,6 +299,7 @@ class Episode:
         self.k, self.prev_height = n.k, n.prev_height if n.have_prev else None
         s.fn_min, s.ratio_max, s.h_max, s.stance_lift, s.below = n.fn_min, n.ratio_max, n.h_max, n.stance_lift, bool(n.below)
         self.penetrations, self.min_h = n.penetrations, n.min_h
+        s.lost, self.max_slip, self.max_lift = n.lost, n.max_slip, n.max_lift
 
     def _native_loop(self, last_output, stepper) -> None:
         from walkover.physics.native import FALL, PUSH, SAMPLE, TOUCHDOWN
@@ -303,6 +310,7 @@ class Episode:
             self._to_native(stepper.state)
             code = stepper(entry)
             self._from_native(stepper.state)
+            self._native_samples(stepper.take_samples())  # all before whatever made C return
             entry = 0
             if code == TOUCHDOWN:
                 self._land()
@@ -314,15 +322,23 @@ class Episode:
                     break
                 self._report_pushes()
                 entry = 1
-            elif code == SAMPLE:  # the geometry and force as C measured them at this very state
-                n, out = stepper.state, last_output()
-                self._sample(self.walker.joint_coordinates(), out, out.theta, tuple(n.grf), tuple(n.hip),
-                             tuple(n.sw), tuple(n.st))
+            elif code == SAMPLE:  # the buffer was full; the step that filled it goes on to the integrator
                 entry = 2
+
+    def _native_samples(self, rows) -> None:
+        """Samples the C loop wrote (native.SAMPLE_COLUMNS), made and reported as `_sample` makes them."""
+        step, stance, observers = len(self.impacts), self.walker.stance, self.observers
+        for t, th, thd, q1, q2, v1, v2, tau, h, hd, ft, fn, hx, hz, swx, swz, stx, stz in rows:
+            smp = Sample(t, step, stance, th, thd, q1, q2, v1, v2, tau, h, hd, ft, fn,
+                         abs(ft) / fn if fn > 0 else math.inf, hx, hz, swx, swz, stx, stz)
+            self.samples.append(smp)
+            for obs in observers:
+                obs.sample(smp)
 
     def result(self, wall: float, timestep: float, integrator: str) -> RunResult:
         smp = self.samples
-        col = {k: np.array([getattr(s, k) for s in smp], dtype=float) for k in SAMPLE_FIELDS}
+        table = np.array(list(map(operator.attrgetter(*SAMPLE_FIELDS), smp)), dtype=float).reshape(-1, len(SAMPLE_FIELDS))
+        col = {k: np.ascontiguousarray(c) for k, c in zip(SAMPLE_FIELDS, table.T)}
 
         def pair(a, b):
             return np.column_stack([col[a], col[b]]) if smp else np.zeros((0, 2))
@@ -436,15 +452,20 @@ def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes,
 
 
 def _native_steps(walker, ep, native, sensing):
-    """The C step loop for a pinned run under the native controller, or None (then Python steps)."""
+    """The C step loop for a run under the native controller, or None (then Python steps)."""
     from walkover.physics.native import MAXPUSH, NativeSteps, library
 
-    if native is not True or walker.contact != "pin" or (sensing is not None and sensing.active) or \
+    if native is not True or (sensing is not None and sensing.active) or \
             len(ep.pushes) > MAXPUSH:  # the C loop's push table is fixed-size; more pushes step in Python
         return None
-
     so = library()
-    return NativeSteps(so, walker, ep.prev_state) if so is not None and so.stepping else None
+    if so is None or not so.stepping:
+        return None
+    stepper = NativeSteps(so, walker, ep.prev_state)
+    n = stepper.state
+    n.clearance, n.foot_radius, n.lift_failure, n.slip_failure = (SWING_CONTACT_CLEARANCE, FOOT_RADIUS, LIFT_FAILURE,
+                                                                  SLIP_FAILURE)
+    return stepper
 
 
 def _fall(q1, hip, theta, theta_b, d, step_start, max_step_time) -> tuple[bool, str]:

@@ -39,8 +39,10 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
                 mu: float = 0.6, servo: tuple[float, float] | None = None) -> mujoco.MjModel:
     """Compile the walker with masses, lengths, inertias, gravity and slope taken from params.
 
-    contact="pin": welds pin the stance foot, no contacts. contact="friction": no welds; small foot
-    spheres touch the floor through MuJoCo's frictional contact (friction cone mu, stiff contact).
+    contact="pin": welds pin the stance foot, no contacts. contact="hinge": the stance foot is a hinge to the
+    ground, exact and with no constraint to solve (2 joints, no slides or welds; Walker moves the hinge at
+    impacts). contact="friction": no welds; small foot spheres touch the floor through MuJoCo's frictional
+    contact (friction cone mu, stiff contact).
     servo=(kp, kv) adds a position actuator "hip_servo" on the hip (N m/rad, N m s/rad), beside the motor.
     """
     spec = mujoco.MjSpec.from_file(XML)
@@ -74,8 +76,13 @@ def build_model(params: Params, timestep: float = 5e-4, integrator: str = "rk4",
             spec.body(leg).add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[FOOT_RADIUS, 0, 0],
                                     pos=[x, 0.0, 0.0], contype=1, conaffinity=1, condim=3, friction=[mu, 0.0, 0.0],
                                     solref=solref, solimp=CONTACT_SOLIMP, mass=0.0)
+    elif contact == "hinge":
+        for name in ("x", "z"):
+            spec.delete(spec.joint(name))
+        for name in ("pin1", "pin2"):
+            spec.delete(spec.equality(name))
     elif contact != "pin":
-        raise BadValue(f"contact '{contact}' must be 'pin' or 'friction'")
+        raise BadValue(f"contact '{contact}' must be 'pin', 'hinge' or 'friction'")
     if servo is not None:
         act = spec.add_actuator(name="hip_servo", target="q2", trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=float(servo[0]), kv=float(servo[1]))
@@ -117,7 +124,8 @@ class Walker:
     data: mujoco.MjData
 
     contact: str = "pin"
-    stance_leg: int = 1  # in frictional contact, which leg the controller treats as stance
+    stance_leg: int = 1  # in frictional contact and on the hinge, which leg the controller treats as stance
+    companion: Walker | None = None  # the hinge's: the same robot with free feet, for the impact
 
     @classmethod
     def create(cls, params: Params, timestep: float = 5e-4, integrator: str = "rk4", contact: str = "pin",
@@ -125,6 +133,8 @@ class Walker:
         m = build_model(params, timestep, integrator, contact, mu, servo)
         w = cls(params, m, mujoco.MjData(m), contact)
         w._ids()
+        if contact == "hinge":
+            w.companion = cls.create(params, timestep, integrator, "pin", mu)
         return w
 
     def _ids(self):
@@ -135,7 +145,7 @@ class Walker:
         self.mocap = {1: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor1")],
                       2: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "anchor2")]}
         self.body = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("leg1", "leg2", "ground")}
-        joints = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINTS}
+        joints = {n: i for n in JOINTS if (i := mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)) >= 0}
         self.qpos = Named(self.data.qpos, {n: int(m.jnt_qposadr[i]) for n, i in joints.items()})
         self.qvel = Named(self.data.qvel, {n: int(m.jnt_dofadr[i]) for n, i in joints.items()})
         acts = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ("hip", "hip_servo")}
@@ -157,7 +167,7 @@ class Walker:
 
     @property
     def stance(self) -> int:
-        if self.contact == "friction":
+        if self.contact != "pin":
             return self.stance_leg
         return 1 if self.data.eq_active[self.eq[1]] else 2
 
@@ -191,7 +201,7 @@ class Walker:
     def joint_coordinates(self) -> tuple[float, float, float, float]:
         """The same (q1, q2, qd1, qd2) as `coordinates`, from the legs' absolute angles (fast path)."""
         a1, r, w1, wr = self.qpos["q1"], self.qpos["q2"], self.qvel["q1"], self.qvel["q2"]
-        if (self.stance_leg == 1) if self.contact == "friction" else self.data.eq_active[self.eq[1]]:
+        if (self.stance_leg == 1) if self.contact != "pin" else self.data.eq_active[self.eq[1]]:
             q1, q2, v1, v2 = a1, r, w1, wr
         else:  # leg 2 stance: its foot-to-hip direction is leg 2's angle + pi; leg 1 swings
             q1, q2, v1, v2 = other_leg(a1, r, w1, wr)
@@ -207,6 +217,14 @@ class Walker:
         q = np.asarray(q, float)
         qd = np.asarray(qd, float)
         foot = np.array([foot_x, 0.0])
+        if self.contact == "hinge":
+            if stance != 1:
+                raise BadValue("the hinge walker stands on leg 1, the root of MuJoCo's chain")
+            self.set_hinge(foot)
+            self.qpos[JOINTS[2:]] = [q[0], (q[0] + q[1]) - q[0]]
+            self.qvel[JOINTS[2:]] = [qd[0], qd[1]]
+            mujoco.mj_forward(self.model, self.data)
+            return
         if stance == 1:
             # the hip angle through the legs' absolute angles, (q1 + q2) - q1: runs are reproducible to the
             # bit from this start (the converged cycle's +-4e-4 jitter amplifies a 1e-16 change of it)
@@ -251,6 +269,31 @@ class Walker:
             self.set_foot_contact(1, True)
             self.set_foot_contact(2, False)
         mujoco.mj_forward(self.model, self.data)
+
+    def set_hinge(self, foot) -> None:
+        """Put the hinge walker's stance hinge at slope-frame (x, z) `foot` (leg 1's frame is the ground's)."""
+        self.model.body_pos[self.body["leg1"]] = [foot[0], 0.0, foot[1]]
+
+    def hinge_impact(self) -> tuple[np.ndarray, float]:
+        """The exact plastic impact of the hinge walker, from MuJoCo's M and foot Jacobian of its free-footed
+        companion at the same state (stance foot at rest); the landing foot becomes the hinge.
+
+        Returns the impulse on the landing foot (slope frame) and the trailing foot's normal velocity after it.
+        """
+        c, foot = self.companion, self.point("foot1")
+        c.data.eq_active[:] = 0
+        c.qpos[JOINTS] = [foot[0], foot[1], self.qpos["q1"], self.qpos["q2"]]
+        c.qvel[JOINTS] = [0.0, 0.0, self.qvel["q1"], self.qvel["q2"]]
+        mujoco.mj_forward(c.model, c.data)
+        c.swap_legs()
+        qvel, impulse = c.plastic_impact(1)
+        trailing_vz = float((c.R.T @ (c.foot_jacobian(2) @ qvel))[1])
+        c.data.qvel[:] = qvel
+        self.set_hinge(c.qpos[JOINTS[:2]])  # the landing foot, at rest: J qvel+ = 0 there to round-off
+        self.qpos[JOINTS[2:]] = c.qpos[JOINTS[2:]]
+        self.qvel[JOINTS[2:]] = c.qvel[JOINTS[2:]]
+        mujoco.mj_forward(self.model, self.data)
+        return impulse, trailing_vz
 
     def set_anchor(self, leg: int) -> None:
         """Put leg's mocap anchor where its foot is now (an anchor left behind would snap the foot back)."""
@@ -307,8 +350,11 @@ class Walker:
         return self.contact_force(self.stance) if self.contact == "friction" else self.pin_force()
 
     def pin_force(self) -> np.ndarray:
-        """Force of the active pin on the stance foot, slope frame (tangential, normal), N."""
+        """Force of the active pin (or the hinge) on the stance foot, slope frame (tangential, normal), N."""
         d = self.data
+        if self.contact == "hinge":  # the hinge's reaction on leg 1: cfrc_int's force half, in world axes
+            mujoco.mj_rnePostConstraint(self.model, d)
+            return self.to_slope(d.cfrc_int[self.body["leg1"], 3:6])
         rows = np.flatnonzero((d.efc_type == _EQUALITY) & (d.efc_id == self.eq[self.stance]))
         if rows.size < 3:
             return np.zeros(2)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import operator
 
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
@@ -47,10 +48,18 @@ def message_classes() -> dict:
     return {n: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"walkover.{n}")) for n in names}
 
 
+@functools.cache
+def _plan(name: str):
+    """What to_message needs of a message, looked up once: its class, field names, readers and array fields."""
+    fields = message_fields(name)
+    names = tuple(f for f, _ in fields)
+    return message_classes()[name], names, operator.attrgetter(*names), {f for f, t in fields if t == "np.ndarray"}
+
+
 def to_message(name: str, value):
     """A Sample or Impact dataclass as its protobuf message."""
-    kw = {}
-    for fname, tname in message_fields(name):
-        v = getattr(value, fname)
-        kw[fname] = [float(x) for x in np.asarray(v).reshape(-1)] if tname == "np.ndarray" else v
-    return message_classes()[name](**kw)
+    cls, names, read, arrays = _plan(name)
+    kw = dict(zip(names, read(value)))
+    for f in arrays:
+        kw[f] = [float(x) for x in np.asarray(kw[f]).reshape(-1)]
+    return cls(**kw)

@@ -34,6 +34,7 @@ class BasinGrid:
     off: str = "h"
     push_step: int = 2
     push_duration: float = 0.45
+    contact: str = "pin"  # the stance foot: MuJoCo's weld ("pin") or the exact hinge ("hinge")
 
     def axes(self) -> tuple[tuple[str, str], tuple[str, str]]:
         if self.mode == "pushes":
@@ -42,7 +43,8 @@ class BasinGrid:
 
 
 def default_grid(gait, n: int, mode: str = "start", off: str = "h", steps: int = 8, x=None, y=None,
-                 push_step: int = 2, push_duration: float = 0.45, tol: float = 0.01) -> BasinGrid:
+                 push_step: int = 2, push_duration: float = 0.45, tol: float = 0.01,
+                 contact: str = "pin") -> BasinGrid:
     """An n x n grid around the cycle: theta_dot from 0.2 to 2 times the fixed point's delta theta_dot_b*
     against +-0.15 rad (h) or +-3 rad/s (hdot); pushes of up to half the weight either way over one period."""
     if mode == "pushes":
@@ -55,13 +57,15 @@ def default_grid(gait, n: int, mode: str = "start", off: str = "h", steps: int =
         y = y or ((-0.15, 0.15) if off == "h" else (-3.0, 3.0))
     xs = tuple(float(v) for v in np.linspace(x[0], x[1], n))
     ys = tuple(float(v) for v in np.linspace(y[0], y[1], n))
-    return BasinGrid(mode, xs, ys, steps, tol, off, push_step, push_duration)
+    return BasinGrid(mode, xs, ys, steps, tol, off, push_step, push_duration, contact)
 
 
 def specs(gait_path: str, gait_digest: str, grid: BasinGrid) -> list[dict]:
     """One spec per grid point; the gait's digest and the grid's settings are in every key, so a resumed map
     never mixes gaits or settings."""
     settings = {k: v for k, v in asdict(grid).items() if k not in ("x", "y")}
+    if settings["contact"] == "pin":  # a weld map keeps the keys of maps that predate the choice, so they resume
+        del settings["contact"]
     tag = hashlib.sha256((gait_digest + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:10]
     return [{"key": f"{grid.mode}_{i:03d}_{j:03d}_{tag}", "gait": gait_path, "i": i, "j": j, "x": x, "y": y,
              **settings} for j, y in enumerate(grid.y) for i, x in enumerate(grid.x)]
@@ -98,7 +102,7 @@ def basin_point(spec: dict) -> dict:
     from walkover.physics.runner import run
 
     gait = _gait(spec["gait"])
-    kw = {"sample_every": 1_000_000}
+    kw = {"sample_every": 1_000_000, "contact": spec.get("contact", "pin")}
     if spec["mode"] == "pushes":
         push = _push(gait, spec)
         res = run(gait, spec["steps"], pushes=[push], **kw)

@@ -10,6 +10,7 @@ import sys
 from walkover.common.outputs import Output, plan_outputs
 from walkover.physics.arguments import check_run_arguments
 from walkover.physics.runner import run
+from walkover.recording.background import Background
 from walkover.recording.mcap import Recorder, default_path
 from walkover.recording.review import LOOPBACK, LiveReview, Review, friction_limit, parse_sink
 
@@ -69,8 +70,12 @@ def recorded_run(gait, steps: int, verdict, *, robot=None, record: str | None = 
     review.predicted_cycle(gait)
     try:
         with Recorder(path, gait, robot, settings, command=command or " ".join(sys.argv)) as rec:
-            res = run(gait, steps, robot, pushes=list(pushes), initial_theta_dot=initial_theta_dot,
-                      progress=progress, observers=[rec] + ([live] if live else []), **run_options)
+            observers = Background([rec] + ([live] if live else []))  # they write while the physics steps
+            try:
+                res = run(gait, steps, robot, pushes=list(pushes), initial_theta_dot=initial_theta_dot,
+                          progress=progress, observers=[observers], **run_options)
+            finally:
+                observers.close()  # every call made, in order, before the file is finished
             if live:
                 live.flush()
             out = verdict(res)

@@ -78,13 +78,17 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
 
 
 def specs(gait_path: str, gait_digest: str, axes: dict[str, list[float]], pair: tuple[str, str] | None,
-          steps: int, seed: int = 0, gains: tuple[float, float] = (KP, KD)) -> list[dict]:
-    """One-at-a-time sweeps of every axis, plus the pair's product grid; keys carry the gait's digest."""
+          steps: int, seed: int = 0, gains: tuple[float, float] = (KP, KD), contact: str = "pin") -> list[dict]:
+    """One-at-a-time sweeps of every axis, plus the pair's product grid; keys carry the gait's digest.
+
+    contact: the pinned walker of every point but mu's, MuJoCo's weld ("pin") or the exact hinge ("hinge")."""
     out, seen = [], set()
 
     def add(setting: dict, group: str):
         tag = json.dumps(setting, sort_keys=True)
-        key = hashlib.sha256((gait_digest + tag + f"{steps}:{seed}:{gains[0]!r}:{gains[1]!r}").encode()).hexdigest()[:16]
+        walker = "" if contact == "pin" else f":{contact}"  # weld keys as before the choice: old maps resume
+        key = hashlib.sha256((gait_digest + tag + f"{steps}:{seed}:{gains[0]!r}:{gains[1]!r}{walker}").encode()
+                             ).hexdigest()[:16]
         if key in seen:
             for s in out:
                 if s["key"] == key:
@@ -92,7 +96,7 @@ def specs(gait_path: str, gait_digest: str, axes: dict[str, list[float]], pair: 
             return
         seen.add(key)
         out.append({"key": key, "gait": gait_path, "setting": setting, "steps": steps, "seed": seed,
-                    "kp": gains[0], "kd": gains[1], "groups": [group]})
+                    "kp": gains[0], "kd": gains[1], "contact": contact, "groups": [group]})
 
     for name, values in axes.items():
         for v in values:
@@ -111,8 +115,9 @@ def _gait(path: str):
     return Gait.load(path)
 
 
-def run_options(gait, setting: dict, seed: int = 0) -> dict:
-    """The run's arguments for one setting (the simulated robot, sensing, torque limit, contact)."""
+def run_options(gait, setting: dict, seed: int = 0, contact: str = "pin") -> dict:
+    """The run's arguments for one setting (the simulated robot, sensing, torque limit, contact); `contact` is the
+    pinned walker's ("pin" or "hinge"), replaced by frictional contact on the mu axis."""
     from walkover.physics.values import Sensing
 
     p = gait.params
@@ -120,7 +125,7 @@ def run_options(gait, setting: dict, seed: int = 0) -> dict:
     if "slope" in setting:
         robot = dataclasses.replace(robot, slope_deg=setting["slope"])
     sensing = Sensing(setting.get("noise_q", 0.0), setting.get("noise_qd", 0.0), setting.get("delay", 0.0) / 1e3, seed)
-    opts = {"robot": robot, "sensing": sensing if sensing.active else None}
+    opts = {"robot": robot, "sensing": sensing if sensing.active else None, "contact": contact}
     if math.isfinite(setting.get("torque_limit", math.inf)):
         opts["torque_limit"] = setting["torque_limit"]
     if "mu" in setting:
@@ -143,7 +148,7 @@ def robustness_point(spec: dict) -> dict:
     gait = _gait(spec["gait"])
     row = {"key": spec["key"], "setting": spec["setting"], "groups": spec["groups"], "walks": False}
     try:
-        opts = run_options(gait, spec["setting"], spec["seed"])
+        opts = run_options(gait, spec["setting"], spec["seed"], spec.get("contact", "pin"))
     except (ParamsError, BadValue) as e:
         return {**row, "status": "invalid", "message": str(e)}
     res = run(gait, spec["steps"], initial_theta_dot=(1 + PERTURB) * gait.delta * gait.theta_dot_b, sample_every=10,
