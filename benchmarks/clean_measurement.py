@@ -43,7 +43,8 @@ def by_gait(steps: int, timesteps: list[float], contacts: list[str]) -> None:
             ev = evaluate(g, r)
             w = np.array([i.theta_dot_minus for i in r.impacts[len(r.impacts) // 2:]])
             fp = abs(ev["measured"]["theta_dot_b"] / g.theta_dot_b - 1)
-            print(f"| {name} | {'weld' if contact == 'pin' else contact} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | {fp:.1e} | "
+            foot = "weld" if contact == "pin" else contact
+            print(f"| {name} | {foot} | {dt:g} | {np.abs(np.diff(w)).max() / w.mean():.2e} | {fp:.1e} | "
                   f"{abs(ev['measured']['eigenvalue'] - g.eigenvalue):.4f} | {ev['impact_map_error']:.1e} |",
                   flush=True)
 
