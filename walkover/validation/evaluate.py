@@ -147,7 +147,8 @@ def evaluate(gait, result, thresholds: Thresholds = Thresholds(), perturbed: boo
     lim = th.impact_map_friction if friction else th.impact_map
     check("impact vs analytic plastic impact (9) on the same extended state (rad/s)", imp_err, f"<= {lim}",
           imp_err <= lim)
-    check("MuJoCo mass matrix vs analytic D_e", result.mass_matrix_error, f"<= {th.mass_matrix}",
+    which = "D, the pinned block of D_e" if result.contact == "hinge" else "D_e"  # the hinge has no free foot
+    check(f"MuJoCo mass matrix vs analytic {which}", result.mass_matrix_error, f"<= {th.mass_matrix}",
           result.mass_matrix_error <= th.mass_matrix)
     contact = _contact(result, th, check)
     grf_err = abs(fn_min - fn_pred) / max(abs(fn_pred), gait.model.weight)
