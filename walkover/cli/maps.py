@@ -152,7 +152,7 @@ def _campaign_args(p) -> None:
     add_executor_arguments(p)
     p.add_argument("--contact", choices=["pin", "hinge"], default="pin",
                    help="the stance foot: pin, MuJoCo's weld (default); hinge, an exact hinge to the ground, moved at "
-                        "each impact (no constraint to solve, about 1.8x faster)")
+                        "each impact (no constraint to solve, faster; see the README's benchmarks)")
     p.add_argument("-o", "--output", required=True, help="output folder (finished points are kept: a rerun resumes)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
 

@@ -18,10 +18,14 @@ import numpy as np
 from walkover.physics.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C, ControllerOutput, phase_function, torque_function
 
+# a sample row as walkover_steps writes it: the Sample's fields that change within a step
+SAMPLE_COLUMNS = ("t", "theta", "theta_dot", "q1", "q2", "qd1", "qd2", "tau", "h", "hdot", "grf_tangential",
+                  "grf_normal", "hip_x", "hip_z", "swing_x", "swing_z", "stance_x", "stance_z")
+
 WRAPPER = r"""
 #include <math.h>
 #include <mujoco/mujoco.h>
-""" + CONTINUATION_C + r"""
+""" + f"#define SAMPLE_COLUMNS {len(SAMPLE_COLUMNS)}\n" + CONTINUATION_C + r"""
 static double in_phase[10], out_phase[1], in_tau[17], out_tau[4];
 static const double *arg_phase[16], *arg_tau[16];
 static double *res_phase[16], *res_tau[16];
@@ -96,8 +100,8 @@ void walkover_control(const mjModel* m, mjData* d) {
   walkover_last[3] = th; walkover_last[4] = out_tau[3];
 }
 
-/* The run loop's physics steps (runner.Episode.loop, pinned or on the hinge, leg 1 standing) without leaving C: the same
-   checks and measurements in the same order. It returns to Python for everything else. */
+/* The run loop's physics steps (runner.Episode.loop, leg 1 standing: on the weld, the hinge or frictional contact)
+   without leaving C: the same checks and measurements in the same order. It returns to Python for everything else. */
 #define MAXPUSH 8
 typedef struct {
   int sw_site, st_site, hip_site, eq, qa1, euler, sample_every, npush, state_size, root;
@@ -207,7 +211,7 @@ int walkover_steps(mjModel* m, mjData* d, walkover_loop_t* s, int entry, long bu
         s->below = sw[1] < -1e-4;
       }
       if (s->k % s->sample_every == 0) {  /* the columns of native.SAMPLE_COLUMNS */
-        double* row = s->rows + 18 * s->nrows++;
+        double* row = s->rows + SAMPLE_COLUMNS * s->nrows++;
         row[0] = d->time; row[1] = th; row[2] = walkover_last[4];
         row[3] = py_wrap(d->qpos[s->qa1], -M_PI / 2); row[4] = py_wrap(d->qpos[s->qa2], -M_PI);
         row[5] = d->qvel[s->va1]; row[6] = d->qvel[s->va2];
@@ -259,9 +263,6 @@ def library():
 
 
 MAXPUSH = 8
-# a sample row as walkover_steps writes it: the Sample's fields that change within a step
-SAMPLE_COLUMNS = ("t", "theta", "theta_dot", "q1", "q2", "qd1", "qd2", "tau", "h", "hdot", "grf_tangential",
-                  "grf_normal", "hip_x", "hip_z", "swing_x", "swing_z", "stance_x", "stance_z")
 SAMPLE_ROWS = 1024  # rows buffered in C before it returns to Python with them
 TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET = 1, 2, 3, 4, 5  # why walkover_steps returned
 _i, _d = ctypes.c_int, ctypes.c_double

@@ -10,8 +10,9 @@ import sys
 import threading
 
 BATCH = 256  # observer calls handed over at a time: one queue operation per batch, not per sample
-# s: how long the worker may keep the GIL when the runner's thread, back from C, asks for it (Python's
-# default 5 ms made every return from the C loop wait that long: the loop ran 2.3x slower beside the worker)
+# s: how long the worker may keep the GIL when the runner's thread, back from C, asks for it. With Python's
+# default 5 ms every return from the C loop, and every MuJoCo call from Python, could wait that long.
+# Process-wide, so it is set only while a Background is open.
 SWITCH_INTERVAL = 1e-4
 
 
