@@ -1,8 +1,9 @@
 """The MuJoCo walker: mjcf/acrobot.xml specialised to Params, with named, semantic accessors.
 
-Legs keep their identity in MuJoCo (leg 1 carries the slides and the absolute hinge); which foot
-is pinned changes at impacts. The controller's (stance, swing) coordinates are read from the
-geometry of whichever leg is stance; the paper's relabelling formula is never used here.
+Leg 1 is the root of MuJoCo's chain (on the weld it carries the slides and the absolute hinge, on the
+exact hinge only that hinge); at every touchdown the legs' names swap so the landing leg is leg 1. The
+controller's (stance, swing) coordinates are read from the geometry of whichever leg is stance; the
+paper's relabelling formula is never used here.
 """
 from __future__ import annotations
 
