@@ -1,14 +1,13 @@
 """The planar bipeds beyond the acrobot: `walkover robots`, `synth --robot`, `validate` of a biped gait file."""
 from __future__ import annotations
 
-import sys
-
 from walkover.cli.common import (
     EXIT_CHECK,
     EXIT_OK,
     EXIT_SOLVER,
     UsageError,
     emit_json,
+    keeping_recording,
     progress,
     serve_until_interrupted,
 )
@@ -174,12 +173,9 @@ def validate_biped(a) -> int:
     for note in notes:
         progress(note)
     progress(f"walking {a.gait} ({gait.robot}) in MuJoCo: {a.steps} steps, start {a.perturb:+.0%} off the cycle")
-    try:
+    with keeping_recording(a.command, a.record):
         run, out, review = recorded_biped_walk(gait, a.steps, lambda r: evaluate_biped(gait, r, a.steps, a.perturb != 0),
                                                record=a.record, rerun=a.rerun, start_scale=1 + a.perturb, bind=a.bind)
-    except (KeyboardInterrupt, SystemExit):
-        print(f"walkover validate: interrupted; the recording so far is kept in {a.record}", file=sys.stderr)
-        raise
     checks, measured, passed = out["checks"], out["measured"], out["passed"]
     if run.scuff_depth > 1e-4:
         progress(f"  the swing foot scuffs the ground at mid-stance by up to {run.scuff_depth * 1e3:.1f} mm (ignored by "

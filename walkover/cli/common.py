@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -36,6 +37,17 @@ def emit_json(obj: dict) -> None:
 
 def progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def keeping_recording(command: str, path: str):
+    """Ctrl-C or SIGTERM during a recorded run: say once where the recording so far is (cli.main then stays quiet)."""
+    try:
+        yield
+    except (KeyboardInterrupt, SystemExit) as e:
+        print(f"walkover {command}: interrupted; the recording so far is kept in {path}", file=sys.stderr)
+        e.reported = True
+        raise
 
 
 def serve_until_interrupted(review, what: str) -> None:

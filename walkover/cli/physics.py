@@ -11,6 +11,7 @@ from walkover.cli.common import (
     UsageError,
     emit_json,
     finite_float,
+    keeping_recording,
     load_gait,
     progress,
     serve_until_interrupted,
@@ -101,15 +102,11 @@ def _print_checks(result: dict) -> None:
 def _recorded(a, gait, robot, verdict, pushes=(), initial_theta_dot=None):
     from walkover.workflows.experiments import recorded_run
 
-    try:
+    with keeping_recording(a.command, a.record or "recordings/"):
         return recorded_run(gait, a.steps, verdict, robot=robot, record=a.record, rerun=a.rerun, pushes=pushes,
                             initial_theta_dot=initial_theta_dot, progress=_stepprogress(a.steps, gait.theta_dot_b),
                             kp=a.kp, kd=a.kd, torque_limit=a.torque_limit, timestep=a.timestep,
                             integrator=a.integrator, contact=a.contact, mu=a.mu, bind=a.bind, hip=a.servo)
-    except (KeyboardInterrupt, SystemExit):
-        print(f"walkover {a.command}: interrupted; the recording so far is kept in {a.record or 'recordings/'}",
-              file=sys.stderr)
-        raise
 
 
 def _finish_review(review, path) -> None:
