@@ -83,7 +83,7 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
     old = walker.stance
     # the extended state the impact acts on: the stance foot is soft-pinned and moves a little (up to 4e-5 m/s);
     # on the hinge it is at rest
-    foot_v = walker.R.T @ (walker.foot_jacobian(old) @ d.qvel)
+    foot_v = walker.foot_velocity(old)
     friction = walker.contact == "friction"
     if friction:
         moved = stance_slip(walker, foot_start)
@@ -98,7 +98,7 @@ def impact(walker, ctrl, analytic, step: int, stats, lost: float, mu: float) -> 
         walker.swap_legs()  # the landing leg becomes the root of MuJoCo's chain
         landing, trailing = 1, 2
         qvel, impulse = walker.plastic_impact(landing)
-        trailing_vz = float((walker.R.T @ (walker.foot_jacobian(trailing) @ qvel))[1])
+        trailing_vz = float(walker.foot_velocity(trailing, qvel)[1])
         if not friction:
             walker.set_anchor(landing)
             d.eq_active[walker.eq[landing]] = 1

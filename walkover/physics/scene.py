@@ -262,7 +262,7 @@ class Walker:
         """
         a1, r, w1, wr = (float(x) for x in (self.qpos["q1"], self.qpos["q2"], self.qvel["q1"], self.qvel["q2"]))
         foot = self.point("foot2")
-        v = self.R.T @ (self.foot_jacobian(2) @ self.data.qvel)
+        v = self.foot_velocity(2)
         a, r, w, wr = other_leg(a1, r, w1, wr)
         self.qpos[JOINTS] = [foot[0], foot[1], _wrap(a, -math.pi), r]
         self.qvel[JOINTS] = [v[0], v[1], w, wr]
@@ -288,7 +288,7 @@ class Walker:
         mujoco.mj_forward(c.model, c.data)
         c.swap_legs()
         qvel, impulse = c.plastic_impact(1)
-        trailing_vz = float((c.R.T @ (c.foot_jacobian(2) @ qvel))[1])
+        trailing_vz = float(c.foot_velocity(2, qvel)[1])
         c.data.qvel[:] = qvel
         self.set_hinge(c.qpos[JOINTS[:2]])  # the landing foot, at rest: J qvel+ = 0 there to round-off
         self.qpos[JOINTS[2:]] = c.qpos[JOINTS[2:]]
@@ -323,6 +323,10 @@ class Walker:
         jacp = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, self.data, jacp, None, self.site[f"foot{leg}"])
         return jacp[[WORLD_X, WORLD_Z]]
+
+    def foot_velocity(self, leg: int, qvel=None) -> np.ndarray:
+        """Slope-frame (tangential, normal) velocity of foot `leg` at MuJoCo's qvel (or the given one), m/s."""
+        return self.R.T @ (self.foot_jacobian(leg) @ (self.data.qvel if qvel is None else qvel))
 
     def contact_force(self, leg: int) -> np.ndarray:
         """Frictional contact force of the floor on foot `leg`, slope frame (tangential, normal), N."""
