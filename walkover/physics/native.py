@@ -168,7 +168,7 @@ int walkover_steps(mjModel* m, mjData* d, walkover_loop_t* s, int entry, long bu
       /* the trailing foot's contact comes back once it has cleared the ground (physics.impact) */
       if (s->friction && !m->geom_contype[s->sw_geom] && sw[1] > s->clearance)
         m->geom_contype[s->sw_geom] = m->geom_conaffinity[s->sw_geom] = 1;
-      double hip[2], q1 = wrap(d->qpos[s->qa1], -M_PI / 2), slip = 0.0;
+      double hip[2], q1 = py_wrap(d->qpos[s->qa1], -M_PI / 2), slip = 0.0;  /* as Walker.joint_coordinates */
       slope_xy(s, d->site_xpos + 3 * s->hip_site, hip);
       int finite = 1;
       for (int i = 0; i < m->nv; i++) finite &= isfinite(d->qvel[i]);
