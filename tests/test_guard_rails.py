@@ -492,3 +492,23 @@ def test_a_killed_recover_leaves_a_file_that_recover_reads(corpus, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["part.mcap"]  # no stray temporary file
     out = recover(str(tmp_path / "part.mcap"), str(tmp_path / "fixed.mcap"))
     assert not out["source_was_complete"] and out["messages"] > 0 and math.isfinite(out["messages"])
+
+
+def test_ctrl_c_during_an_ipopt_solve_stops_synth_with_130_and_writes_nothing(tmp_path):
+    """SIGINT in the middle of the budgeted solve: the solve stops, synth says "interrupted" and exits 130, and no
+    gait file appears. (Raised inside IPOPT's callback, CasADi swallowed it: the solve failed, the synthesis went
+    on to its eased retry and wrote that gait, exit 0.)"""
+    out = tmp_path / "g.json"
+    proc = subprocess.Popen([sys.executable, "-m", "walkover", "synth", "--beta", "45", "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    starts, lines = 0, []
+    for line in proc.stderr:  # the second solve is the budgeted one: 44 iterations, this is its 25th
+        lines.append(line)
+        starts += "IPOPT iteration 25" in line
+        if starts == 2:
+            break
+    assert starts == 2, "".join(lines)
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130, "".join(lines) + rest
+    assert "walkover synth: interrupted" in rest and "Traceback" not in rest and not out.exists()

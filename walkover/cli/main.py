@@ -46,6 +46,11 @@ def main(argv=None) -> int:
         if not getattr(e, "reported", False):
             print(f"walkover {a.command}: interrupted", file=sys.stderr)
         return 130
+    except SystemError as e:  # Ctrl-C landing inside a CasADi conversion surfaces as this, caused by it
+        if not isinstance(e.__cause__ or e.__context__, KeyboardInterrupt):
+            raise
+        print(f"walkover {a.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -10,7 +10,10 @@ Gauss point and interior node, so they hold between nodes too.
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -261,11 +264,11 @@ class _IterationReport(ca.Callback):
     def __init__(self, nx: int, ng: int, np_: int, lbg, ubg, every: int = 25):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_, self.lbg, self.ubg, self.every = nx, ng, np_, lbg, ubg, every
-        self.report, self.k = None, 0
+        self.report, self.k, self.interrupted = None, 0, False
         self.construct("iteration_report", {})
 
     def start(self, report) -> None:
-        self.report, self.k = report, 0
+        self.report, self.k, self.interrupted = report, 0, False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -284,6 +287,8 @@ class _IterationReport(ca.Callback):
         return ca.Sparsity.dense(n[ca.nlpsol_out(i)], 1) if ca.nlpsol_out(i) in n else ca.Sparsity(0, 0)
 
     def eval(self, arg):
+        if self.interrupted:
+            return [1]  # IPOPT stops: User_Requested_Stop
         self.k += 1
         if self.report is not None and self.k % self.every == 0:
             g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
@@ -291,6 +296,28 @@ class _IterationReport(ca.Callback):
             self.report(f"    IPOPT iteration {self.k}: objective {float(arg[ca.nlpsol_out().index('f')]):.6g}, "
                         f"largest constraint violation {worst:.3g}")
         return [0]
+
+
+@contextlib.contextmanager
+def _stopped_by_interrupt(report: _IterationReport):
+    """Ctrl-C during a solve stops IPOPT at its next iteration, and KeyboardInterrupt is raised once it has
+    returned: raised inside IPOPT's callback, CasADi would swallow it and the solve (and the run) went on.
+    Only where Ctrl-C means KeyboardInterrupt, in the main thread (the only one signals reach)."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+
+    def stop(_signum, _frame):
+        report.interrupted = True
+
+    signal.signal(signal.SIGINT, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if report.interrupted:
+        raise KeyboardInterrupt
 
 
 def _outputs(ocp: Ocp, x: np.ndarray, z: np.ndarray, par: np.ndarray, tau: np.ndarray) -> dict:
@@ -397,7 +424,8 @@ class TranscribedNlp:
         t0 = time.perf_counter()
         self._progress.start(progress)
         try:
-            r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
+            with _stopped_by_interrupt(self._progress):
+                r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
         finally:
             self._progress.start(None)
         wall = time.perf_counter() - t0
