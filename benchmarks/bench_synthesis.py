@@ -8,7 +8,7 @@ import argparse
 import statistics
 import time
 
-from walkover.synthesis.problem import transcription
+from walkover.synthesis.problem import forget_builds, transcription
 from walkover.synthesis.synthesize import Budgets, Margins, synthesize, synthesize_within_budgets
 from walkover.theory.params import Params
 
@@ -28,10 +28,10 @@ def main() -> None:
     p = Params()
     rows = []
     for structure, free in (("tangent free (auto)", True), ("tangent fixed", False)):
-        transcription.cache_clear()
+        forget_builds()
         _, build = timed(lambda free=free: transcription("physical", free, 40))
         rows.append((f"build NLP, {structure}", build, build, 1))
-    transcription.cache_clear()
+    forget_builds()
     for cost in ("J1", "J2"):
         synthesize(p, 45, cost)  # warm: build once
         solves, walls = [], []

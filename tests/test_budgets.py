@@ -1,5 +1,6 @@
 """Buildable gaits: budgets on the limit cycle, GRF-aware synthesis, a walkover that needs no pin."""
 import json
+import re
 import subprocess
 import sys
 
@@ -83,6 +84,7 @@ def test_infeasible_budget_exits_4_naming_the_binding_constraint(tmp_path):
     r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--max-torque", "0.5", "--tangent",
                         "160", "-o", str(out), "--json"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 4 and "binding constraint: torque budget" in r.stderr and not out.exists()
+    assert re.search(r"torque budget \(violated by [0-9.e+-]+ N m\)", r.stderr)  # the amount, with its unit
     assert json.loads(r.stdout.strip().splitlines()[-1])["binding"] == "torque budget"
 
 

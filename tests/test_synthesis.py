@@ -159,3 +159,20 @@ def test_a_smoothed_gait_without_a_limit_cycle_is_a_synthesis_failure_not_a_trac
     with pytest.raises(SynthesisError, match="no limit cycle") as e:
         _rechecked(no_cycle, NO_BUDGETS)
     assert e.value.code == 4 and e.value.details["after_smoothing"]
+
+
+def test_an_nlp_built_on_another_thread_solves_to_the_same_gait():
+    """synthesis.problem.prefetch builds an NLP on a second thread (CasADi >= 3.7): the solve that waits for
+    it reaches the gait an NLP built in line reaches, to the bit."""
+    from walkover.synthesis import problem
+
+    if not problem.PARALLEL_BUILDS:
+        pytest.skip("this CasADi's symbolics are not thread-safe: every NLP is built in line")
+    structure = problem.structures("physical", "auto", 40, 3, "legendre", "J1", False)[0]
+    problem.forget_builds()
+    in_line = synthesize(Params(), 40, "J1")
+    problem.forget_builds()
+    problem.prefetch(structure)
+    assert structure in problem._built  # claimed by the other thread before this one asks
+    fetched = synthesize(Params(), 40, "J1")
+    assert fetched.theta_dot_b == in_line.theta_dot_b and np.array_equal(fetched.q, in_line.q)

@@ -7,20 +7,21 @@ import sys
 from walkover.cli.common import EXIT_OK, UsageError, emit_json, finite_float, progress, tangent_arg
 from walkover.common.outputs import Output, plan_outputs
 from walkover.common.values import integer
-from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, FALLBACK_SCHEME, MAX_BEZIER_NODES, MIN_NODES, SCHEME, TRANSCRIPTIONS
+from walkover.synthesis import (
+    DEFAULT_DEGREE,
+    DEFAULT_NODES,
+    FALLBACK_SCHEME,
+    MAX_BEZIER_NODES,
+    MAX_NODES,
+    MIN_NODES,
+    SCHEME,
+    TRANSCRIPTIONS,
+    check_arguments,
+)
 from walkover.theory.params import Params, ParamsError
 
 
 def cmd_synth(a) -> int:
-    from walkover.synthesis.synthesize import (
-        SynthesisError,
-        check_arguments,
-        synthesize_as_asked,
-        synthesize_best_aperture,
-        synthesize_pin_free,
-        synthesize_steepest,
-    )
-
     if a.revolutions:
         return _no_multi_revolution_walkover(a)
     if a.robot != "acrobot" or a.gait == "compass":
@@ -47,6 +48,16 @@ def cmd_synth(a) -> int:
     params, margins, budgets = problem["params"], problem["margins"], problem["budgets"]
     for note in plan_outputs([Output("-o", a.output, "gait")], force=a.force):
         progress(note)
+    if not (a.no_pin or auto or steepest):
+        _prefetch(a, params)
+    from walkover.synthesis.synthesize import (
+        SynthesisError,
+        synthesize_as_asked,
+        synthesize_best_aperture,
+        synthesize_pin_free,
+        synthesize_steepest,
+    )
+
     if a.no_pin:
         progress(f"searching a pin-free walkover (mu = {a.friction or 0.6:g}) over apertures and energy margins ...")
         try:
@@ -199,6 +210,20 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
                    help="velocity relabelling at impact: physical (correct, default) or the paper's (11)")
 
 
+def _prefetch(a, params) -> None:
+    """Start building the NLPs of one aperture's solve on the other core while the rest of synthesis (scipy
+    among it) is imported; called once the arguments are checked, and not where no gait exists (Propositions
+    1-2), so that such an answer never waits for a build."""
+    from walkover.synthesis.problem import prefetch, structures
+    from walkover.theory.vcg import admissible_tangents, proposition1
+
+    beta = math.radians(a.beta)
+    if not proposition1(params, beta).feasible or admissible_tangents(params, beta, a.relabel).empty:
+        return
+    degree = DEFAULT_DEGREE[a.transcription] if a.degree is None else a.degree
+    prefetch(*structures(a.relabel, a.tangent, a.nodes, degree, a.transcription, a.cost, not a.no_budgets))
+
+
 def resolve_nodes(a) -> None:
     """--method bezier is its own transcription; --nodes defaults to the transcription's own resolution, and
     --degree is the Bezier design's."""
@@ -227,7 +252,7 @@ def method_text(a) -> str:
 
 def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
     """What `add_problem_arguments` gave, checked: robot, margins, budgets, and whether the defaults apply."""
-    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, MAX_NODES, Budgets, Margins
+    from walkover.gait.specs import DEFAULT_BUDGETS, Budgets, Margins
 
     resolve_nodes(a)
     integer("nodes", a.nodes, low=MIN_NODES, high=MAX_NODES)

@@ -19,9 +19,10 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import BSpline
 
 from walkover.common.values import choice, integer
+
+# scipy (0.7 s to import) is imported where it is used: the command line builds NLPs meanwhile (problem.prefetch)
 
 SCHEMES = ("legendre", "radau")
 REPORT_PER_SPAN = 8  # a spline solution's states are reported this many times per span (and at the Gauss points)
@@ -663,6 +664,8 @@ class SplineNlp(TranscribedNlp):
         p = self.method.degree
         knots = np.r_[np.zeros(p), np.linspace(0.0, 1.0, self.N + 1), np.ones(p)]
         self._nc = self.N + p
+        from scipy.interpolate import BSpline
+
         self._basis = BSpline(knots, np.eye(self._nc), p)
 
     def _initial(self, w0, z0, par, x_guess, v_guess) -> None:

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import threading
+from concurrent.futures import Future
 
 import casadi as ca
 import numpy as np
@@ -233,14 +236,94 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
     return ocp
 
 
-@functools.cache
+GRF_COSTS = ("margin", "effort")  # costs of the limit cycle's forces: their NLP carries the budgets' rows
+
+
+def structures(relabel: str, tangent, nodes: int, degree: int, scheme: str, cost: str, budgeted: bool) -> list[tuple]:
+    """The NLP structures (arguments of `transcription`) that solving the gait problem builds: without
+    budgets, then (`budgeted`) with them."""
+    plain = (relabel, tangent == "auto", nodes, degree, cost in GRF_COSTS, scheme, False)
+    return [plain] + ([(*plain[:4], True, *plain[5:])] if budgeted else [])
+
+
 def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3, grf: bool = False,
                   scheme: str = "legendre", beta_free: bool = False) -> TranscribedNlp:
-    """The built NLP for one problem structure; reused across apertures, robots and margins, and kept on disk."""
+    """The built NLP for one problem structure; reused across apertures, robots and margins, and kept on disk.
+    Built once per process: a caller asking for a structure that `prefetch` is building waits for it."""
+    structure = (relabel, tangent_free, nodes, degree, grf, scheme, beta_free)
+    built, mine = _claim(structure)
+    if mine:
+        _fulfil(built, structure)
+    return built.result()
+
+
+# CasADi builds NLPs with the GIL released; from 3.7 its symbolics are thread-safe, so a second core can
+# build one NLP while this thread imports, solves or re-checks (before 3.7 everything stays in one thread)
+PARALLEL_BUILDS = ("CASADI_WITH_THREADSAFE_SYMBOLICS" in ca.CasadiMeta.compiler_flags()
+                   and "CASADI_WITH_PYTHON_GIL_RELEASE" in getattr(ca.CasadiMeta, "swig_flags", str)())
+_built: dict[tuple, Future] = {}
+_lock = threading.Lock()
+
+
+def _claim(structure: tuple) -> tuple[Future, bool]:
+    """The structure's future, and whether this caller is the one to build it."""
+    with _lock:
+        if structure in _built:
+            return _built[structure], False
+        built = _built[structure] = Future()
+        return built, True
+
+
+def _fulfil(built: Future, structure: tuple) -> None:
+    try:
+        built.set_result(_transcribe(*structure))
+    except BaseException as e:
+        with _lock:
+            del _built[structure]  # the next caller builds it again and sees its own error
+        built.set_exception(e)
+
+
+def prefetch(*structures: tuple) -> None:
+    """Start building these structures (argument tuples of `transcription`) on another thread, in order, where
+    CasADi allows it; a no-op otherwise. An error is raised to whoever asks for that structure. The thread is
+    not a daemon: the interpreter must not tear CasADi down under a build, so an exit waits for it."""
+    if not PARALLEL_BUILDS:
+        return
+
+    def build() -> None:
+        for structure in structures:
+            built, mine = _claim(tuple(structure))
+            if mine:
+                _fulfil(built, tuple(structure))
+
+    threading.Thread(target=build, name="walkover-nlp-builds").start()
+
+
+def _after_fork() -> None:
+    """A forked child has no building threads: what they were building is built afresh when asked for."""
+    global _lock
+    _lock = threading.Lock()
+    for structure in [k for k, f in _built.items() if not f.done()]:
+        del _built[structure]
+
+
+os.register_at_fork(after_in_child=_after_fork)
+
+
+def forget_builds() -> None:
+    """Drop the NLPs built in this process (benchmarks time a fresh build)."""
+    with _lock:
+        _built.clear()
+
+
+def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: bool, scheme: str,
+                beta_free: bool) -> TranscribedNlp:
     # in the collocation's many variables, second derivatives of the force and torque expressions cost more
-    # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian
-    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150)) \
-        if grf and scheme in ("legendre", "radau") else ()
+    # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian.
+    # The quasi-Newton update as extra rows of the factorized system, not as Sherman-Morrison backsolves:
+    # the same iterates, 30-50 % less time per solve (J1 from 20 to 65 deg, benchmarks/bench_synthesis.py)
+    ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150),
+             ("ipopt.limited_memory_aug_solver", "extended")) if grf and scheme in ("legendre", "radau") else ()
     if scheme == "spline" and not grf:
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg

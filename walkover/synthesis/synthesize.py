@@ -27,18 +27,20 @@ from walkover.synthesis import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
     MAX_BEZIER_NODES,
-    MAX_NODES,
     MIN_NODES,
-    NODES,
     SCHEME,
     TRANSCRIPTIONS,
+    check_arguments,
 )
 from walkover.synthesis.problem import (
     BEZIER_PHASE,
     ELASTIC_VARIABLES,
+    GRF_COSTS,
     GRF_PARAMETERS,
     PHASES,
     phase_slope,
+    prefetch,
+    structures,
     transcription,
 )
 from walkover.theory.cycle import demands
@@ -151,19 +153,6 @@ def _angle_deg(phi: float) -> float:
     return math.degrees(phi) % 360.0
 
 
-BETA_RANGE = (5.0, 170.0)  # degrees: beyond, steps are under 9 % of a leg or the hip is within 9 % of the ground
-
-
-def check_arguments(beta_deg, nodes: int = NODES) -> None:
-    """The aperture and the interval count, as the command line and the library both check them."""
-    b = real("beta_deg", beta_deg)
-    if not BETA_RANGE[0] <= b <= BETA_RANGE[1]:
-        raise BadValue(f"beta_deg={b:g} must lie in [{BETA_RANGE[0]:g}, {BETA_RANGE[1]:g}] degrees: beyond it a step "
-                       "is shorter than 9 % of a leg or the hip sits within 9 % of a leg length of the ground, where "
-                       "the optimizer only spends minutes failing")
-    integer("nodes", nodes, low=MIN_NODES, high=MAX_NODES)
-
-
 def _checked_arguments(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme):
     """The public boundary's argument checks (shared with the command line, which reports them as exit 2)."""
     instance("params", params, Params)
@@ -239,7 +228,7 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
     values = {**({} if beta_free else {"beta": beta}), "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
               "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
               "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0, "transversality": margins.transversality}
-    if budgets.active or cost in ("margin", "effort"):
+    if budgets.active or cost in GRF_COSTS:
         def cone(x):  # no budget: mu 0 and the cone's rows offset out of reach (cone_off below)
             return 0.0 if x is None else TIGHTEN * float(x)
 
@@ -252,6 +241,25 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
                       fn_scale=_nlp_weight(params), cone_off=0.0 if budgets.friction is not None else NO_LIMIT,
                       impact_cone_off=0.0 if budgets.impact_cone is not None else NO_LIMIT)
     return values
+
+
+BUDGET_UNITS = {"torque budget": "N m", "normal-force budget": "N", "friction cone": "N",
+                "impact friction cone": "N s per rad/s of theta_dot_b"}
+VIOLATED = 1e-6  # a budget's rows violated beyond this at a failed solve are what binds
+
+
+def _binding(violations: dict, budgets: Budgets, params) -> tuple[str, str]:
+    """The constraint a failed solve names, and by how much it is violated (with its unit where it has one).
+    A budget violated at the end: the problem without budgets has solutions, so a budget is what binds (the
+    one violated most, torque against its own budget, forces against the weight); otherwise the worst row."""
+    budget_rows = {k: v for k, v in violations.items()
+                   if k in BUDGET_CONSTRAINTS and getattr(budgets, BUDGET_CONSTRAINTS[k]) is not None and v > VIOLATED}
+    if budget_rows:
+        scale = {"torque budget": abs(budgets.max_torque or 1.0) or 1.0}
+        worst = max(budget_rows, key=lambda k: budget_rows[k] / scale.get(k, _nlp_weight(params)))
+        return worst, f"{budget_rows[worst]:.3g} {BUDGET_UNITS[worst]}"
+    worst = max((k for k in violations if k not in BUDGET_CONSTRAINTS), key=violations.get)
+    return worst, f"{violations[worst]:.3g}"
 
 
 def _nlp_weight(params) -> float:
@@ -378,7 +386,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
             starts = [min(max(math.radians(guess.tangent_deg), bounds_phi[0]), bounds_phi[1])]
     else:
         starts, bounds_phi = [_fixed_tangent(params, beta, tangent, relabel, adm, margins)], None
-    grf = budgets.active or cost in ("margin", "effort")
+    grf = budgets.active or cost in GRF_COSTS
     if progress:
         progress(f"  the NLP: {_method_text(scheme, nodes, degree, phase)}"
                  + (", budgets " + str({k: v for k, v in budgets.to_dict().items() if v is not None}) if grf else ""))
@@ -390,14 +398,13 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
                            warm, warm_only, beta_bounds, elastic, guess, phase)
     if not sol.success:
-        unset = {name for name, key in BUDGET_CONSTRAINTS.items() if getattr(budgets, key) is None}
-        worst = max(((k, v) for k, v in sol.violations.items() if k not in unset), key=lambda kv: kv[1])
+        worst, amount = _binding(sol.violations, budgets, params)
         hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
-                if grf and worst[0] in ("normal-force budget", "friction cone", "torque budget", "impact friction cone")
+                if worst in BUDGET_CONSTRAINTS
                 else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
         raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; binding constraint: "
-                                f"{worst[0]} (violated by {worst[1]:.3g}); {hint}.",
-                             {"attempts": attempts, "binding": worst[0]})
+                                f"{worst} (violated by {amount}); {hint}.",
+                             {"attempts": attempts, "binding": worst})
     if beta_bounds is not None:
         beta_deg = round(math.degrees(sol.z["beta_free"]), 9)
         pr, _ = _feasibility(params, beta_deg, relabel)
@@ -667,6 +674,8 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     if progress:
         progress("  first without budgets, for comparison:")
     nodes = _resolution(scheme, nodes)
+    # the budgeted NLP is built on the other core while the unbudgeted problem is solved
+    prefetch(*structures(relabel, tangent, nodes, _degree(scheme, degree), scheme, cost, True)[1:])
     plain, plain_sol = synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress,
                                          scheme, degree, phase, fallback)
     if plain.solver["scheme"] != scheme:  # solved on the fallback: the budgeted solves start from its solution

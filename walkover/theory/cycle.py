@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from walkover.theory.model import symbolic
 from walkover.theory.reduced import reduced_terms, virtual_mass, virtual_potential
+
+# scipy (0.7 s to import) is imported where it is used: the command line builds NLPs meanwhile (problem.prefetch)
 
 
 @dataclass
@@ -79,6 +80,8 @@ def cycle_profile(gait, n: int = 2001) -> CycleProfile:
     w = np.sqrt(np.maximum((gait.delta**2 * gait.theta_dot_b**2 - 2 * V) / M, 0.0))
     tau, force, resid, qdd = (np.array(x) for x in demands_function()(q.T, dq.T, ddq.T, (w**2)[None, :], p.vector()))
     height = np.array(_swing_height()(q.T, p.vector())).reshape(-1)
+    from scipy.integrate import cumulative_trapezoid
+
     time = cumulative_trapezoid(1.0 / np.maximum(w, 1e-9), th, initial=0.0)
     return CycleProfile(th, time, q, dq * w[:, None], qdd.T, w, tau.reshape(-1), force.T, height,
                         float(np.abs(resid).max()))

@@ -12,10 +12,11 @@ from dataclasses import asdict, dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import cumulative_simpson, simpson, solve_ivp
 
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
+
+# scipy (0.7 s to import) is imported where it is used: the command line builds NLPs meanwhile (problem.prefetch)
 
 
 @functools.cache
@@ -92,6 +93,8 @@ def virtual_potential(params: Params, theta, q, f_sign: float = 1.0) -> np.ndarr
     """V(theta) (16b): the closed-form rate integrated along the samples q(theta) (V(theta_a) = 0)."""
     q = np.atleast_2d(q)
     rate = np.array(virtual_functions()(q.T, q[0], f_sign, params.vector())[1]).reshape(-1)
+    from scipy.integrate import cumulative_simpson
+
     return cumulative_simpson(rate, x=theta, initial=0.0)
 
 
@@ -129,6 +132,8 @@ def limit_cycle(theta, M, V, delta: float) -> LimitCycle:
     if m19a > 0 and m19b > 0:
         w2 = -2 * Vb / (Mb - d2)  # theta_dot_b^2 at the fixed point
         speed = np.sqrt(np.maximum((d2 * w2 - 2 * V) / M, 0.0))
+        from scipy.integrate import simpson
+
         period = float(simpson(1.0 / speed, x=theta))
         wb = math.sqrt(w2)
     else:
@@ -232,6 +237,8 @@ def simulate_reduced_batch(theta, psi1, psi2, delta: float, theta_dot_0, steps: 
 def _step(rhs, events, t0, x0, window, horizon: float = 60.0):
     """One step to theta_b: (time, theta_dot) there, or None if it rolls back first. The push window's
     ends are integration breakpoints, so the solver never steps across the force's jump."""
+    from scipy.integrate import solve_ivp
+
     cuts = sorted({t0, *(c for c in window if t0 < c < t0 + horizon), t0 + horizon})
     x = x0
     for a, b in zip(cuts[:-1], cuts[1:]):
