@@ -1,0 +1,32 @@
+"""The energy envelope (theory.envelope): no VHC's potential lies below it, and it closes (34) at wide apertures."""
+import math
+
+import numpy as np
+import pytest
+
+from walkover.theory.envelope import energy_envelope
+from walkover.theory.params import Params
+from walkover.theory.reduced import virtual_potential
+
+GRID = {"n_theta": 201, "n_q2": 2001}  # coarse: the bound moves by about 0.01 in epsilon from here to 4x finer
+
+
+@pytest.mark.parametrize("name", ["gait_j1", "gait_j2", "gait_lc"])
+def test_no_synthesized_gait_has_a_potential_below_the_envelope(name, request):
+    """Each gait's V(theta), integrated along its own curve, stays above V* of its robot and aperture, and the
+    energy margin it meets, -(max V + kappa V(theta_b)), stays below the envelope's largest epsilon."""
+    g = request.getfixturevalue(name)
+    env = energy_envelope(g.params, math.radians(g.beta_deg), g.margins["clearance"], g.relabel, **GRID)
+    V = virtual_potential(g.params, g.theta, g.q, g.f_sign)
+    assert np.all(V >= np.interp(g.theta, env.theta, env.V) - 1e-3 * np.abs(env.V).max())
+    kappa = g.delta**2 / (env.M_b - g.delta**2)
+    margin = -(V.max() + kappa * V[-1])
+    assert 0.99 * g.margins["epsilon"] <= margin <= env.max_epsilon  # the smoothed curve holds (34) to ~1e-3
+
+
+def test_wider_apertures_leave_less_energy_margin_and_70_deg_none_for_the_default():
+    """The paper's hard case: from 45 to 70 deg the largest epsilon any VHC of Table I can meet falls, below
+    the default epsilon = 1 at 70 deg (where `synth` finds no gait), while lc = 0.4 keeps one there."""
+    eps = [energy_envelope(Params(), math.radians(b), **GRID).max_epsilon for b in (45, 60, 65, 70)]
+    assert all(a > b for a, b in zip(eps, eps[1:])) and eps[2] > 1 > eps[3] > 0
+    assert energy_envelope(Params(lc=0.4), math.radians(70), **GRID).max_epsilon > 1
