@@ -8,7 +8,7 @@ from walkover.theory.envelope import energy_envelope
 from walkover.theory.params import Params
 from walkover.theory.reduced import virtual_potential
 
-GRID = {"n_theta": 201, "n_q2": 2001}  # coarse: the bound moves by about 0.01 in epsilon from here to 4x finer
+GRID = {"n_theta": 201, "n_q2": 2001}  # coarse: the bound grows by about 0.02 in epsilon from here to 4x finer
 
 
 @pytest.mark.parametrize("name", ["gait_j1", "gait_j2", "gait_lc"])
@@ -24,9 +24,10 @@ def test_no_synthesized_gait_has_a_potential_below_the_envelope(name, request):
     assert 0.99 * g.margins["epsilon"] <= margin <= env.max_epsilon  # the smoothed curve holds (34) to ~1e-3
 
 
-def test_wider_apertures_leave_less_energy_margin_and_70_deg_none_for_the_default():
-    """The paper's hard case: from 45 to 70 deg the largest epsilon any VHC of Table I can meet falls, below
-    the default epsilon = 1 at 70 deg (where `synth` finds no gait), while lc = 0.4 keeps one there."""
+def test_wider_apertures_leave_less_energy_margin_and_70_deg_almost_none():
+    """The paper's hard case: from 45 to 70 deg the largest epsilon any VHC of Table I can meet falls. At 70 deg
+    it is below the command line's eased 0.3 (where `synth` finds no gait), and for lc = 0.4 below the default 1
+    but above 0.3."""
     eps = [energy_envelope(Params(), math.radians(b), **GRID).max_epsilon for b in (45, 60, 65, 70)]
-    assert all(a > b for a, b in zip(eps, eps[1:])) and eps[2] > 1 > eps[3] > 0
-    assert energy_envelope(Params(lc=0.4), math.radians(70), **GRID).max_epsilon > 1
+    assert all(a > b for a, b in zip(eps, eps[1:])) and eps[2] > 1 and 0 < eps[3] < 0.3
+    assert 0.3 < energy_envelope(Params(lc=0.4), math.radians(70), **GRID).max_epsilon < 1

@@ -44,6 +44,7 @@ from walkover.synthesis.problem import (
     transcription,
 )
 from walkover.theory.cycle import demands
+from walkover.theory.envelope import energy_envelope
 from walkover.theory.model import RELABELS
 from walkover.theory.params import Params
 from walkover.theory.reduced import limit_cycle, virtual_mass, virtual_potential
@@ -595,8 +596,9 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
         tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
         failure = SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {finer} {_unit(scheme)})",
                                  first.details)
-        if fallback is None or fallback == scheme:
-            raise failure from None
+        if fallback is None or fallback == scheme:  # the last try: say how far (34) can be met at all
+            raise SynthesisError(4, f"{failure}{_envelope_note(params, beta_deg, margins, relabel)}",
+                                 first.details) from None
         return _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme,
                             fallback, phase)
     if m is not margins:
@@ -604,6 +606,19 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
         if progress:
             progress(f"  note: {gait.solver['eased']}")
     return gait, sol
+
+
+ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
+
+
+def _envelope_note(params, beta_deg, margins, relabel) -> str:
+    """What the energy envelope (theory.envelope) says about the margin epsilon any VHC can meet here."""
+    try:
+        env = energy_envelope(params, math.radians(beta_deg), margins.clearance, relabel, **ENVELOPE_GRID)
+    except ValueError as e:
+        return f"; the energy envelope: {e}"
+    return (f"; no VHC at this aperture meets (34) with epsilon above about {env.max_epsilon:.3g} "
+            "(the energy envelope, walkover.theory.envelope)")
 
 
 def _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme, fallback, phase):

@@ -2,13 +2,13 @@
 
 In the commuting coordinates every regular VHC is a graph s = S(t) with t = theta (FIELD-NOTES), and
 M(theta) (16a) and dV/dtheta (16b) depend on the configuration alone. So V(theta) of every curve is the
-integral of a function of its points, and no curve inside the safe set W and above the swing foot's
-clearance can have V below the integral of that function's pointwise minimum over the admissible
-configurations at each t: the lower envelope V*. Condition (34), V(theta) + kappa V(theta_b) <= -epsilon
-with kappa = delta^2 / (M(theta_b) - delta^2), then needs max V* + kappa V*(theta_b) <= -epsilon for some
-tangent Proposition 2 admits, so minus that maximum is the largest epsilon any gait can have.
-The bound is a relaxation (it ignores the end slopes and lets the curve jump in s at fixed t, which
-costs nothing in V), computed on a grid of t and q2.
+integral of a function of its points. On a grid of t and q2 (q2 <-> s is one to one), a dynamic program
+finds, for each t, the least V any curve from q+ can have there while it stays inside the safe set W and
+above the swing foot's clearance: V*. Condition (34), V(theta) + kappa V(theta_b) <= -epsilon with
+kappa = delta^2 / (M(theta_b) - delta^2), then needs max V* + kappa V*(theta_b) <= -epsilon for some
+tangent Proposition 2 admits, so minus that is the largest epsilon any gait can have. The program lets a
+curve sweep q2 at a fixed t through admissible configurations (which costs nothing in V) and ignores the
+end slopes, so it bounds from above what smooth curves reach.
 """
 from __future__ import annotations
 
@@ -31,8 +31,9 @@ class EnergyEnvelope:
 
     beta: float
     theta: np.ndarray  # [0, theta_b]
-    V: np.ndarray  # V*(theta): no admissible VHC has V below it anywhere
-    q2: np.ndarray  # where the pointwise minimum sits (it jumps: no smooth curve follows it)
+    V: np.ndarray  # V*(theta): no admissible VHC from q+ has V below it at theta
+    V_b: float  # the least V(theta_b) of a curve from q+ to q-
+    q2: np.ndarray  # q2(theta) of a curve reaching V_b; it sweeps q2 at fixed theta, where no smooth curve can
     M_b: float  # M(theta_b), closed form (16a)
     tangent: float  # rad: the admissible tangent at which (34) can reach furthest
     delta: float  # delta (17) at that tangent
@@ -55,22 +56,31 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     p = np.tile(np.asarray(params.vector(), float).reshape(-1, 1), n_q2)
     foot, rates = symbolic()["swing_foot"].map(n_q2), virtual_functions().map(n_q2)
     q_plus = np.tile(qp.reshape(-1, 1), n_q2)
-    r_min, at = np.empty(n_theta), np.empty(n_theta)
+    dtheta = theta[1] - theta[0]
+    ends = (int(np.argmin(np.abs(q2 - qp[1]))), int(np.argmin(np.abs(q2 - qm[1]))))
+    V, least, came = np.full(n_q2, np.inf), np.empty(n_theta), np.empty((n_theta, n_q2), dtype=np.int64)
+    V[ends[0]], rate_before = 0.0, None
     for i, th in enumerate(theta):
         q = np.column_stack([F - pr.f_sign * (t_plus + th), q2])  # q1 from t = f_sign (F(q2) - q1)
-        if i in (0, n_theta - 1):  # the ends are q+ and q-
-            q = (qp if i == 0 else qm)[None, :]
-            r_min[i] = float(np.array(virtual_functions()(q.T, qp, pr.f_sign, params.vector())[1]).reshape(-1)[0])
-            at[i] = q[0, 1]
-            continue
         ok = (safe_set(q) <= 0.0).all(axis=1)
         ok &= np.array(foot(q.T, p))[1] >= clearance * math.sin(math.pi * th / pr.theta_b) ** 2
-        if not ok.any():
+        if i in (0, n_theta - 1):
+            ok[ends[0 if i == 0 else 1]] = True  # q+ and q- themselves (the foot is on the ground there)
+        elif not ok.any():
             raise ValueError(f"no configuration at theta = {th:.4g} rad is in W above the clearance: no VHC exists")
         rate = np.array(rates(q.T, q_plus, pr.f_sign, p)[1]).reshape(-1)
-        k = np.flatnonzero(ok)[np.argmin(rate[ok])]
-        r_min[i], at[i] = rate[k], q2[k]
-    V = np.concatenate([[0.0], np.cumsum(0.5 * (r_min[1:] + r_min[:-1]) * np.diff(theta))])
+        if rate_before is not None:  # a step in t at fixed q2 (trapezoid)
+            V = V + 0.5 * (rate_before + rate) * dtheta
+        V = np.where(ok, V, np.inf)
+        V, came[i] = _sweep(V, ok)  # then any sweep in q2 inside a run of admissible cells
+        least[i], rate_before = V.min(), rate
+    V_b = float(V[ends[1]])
+    if not math.isfinite(V_b):
+        raise ValueError("no curve inside W and above the clearance joins q+ to q-: no VHC exists")
+    path = np.empty(n_theta, dtype=np.int64)
+    path[-1] = ends[1]
+    for i in range(n_theta - 1, 0, -1):
+        path[i - 1] = came[i][path[i]]  # where the sweep at theta_i started: reached in t at that q2
     M_b = float(np.array(virtual_functions()(qm.reshape(-1, 1), qp, pr.f_sign, params.vector())[0]).reshape(-1)[0])
     adm = admissible_tangents(params, beta, relabel)
     d2 = adm.delta**2
@@ -78,10 +88,20 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     if not usable.any():
         raise ValueError(f"no tangent Proposition 2 admits at beta = {math.degrees(beta):g} deg meets (19a)")
     kappa = d2[usable] / (M_b - d2[usable])
-    reach = V.max() + kappa * V[-1]  # (34)'s left side at its worst theta, for each tangent
+    reach = least.max() + kappa * V_b  # (34)'s left side at its worst theta, for each tangent
     j = int(np.argmin(reach))
-    return EnergyEnvelope(beta, theta, V, at, M_b, float(adm.phi[usable][j]), float(np.sqrt(d2[usable][j])),
-                          float(-reach[j]))
+    return EnergyEnvelope(beta, theta, least, V_b, q2[path], M_b, float(adm.phi[usable][j]),
+                          float(np.sqrt(d2[usable][j])), float(-reach[j]))
+
+
+def _sweep(V: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Within each run of admissible cells, the least V of the run, and for each cell the cell it comes from."""
+    out, source = np.full_like(V, np.inf), np.arange(V.size)
+    edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
+    for a, b in zip(edges[::2], edges[1::2]):
+        k = a + int(np.argmin(V[a:b]))
+        out[a:b], source[a:b] = V[k], k
+    return out, source
 
 
 __all__ = ["EnergyEnvelope", "energy_envelope"]
