@@ -320,8 +320,8 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
                 beta_free: bool) -> TranscribedNlp:
     # in the collocation's many variables, second derivatives of the force and torque expressions cost more
     # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian.
-    # The quasi-Newton update as extra rows of the factorized system, not as Sherman-Morrison backsolves:
-    # the same iterates, 30-50 % less time per solve (J1 from 20 to 65 deg, benchmarks/bench_synthesis.py)
+    # The quasi-Newton update as extra rows of the factorized system, not as Sherman-Morrison backsolves: about
+    # the same iteration counts, 30-50 % less time per solve (one-off, J1 from 20 to 65 deg, the same gaits)
     ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150),
              ("ipopt.limited_memory_aug_solver", "extended")) if grf and scheme in ("legendre", "radau") else ()
     if scheme == "spline" and not grf:

@@ -617,6 +617,9 @@ def _envelope_note(params, beta_deg, margins, relabel) -> str:
         env = energy_envelope(params, math.radians(beta_deg), margins.clearance, relabel, **ENVELOPE_GRID)
     except ValueError as e:
         return f"; the energy envelope: {e}"
+    if env.max_epsilon <= 0:
+        return (f"; no VHC at this aperture meets (19b) at all: the energy envelope (walkover.theory.envelope) "
+                f"leaves its left side at least {-env.max_epsilon:.3g} above 0")
     return (f"; no VHC at this aperture meets (34) with epsilon above about {env.max_epsilon:.3g} "
             "(the energy envelope, walkover.theory.envelope)")
 
