@@ -499,8 +499,10 @@ def test_ctrl_c_during_an_ipopt_solve_stops_synth_with_130_and_writes_nothing(tm
     gait file appears. (Raised inside IPOPT's callback, CasADi swallowed it: the solve failed, the synthesis went
     on to its eased retry and wrote that gait, exit 0.)"""
     out = tmp_path / "g.json"
+    # Ctrl-C as in a terminal, even where this run was started with SIGINT ignored (a shell's `&`, some CI)
     proc = subprocess.Popen([sys.executable, "-m", "walkover", "synth", "--beta", "45", "-o", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     starts, lines = 0, []
     for line in proc.stderr:  # the second solve is the budgeted one: 44 iterations, this is its 25th
         lines.append(line)
