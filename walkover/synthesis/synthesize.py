@@ -5,6 +5,7 @@ coordinates) and every specification is re-checked on the smoothed curve.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -586,15 +587,32 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     which epsilon it was solved with, its `solver["scheme"]` which transcription."""
     nodes = _resolution(scheme, nodes)
     finer = max(nodes, RETRY_NODES[scheme][0])
-    tries = [(m, [nodes, finer]) for m in _margin_ladder(margins, ease)]
+    ladder, gait = _margin_ladder(margins, ease), None
     try:
-        gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, tries, progress,
-                                      scheme=scheme, degree=degree, phase=phase)
-    except SynthesisError as first:
-        if first.code != 4:
+        gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, [(margins, [nodes, finer])],
+                                      progress, scheme=scheme, degree=degree, phase=phase)
+    except SynthesisError as e:
+        if e.code != 4:
             raise
-        tried = ", ".join(f"{m.epsilon:g}" for m in _margin_ladder(margins, ease))
-        failure = SynthesisError(4, f"{first} (tried epsilon {tried}; {nodes} and {finer} {_unit(scheme)})",
+        first = e
+    if gait is None:  # the eased margins, less those no VHC can meet here
+        eased = [x for x in ladder[1:] if x.epsilon <= _largest_epsilon(params, beta_deg, margins, relabel)]
+        skipped = [x for x in ladder[1:] if x not in eased]
+        if skipped and progress:
+            progress(f"  epsilon {', '.join(f'{x.epsilon:g}' for x in skipped)} skipped: the energy envelope allows "
+                     f"about {_envelope(params, beta_deg, margins.clearance, relabel)[0]:.3g} here")
+        try:
+            if eased:
+                gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS,
+                                              [(x, [nodes, finer]) for x in eased], progress, scheme=scheme,
+                                              degree=degree, phase=phase)
+        except SynthesisError as e:
+            if e.code != 4:
+                raise
+    if gait is None:
+        tried = ", ".join(f"{x.epsilon:g}" for x in [margins, *eased])
+        beyond = f"; not {', '.join(f'{x.epsilon:g}' for x in skipped)}, beyond the energy envelope" if skipped else ""
+        failure = SynthesisError(4, f"{first} (tried epsilon {tried}{beyond}; {nodes} and {finer} {_unit(scheme)})",
                                  first.details)
         if fallback is None or fallback == scheme:  # the last try: say how far (34) can be met at all
             raise SynthesisError(4, f"{failure}{_envelope_note(params, beta_deg, margins, relabel)}",
@@ -609,18 +627,33 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
 
 
 ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
+ENVELOPE_SLACK = 0.05  # an eased epsilon this far beyond the coarse bound is still tried
+
+
+@functools.lru_cache(maxsize=64)
+def _envelope(params, beta_deg, clearance, relabel) -> tuple[float | None, str]:
+    """The energy envelope's largest epsilon of (34) here (theory.envelope, coarse grid), or None and why not."""
+    try:
+        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, **ENVELOPE_GRID).max_epsilon, ""
+    except ValueError as e:
+        return None, str(e)
+
+
+def _largest_epsilon(params, beta_deg, margins, relabel) -> float:
+    """The largest epsilon worth trying here: the envelope's bound and its slack (infinite where it has none)."""
+    bound, _ = _envelope(params, beta_deg, margins.clearance, relabel)
+    return math.inf if bound is None else bound + ENVELOPE_SLACK
 
 
 def _envelope_note(params, beta_deg, margins, relabel) -> str:
     """What the energy envelope (theory.envelope) says about the margin epsilon any VHC can meet here."""
-    try:
-        env = energy_envelope(params, math.radians(beta_deg), margins.clearance, relabel, **ENVELOPE_GRID)
-    except ValueError as e:
-        return f"; the energy envelope: {e}"
-    if env.max_epsilon <= 0:
+    bound, why = _envelope(params, beta_deg, margins.clearance, relabel)
+    if bound is None:
+        return f"; the energy envelope: {why}"
+    if bound <= 0:
         return (f"; no VHC at this aperture meets (19b) at all: the energy envelope (walkover.theory.envelope) "
-                f"leaves its left side at least {-env.max_epsilon:.3g} above 0")
-    return (f"; no VHC at this aperture meets (34) with epsilon above about {env.max_epsilon:.3g} "
+                f"leaves its left side at least {-bound:.3g} above 0")
+    return (f"; no VHC at this aperture meets (34) with epsilon above about {bound:.3g} "
             "(the energy envelope, walkover.theory.envelope)")
 
 
