@@ -110,7 +110,9 @@ def check_gait(gait, claim_rtol: float = 2e-3) -> Report:
         r.add("G.D", "budgets honoured on the limit cycle (" + ", ".join(f"{k}={v:g}" for k, v in gait.limits.items()
               if v is not None) + ")", len(over), "= 0 exceeded", not over)
     if gait.budgets and lc.exists_and_stable:
-        _budget_claims(r, gait, r.recomputed.setdefault("budgets", demands(gait)), claim_rtol)
+        if "budgets" not in r.recomputed:  # not already recomputed for the limits above
+            r.recomputed["budgets"] = demands(gait)
+        _budget_claims(r, gait, r.recomputed["budgets"], claim_rtol)
     _design_claims(r, gait, dq[-1], lc.eigenvalue)
     for key, got in (("delta", delta), ("eigenvalue", lc.eigenvalue), ("theta_b", th[-1]),
                      ("theta_dot_b", lc.theta_dot_b), ("period", lc.period)):
