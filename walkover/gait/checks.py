@@ -16,7 +16,7 @@ from walkover.gait.specs import BUDGET_NAMES, Budgets, budget_violations
 from walkover.theory.cycle import demands
 from walkover.theory.model import velocity_relabel
 from walkover.theory.reduced import limit_cycle, virtual_mass, virtual_potential
-from walkover.theory.vcg import F_ACR, endpoints, safe_set
+from walkover.theory.vcg import F_ACR, clearance_floor, endpoints, safe_set
 
 
 @dataclass
@@ -173,6 +173,6 @@ def _design_claims(r: Report, gait, tangent, eigenvalue: float) -> None:
     if isinstance(m.get("clearance"), (int, float)):
         th = np.linspace(0.0, gait.theta_b, 2001)
         heights = gait.model.swing_foot_heights(gait.curve.sigma(th))
-        short = float(np.max(m["clearance"] * np.sin(np.pi * th / gait.theta_b) ** 2 - heights))
+        short = float(np.max(clearance_floor(m["clearance"], th / gait.theta_b) - heights))
         r.add("claim", "swing foot above the claimed clearance c sin^2(pi theta/theta_b): shortfall (m)", short,
               "<= 1e-4", short <= 1e-4)

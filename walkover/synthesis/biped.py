@@ -20,6 +20,7 @@ from walkover.synthesis.ocp import Collocation, Ocp
 from walkover.synthesis.problem import REGULARITY
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import curve_functions, drift, vcg_functions
+from walkover.theory.vcg import clearance_floor
 
 PARAMETERS = ("step_length", "speed", "epsilon", "epsilon1", "epsilon2", "clearance", "gamma", "mu", "f_min", "w_cost",
               "hip_rate", "landing_speed", "max_torque")
@@ -59,7 +60,7 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
                    np.inf)
     ocp.subject_to("path", "theta_dot^2 stays positive (19b)", z - p["epsilon"], 0.0, np.inf)
     foot = sym["swing_foot"](q)
-    ocp.subject_to("path", "swing-foot clearance", foot[1] - p["clearance"] * ca.sin(math.pi * phase) ** 2, 0.0, np.inf)
+    ocp.subject_to("path", "swing-foot clearance", foot[1] - clearance_floor(p["clearance"], phase), 0.0, np.inf)
     psi1, psi2 = curve["psi"](q, dq, ddq)
     tau, _ = curve["torques"](q, dq, ddq, z)
     if budget:

@@ -10,7 +10,6 @@ every aperture, robot and margin of the same structure.
 from __future__ import annotations
 
 import functools
-import math
 import os
 import threading
 from concurrent.futures import Future
@@ -23,7 +22,7 @@ from walkover.synthesis.ocp import Collocation, Ocp, Spline, TranscribedNlp
 from walkover.theory.cycle import demands_expr
 from walkover.theory.model import control_field, symbolic
 from walkover.theory.reduced import mass_ratio, potential_rate
-from walkover.theory.vcg import F_ACR, coordinate_functions, endpoint_function, endpoints, safe_set
+from walkover.theory.vcg import F_ACR, clearance_floor, coordinate_functions, endpoint_function, endpoints, safe_set
 
 # path constraints at two evenly spaced points inside each span besides its Gauss points: the swing foot's
 # clearance leaked between points without them (0.2 mm at beta = 65.5 deg, 10 spans)
@@ -88,7 +87,7 @@ def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V
     barrier = delta**2 * V_b / (M_b - delta**2)
     ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0)
     ocp.subject_to("path", "swing-foot clearance",
-                   sym["swing_foot"](q, p)[1] - c["clearance"] * ca.sin(math.pi * (ocp.tau if phase is None else phase)) ** 2,
+                   sym["swing_foot"](q, p)[1] - clearance_floor(c["clearance"], ocp.tau if phase is None else phase),
                    0.0, np.inf)
     ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0)
     ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + c["epsilon"],

@@ -19,8 +19,8 @@ import numpy as np
 
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
-from walkover.theory.reduced import virtual_functions
-from walkover.theory.vcg import Coordinates, admissible_tangents, endpoints, proposition1, safe_set
+from walkover.theory.reduced import virtual_functions, virtual_mass
+from walkover.theory.vcg import Coordinates, admissible_tangents, clearance_floor, endpoints, proposition1, safe_set
 
 Q2_PAD = 0.5  # rad beyond [-pi, pi]: the curve's q2 may leave the principal range near the ends
 
@@ -63,7 +63,7 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     for i, th in enumerate(theta):
         q = np.column_stack([F - pr.f_sign * (t_plus + th), q2])  # q1 from t = f_sign (F(q2) - q1)
         ok = (safe_set(q) <= 0.0).all(axis=1)
-        ok &= np.array(foot(q.T, p))[1] >= clearance * math.sin(math.pi * th / pr.theta_b) ** 2
+        ok &= np.array(foot(q.T, p))[1] >= clearance_floor(clearance, th / pr.theta_b)
         if i in (0, n_theta - 1):
             ok[ends[0 if i == 0 else 1]] = True  # q+ and q- themselves (the foot is on the ground there)
         elif not ok.any():
@@ -81,7 +81,7 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     path[-1] = ends[1]
     for i in range(n_theta - 1, 0, -1):
         path[i - 1] = came[i][path[i]]  # where the sweep at theta_i started: reached in t at that q2
-    M_b = float(np.array(virtual_functions()(qm.reshape(-1, 1), qp, pr.f_sign, params.vector())[0]).reshape(-1)[0])
+    M_b = float(virtual_mass(params, qm[1], qp[1])[0])
     adm = admissible_tangents(params, beta, relabel)
     d2 = adm.delta**2
     usable = adm.admissible & (d2 > 0) & (d2 < M_b)  # (19a)

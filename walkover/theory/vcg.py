@@ -42,6 +42,13 @@ def safe_set(q):
     return ca.vertcat(*terms) if symbolic_q else np.stack(terms, axis=-1)
 
 
+def clearance_floor(clearance, phase):
+    """The least swing-foot height the gait problem asks at phase theta / theta_b: clearance sin^2(pi phase),
+    zero at both ends where a foot is on the ground. Numbers, NumPy arrays or CasADi symbols."""
+    symbolic_phase = isinstance(phase, (ca.SX, ca.MX, ca.DM)) or isinstance(clearance, (ca.SX, ca.MX, ca.DM))
+    return clearance * (ca.sin if symbolic_phase else np.sin)(math.pi * phase) ** 2
+
+
 def admissible_parts(cond) -> list:
     """Each condition of Proposition 2 on its margin, in the order of CONDITION_NAMES: (23) strict, (24) not."""
     return [cond[0] > 0, cond[1] > 0, cond[2] >= 0, cond[3] >= 0]
