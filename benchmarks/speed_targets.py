@@ -3,8 +3,9 @@
 Run: .venv/bin/python benchmarks/speed_targets.py [--repeats 3] [--skip-sweep] [--transcriptions legendre,spline]
 Each case is timed for each transcription (the default, Legendre collocation of (38), and B-splines of
 the graph formulation). Command-line rows are whole processes (start, imports, NLPs from the disk cache,
-solves, re-checks, file writing), after one unmeasured run that fills the cache; the others time the
-solve inside one warm process.
+solves, re-checks, file writing), after one unmeasured run that fills a fresh cache folder: once with
+IPOPT's derivatives derived from the cached NLP in each process, once with them compiled beforehand by
+`walkover cache build` (not timed; about 40 s). The others time the solve inside one warm process.
 """
 from __future__ import annotations
 
@@ -47,17 +48,23 @@ def main() -> None:
         synthesize_pin_free(Params(), scheme=scheme)
         rows.append(("pin-free search: IPOPT solves", scheme, 0.5, statistics.median(
             synthesize_pin_free(Params(), scheme=scheme).solver["solve_seconds"] for _ in range(a.repeats))))
-        with tempfile.TemporaryDirectory() as tmp:
-            out, tr = os.path.join(tmp, "g.json"), ["--transcription", scheme]
-            rows.append(("`walkover synth --beta 45` (default budgets), whole process", scheme, 2.0,
-                         _median_wall([*WALKOVER, "synth", "--beta", "45", *tr, "-o", out, "--force"], a.repeats)))
-            rows.append(("`walkover synth --beta 45 --no-budgets`, whole process", scheme, None,
-                         _median_wall([*WALKOVER, "synth", "--beta", "45", "--no-budgets", *tr, "-o", out, "--force"],
-                                      a.repeats)))
-            if not a.skip_sweep:
-                rows.append(("`walkover sweep --beta 20:70:5 --workers 2` (default budgets)", scheme, 10.0,
-                             statistics.median(_wall([*WALKOVER, "sweep", "--beta", "20:70:5", "--workers", "2", *tr,
-                                                      "-o", os.path.join(tmp, f"s{k}")]) for k in range(a.repeats))))
+        for compiled in (False, True):
+            with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as cache:
+                os.environ["WALKOVER_CACHE_DIR"] = cache  # the processes' own NLP cache, filled by an unmeasured run
+                out, tr = os.path.join(tmp, "g.json"), ["--transcription", scheme]
+                how = "NLPs compiled (`walkover cache build`)" if compiled else "NLPs from the cache, derivatives derived"
+                if compiled:
+                    subprocess.run([*WALKOVER, "cache", "build", *tr], check=True, capture_output=True)
+                rows.append((f"`walkover synth --beta 45` (default budgets), whole process, {how}", scheme, 2.0,
+                             _median_wall([*WALKOVER, "synth", "--beta", "45", *tr, "-o", out, "--force"], a.repeats)))
+                rows.append((f"`walkover synth --beta 45 --no-budgets`, whole process, {how}", scheme, None,
+                             _median_wall([*WALKOVER, "synth", "--beta", "45", "--no-budgets", *tr, "-o", out,
+                                           "--force"], a.repeats)))
+                if not a.skip_sweep:
+                    rows.append((f"`walkover sweep --beta 20:70:5 --workers 2` (default budgets), {how}", scheme, 10.0,
+                                 statistics.median(_wall([*WALKOVER, "sweep", "--beta", "20:70:5", "--workers", "2",
+                                                          *tr, "-o", os.path.join(tmp, f"s{k}")])
+                                                   for k in range(a.repeats))))
     print(f"| case | transcription | target (s) | measured median of {a.repeats} (s) | met |")
     print("|---|---|---|---|---|")
     for name, scheme, target, got in rows:

@@ -137,3 +137,27 @@ def test_disturb_bad_force(gait_file):
     assert r.returncode == 2 and "FX,FZ" in r.stderr
     r = run("disturb", str(gait_file), "--push", "1,0")
     assert r.returncode == 2 and "--start" in r.stderr
+
+
+def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path):
+    """`walkover cache`: with the cache off, or for fewer intervals than synth accepts, exit 2 saying what to do;
+    `show` lists the built NLPs and which are compiled, `clear` removes them and nothing else."""
+    import os
+
+    env = {**os.environ, "WALKOVER_CACHE_DIR": "off"}
+    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build"], capture_output=True, text=True, env=env,
+                       cwd=WORKDIR, timeout=60)
+    assert r.returncode == 2 and "WALKOVER_CACHE_DIR" in r.stderr and "Traceback" not in r.stderr
+    env["WALKOVER_CACHE_DIR"] = str(tmp_path)
+    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build", "--nodes", "3"], capture_output=True,
+                       text=True, env=env, cwd=WORKDIR, timeout=60)
+    assert r.returncode == 2 and "nodes" in r.stderr and not list(tmp_path.iterdir())
+    for name in ("nlp-a.casadi", "nlp-a.so", "nlp-b.casadi", "notes.txt"):
+        (tmp_path / name).write_bytes(b"x" * 1000)
+    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "show", "--json"], capture_output=True, text=True,
+                       env=env, cwd=WORKDIR, timeout=60)
+    shown = json.loads(r.stdout.strip().splitlines()[-1])
+    assert r.returncode == 0 and [e["compiled"] for e in shown["entries"]] == [True, False]
+    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "clear"], capture_output=True, text=True, env=env,
+                       cwd=WORKDIR, timeout=60)
+    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]

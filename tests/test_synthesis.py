@@ -1,5 +1,7 @@
 """Synthesis meets G.A-G.C after smoothing, across apertures, slopes and parameter sets."""
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -145,6 +147,44 @@ def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch, sch
     entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
     again = nlp_cache.build(ocp, method, ("test",))
     assert again.n_w == built.n_w and entry.stat().st_size > 1000
+
+
+def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch):
+    """The NLP and IPOPT's derivatives compiled to C (`walkover cache build`) are CasADi's own expressions run as
+    machine code instead of by CasADi's virtual machine: the same solution to the last bit. A library that does
+    not load is passed over, and the derivatives are derived again."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis import nlp_cache
+    from walkover.synthesis.ocp import Collocation
+    from walkover.synthesis.problem import gait_problem
+
+    if nlp_cache.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    ocp, method = gait_problem("physical", True), Collocation(10)
+    derived = nlp_cache.build(ocp, method, ("test",))
+    [row] = nlp_cache.compile_libraries([derived])
+    assert row["status"] == "compiled", row
+    compiled = nlp_cache.build(ocp, method, ("test",))
+    assert compiled.solver.get_function("nlp_jac_g").class_name() == "External"
+    assert derived.solver.get_function("nlp_jac_g").class_name() == "SXFunction"
+    sols = []
+    for nlp in (derived, compiled):
+        monkeypatch.setattr(S, "transcription", lambda *a, nlp=nlp: nlp)
+        sols.append(S._synthesize(Params(), 45.0, "J1", "auto", 10, "physical", S.Margins(), S.NO_BUDGETS,
+                                  "legendre")[1])
+    assert sols[0].success and sols[0].iterations == sols[1].iterations
+    assert np.array_equal(sols[0].x, sols[1].x) and np.array_equal(sols[0].v, sols[1].v)
+    assert sols[0].z == sols[1].z and sols[0].violations == sols[1].violations
+    assert nlp_cache.compile_libraries([compiled])[0]["status"] == "already compiled"
+    broken = tmp_path / "broken.so"  # replaced as the cache replaces files: the loaded library stays mapped
+    broken.write_bytes(b"not a shared library")
+    broken.replace(row["library"])
+    probe = ("from walkover.synthesis import nlp_cache; from walkover.synthesis.ocp import Collocation; "
+             "from walkover.synthesis.problem import gait_problem; nlp = nlp_cache.build(gait_problem('physical', "
+             "True), Collocation(10), ('test',)); print(nlp.solver.get_function('nlp_jac_g').class_name())")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)  # a new process:
+    assert out.stdout.split()[-1] == "SXFunction"  # this one keeps the library it loaded under that name
 
 
 def test_a_smoothed_gait_without_a_limit_cycle_is_a_synthesis_failure_not_a_traceback(gait_j1):

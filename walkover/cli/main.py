@@ -10,7 +10,7 @@ import os
 import sys
 
 from walkover._version import __version__
-from walkover.cli import bipeds, check, maps, physics, recordings, synth, workflow
+from walkover.cli import bipeds, cache, check, maps, physics, recordings, synth, workflow
 from walkover.cli.common import EXIT_OK, EXIT_USAGE, emit_json
 from walkover.common.values import InvalidArgument
 
@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"walkover {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (synth, check, workflow, physics, maps, bipeds, recordings):
+    for module in (synth, check, workflow, physics, maps, bipeds, recordings, cache):
         module.add_parser(sub)
     return p
 

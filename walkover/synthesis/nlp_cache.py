@@ -6,6 +6,8 @@ structural arguments, the transcription, CasADi's version and the source of the 
 synthesis layers, so a change to any equation builds afresh. A cache entry that cannot be read is
 rebuilt; a cache folder that cannot be written is skipped. WALKOVER_CACHE_DIR names the folder
 (default: $XDG_CACHE_HOME/walkover or ~/.cache/walkover); WALKOVER_CACHE_DIR=off turns it off.
+Most of a restored NLP's second is CasADi deriving IPOPT's derivatives; `compile_libraries` compiles the
+NLP and those derivatives to C beside its entry once (`walkover cache build`), and later builds load them.
 """
 from __future__ import annotations
 
@@ -13,6 +15,10 @@ import contextlib
 import functools
 import hashlib
 import os
+import shutil
+import subprocess
+import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -77,15 +83,80 @@ def save(path: Path | None, objects: list) -> None:
             del writer  # closes the file
 
 
+def library_path(entry: Path | None) -> Path | None:
+    """Where the compiled library of the NLP saved at `entry` is kept."""
+    return None if entry is None else entry.with_suffix(".so")
+
+
 def build(ocp, method, key: tuple):
-    """`ocp.method(method)`, restored from the cache when this structure was built before."""
+    """`ocp.method(method)`, restored from the cache when this structure was built before (with its compiled
+    library where there is one); the result's `cache_entry` says where it is kept."""
     path = entry_path((key, repr(method)))
     objects = load(path)
+    nlp = None
     if objects is not None:
-        try:
-            return method.restore(ocp, objects)
-        except Exception:  # an entry of another layout: rebuild it
-            pass
-    nlp = ocp.method(method)
-    save(path, nlp.to_objects())
+        library = library_path(path)
+        for lib in ([str(library)] if library.is_file() else []) + [None]:
+            try:
+                nlp = method.restore(ocp, objects, lib)
+                break
+            except Exception:  # a library that does not load, or an entry of another layout: without it, or rebuilt
+                continue
+    if nlp is None:
+        nlp = ocp.method(method)
+        save(path, nlp.to_objects())
+    nlp.cache_entry = path
     return nlp
+
+
+# -O0: the derivative code is one long straight line that the optimizer gains little on (IPOPT's solve at
+# beta = 45 deg took 0.50 s with -O1 against 0.55 s) and takes three times longer to compile (100 s against 32 s)
+COMPILE_FLAGS = ("-O0", "-shared", "-fPIC")
+
+
+def compiler() -> str | None:
+    """The C compiler libraries are built with, or None."""
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+def compile_libraries(nlps: list, progress=None, jobs: int | None = None) -> list[dict]:
+    """Compile each built NLP's functions (`compiled_functions`) to a shared library beside its cache entry,
+    `jobs` compilers at a time; skip one already compiled. Returns per NLP its entry, library, and whether it
+    was compiled or already there, with the seconds it took. The caller checks `compiler()` and the cache."""
+    report, pending = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, nlp in enumerate(nlps):
+            library = library_path(nlp.cache_entry)
+            row = {"entry": str(nlp.cache_entry), "library": str(library)}
+            report.append(row)
+            if library.is_file():
+                row.update(status="already compiled", seconds=0.0)
+                continue
+            gen = ca.CodeGenerator(f"nlp{k}.c", {"with_header": False})
+            for f in nlp.compiled_functions():
+                gen.add(f)
+            gen.generate(tmp + os.sep)
+            src = os.path.join(tmp, f"nlp{k}.c")
+            row["c_bytes"] = os.path.getsize(src)
+            pending.append((row, src, os.path.join(tmp, f"nlp{k}.so")))
+        running = []
+        while pending or running:
+            while pending and len(running) < (jobs or os.cpu_count() or 1):
+                row, src, out = pending.pop(0)
+                if progress:
+                    progress(f"  compiling {Path(row['library']).name} ({row['c_bytes'] / 1e6:.1f} MB of C) ...")
+                proc = subprocess.Popen([compiler(), *COMPILE_FLAGS, src, "-o", out, "-lm"],
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                running.append((row, out, proc, time.perf_counter()))
+            row, out, proc, t0 = running.pop(0)
+            _, err = proc.communicate()
+            row["seconds"] = time.perf_counter() - t0
+            if proc.returncode != 0:
+                row.update(status="failed", error=err.decode(errors="replace").strip()[-400:])
+                continue
+            with atomic_output(Path(row["library"])) as dest:
+                shutil.copyfile(out, dest)
+            row["status"] = "compiled"
+            if progress:
+                progress(f"  compiled {Path(row['library']).name} in {row['seconds']:.1f} s")
+    return report

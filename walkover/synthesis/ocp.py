@@ -168,8 +168,8 @@ class Collocation:
     def build(self, ocp: Ocp) -> CollocationNlp:
         return CollocationNlp(ocp, self)
 
-    def restore(self, ocp: Ocp, objects: list) -> CollocationNlp:
-        return CollocationNlp.from_objects(ocp, self, objects)
+    def restore(self, ocp: Ocp, objects: list, library: str | None = None) -> CollocationNlp:
+        return CollocationNlp.from_objects(ocp, self, objects, library)
 
     def coefficients(self):
         """Collocation points tc (with 0), derivative matrix C, end-point weights D and quadrature weights B."""
@@ -213,8 +213,8 @@ class Spline:
     def build(self, ocp: Ocp) -> SplineNlp:
         return SplineNlp(ocp, self)
 
-    def restore(self, ocp: Ocp, objects: list) -> SplineNlp:
-        return SplineNlp.from_objects(ocp, self, objects)
+    def restore(self, ocp: Ocp, objects: list, library: str | None = None) -> SplineNlp:
+        return SplineNlp.from_objects(ocp, self, objects, library)
 
 
 @dataclass
@@ -368,12 +368,32 @@ class TranscribedNlp:
         self.lbg, self.ubg = np.concatenate(build.lbg), np.concatenate(build.ubg)
         self._make_solver()
 
-    def _make_solver(self) -> None:
+    def _make_solver(self, library: str | None = None) -> None:
+        """IPOPT on this NLP: CasADi derives the derivatives IPOPT calls, or, given a `library` compiled from
+        them (`compiled_functions`), loads them ready-made, which takes milliseconds instead of a second."""
         self._progress = _IterationReport(self.n_w, len(self.lbg), self._nlp.numel_in(1), self.lbg, self.ubg)
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
                 "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
                 **dict(self.method.ipopt)}
-        self.solver = ca.nlpsol("gait", "ipopt", self._nlp, opts)
+        if library is None:
+            self.solver = ca.nlpsol("gait", "ipopt", self._nlp, opts)
+            return
+        nlp = ca.external("nlp", library)
+        opts.update({option: ca.external(name, library) for name, option in self._derivatives().items()})
+        # without derivatives of `nlp` CasADi cannot form the Lagrangian's gradient it would recompute f, g and
+        # the bound multipliers with; IPOPT's own final f, g and multipliers are returned instead
+        opts.update(no_nlp_grad=True, calc_f=False, calc_g=False, calc_lam_x=False, calc_lam_p=False)
+        self.solver = ca.nlpsol("gait", "ipopt", nlp, opts)
+
+    def _derivatives(self) -> dict:
+        """IPOPT's derivative functions as CasADi names them, and the nlpsol option that supplies each."""
+        exact = dict(self.method.ipopt).get("ipopt.hessian_approximation", "exact") == "exact"
+        return {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", **({"nlp_hess_l": "hess_lag"} if exact else {})}
+
+    def compiled_functions(self) -> list:
+        """What a compiled library of this NLP holds: the NLP (f, g) and the derivatives IPOPT calls, as
+        CasADi derived them for this solver."""
+        return [self._nlp] + [self.solver.get_function(name) for name in self._derivatives()]
 
     def to_objects(self) -> list:
         """The built NLP as CasADi-serializable objects (restored by `from_objects`)."""
@@ -383,7 +403,7 @@ class TranscribedNlp:
         return [json.dumps(meta)] + [getattr(self, k) for k in self._functions] + [ca.DM(a.astype(float)) for a in arrays]
 
     @classmethod
-    def from_objects(cls, ocp: Ocp, method, objects: list) -> TranscribedNlp:
+    def from_objects(cls, ocp: Ocp, method, objects: list, library: str | None = None) -> TranscribedNlp:
         self = cls.__new__(cls)
         self.ocp, self.method = ocp, method
         meta, rest = json.loads(objects[0]), objects[1:]
@@ -395,7 +415,7 @@ class TranscribedNlp:
             arr = np.array(a).reshape(shape)  # DMs are matrices: back to the saved shape and kind
             setattr(self, k, arr.astype(int) if integral else arr)
         self._restore()
-        self._make_solver()
+        self._make_solver(library)
         return self
 
     def _restore(self) -> None:

@@ -245,6 +245,19 @@ def structures(relabel: str, tangent, nodes: int, degree: int, scheme: str, cost
     return [plain] + ([(*plain[:4], True, *plain[5:])] if budgeted else [])
 
 
+def compile_structures(structures: list[tuple], progress=None, jobs: int | None = None) -> list[dict]:
+    """Build these NLP structures (argument tuples of `transcription`) and compile each into the disk cache, so
+    that later processes load IPOPT's derivatives instead of deriving them (nlp_cache.compile_libraries)."""
+    nlps = [transcription(*structure) for structure in structures]
+    report = nlp_cache.compile_libraries(nlps, progress, jobs)
+    for row, structure in zip(report, structures):
+        row["structure"] = dict(zip(STRUCTURE_FIELDS, structure))
+    return report
+
+
+STRUCTURE_FIELDS = ("relabel", "tangent_free", "nodes", "degree", "grf", "scheme", "beta_free")
+
+
 def transcription(relabel: str, tangent_free: bool, nodes: int, degree: int = 3, grf: bool = False,
                   scheme: str = "legendre", beta_free: bool = False) -> TranscribedNlp:
     """The built NLP for one problem structure; reused across apertures, robots and margins, and kept on disk.

@@ -1,0 +1,98 @@
+"""`walkover cache`: the disk cache of built NLPs; `build` compiles synth's NLPs to C once, so that later
+runs load IPOPT's derivatives in milliseconds instead of deriving them for a second or more."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from walkover.cli.common import EXIT_OK, EXIT_SOLVER, UsageError, emit_json, progress
+from walkover.common.values import integer
+from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MAX_NODES, MIN_NODES, SCHEME
+
+CACHEABLE = ("legendre", "radau", "spline")  # a Bezier design's NLP is small: it builds in a fraction of a second
+
+
+def _folder() -> Path:
+    from walkover.synthesis import nlp_cache
+
+    folder = nlp_cache.cache_dir()
+    if folder is None:
+        raise UsageError("the NLP cache is off (WALKOVER_CACHE_DIR=off): set WALKOVER_CACHE_DIR to a folder, or unset "
+                         "it for ~/.cache/walkover")
+    return folder
+
+
+def cmd_cache_build(a) -> int:
+    from walkover.synthesis import nlp_cache
+
+    folder = _folder()
+    nodes = DEFAULT_NODES[a.transcription] if a.nodes is None else integer("--nodes", a.nodes, low=MIN_NODES,
+                                                                                high=MAX_NODES)
+    if nlp_cache.compiler() is None:
+        raise UsageError("no C compiler (cc or gcc) on PATH: install one (e.g. apt-get install gcc) to compile the "
+                         "NLPs; synth works without, deriving IPOPT's derivatives in each run")
+    from walkover.synthesis.problem import compile_structures, structures
+
+    wanted = structures(a.relabel, "fixed" if a.fixed_tangent else "auto", nodes, DEFAULT_DEGREE[a.transcription],
+                        a.transcription, "J1", True)
+    progress(f"building and compiling {len(wanted)} NLP(s) of synth ({nodes} {a.transcription} "
+             f"{'intervals' if a.transcription != 'spline' else 'spans'}, {a.relabel} relabelling, "
+             f"{'fixed' if a.fixed_tangent else 'free'} tangent; plain and budgeted) into {folder} ...")
+    report = compile_structures(wanted, progress, a.jobs)
+    for row in report:
+        kind = "budgeted" if row["structure"]["grf"] else "plain"
+        extra = f" in {row['seconds']:.1f} s" if row["status"] == "compiled" else ""
+        print(f"  {kind:9s} {row['status']}{extra}: {row['library']}")
+        if row["status"] == "failed":
+            print(f"    the compiler said: {row['error']}")
+    if a.json:
+        emit_json({"folder": str(folder), "libraries": report})
+    return EXIT_SOLVER if any(r["status"] == "failed" for r in report) else EXIT_OK
+
+
+def cmd_cache_show(a) -> int:
+    folder = _folder()
+    entries = sorted(folder.glob("nlp-*.casadi")) if folder.is_dir() else []
+    rows = [{"entry": str(e), "bytes": e.stat().st_size, "compiled": e.with_suffix(".so").is_file()} for e in entries]
+    print(f"{folder}: {len(rows)} built NLP(s), {sum(r['compiled'] for r in rows)} compiled, "
+          f"{sum(r['bytes'] for r in rows) / 1e6:.1f} MB of expression graphs")
+    for r in rows:
+        print(f"  {Path(r['entry']).name}  {r['bytes'] / 1e6:7.1f} MB  {'compiled' if r['compiled'] else ''}")
+    if a.json:
+        emit_json({"folder": str(folder), "entries": rows})
+    return EXIT_OK
+
+
+def cmd_cache_clear(a) -> int:
+    folder = _folder()
+    gone = [f for pattern in ("nlp-*.casadi", "nlp-*.so") for f in (folder.glob(pattern) if folder.is_dir() else [])]
+    for f in gone:
+        f.unlink(missing_ok=True)
+    print(f"removed {len(gone)} file(s) from {folder}; the NLPs are built afresh when next needed")
+    if a.json:
+        emit_json({"folder": str(folder), "removed": [str(f) for f in gone]})
+    return EXIT_OK
+
+
+def add_parser(sub) -> None:
+    c = sub.add_parser("cache", help="the disk cache of built NLPs: show it, compile synth's NLPs to C, clear it",
+                       description="Built NLPs are kept in WALKOVER_CACHE_DIR (default ~/.cache/walkover). `build` "
+                                   "compiles synth's two NLPs (plain and budgeted) to C once, about half a minute "
+                                   "with gcc; synth then starts its solves in milliseconds instead of a second.")
+    cs = c.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
+    b = cs.add_parser("build", help="build and compile synth's NLPs (default: its default options)")
+    b.add_argument("--transcription", choices=CACHEABLE, default=SCHEME,
+                   help=f"the transcription synth will use (default {SCHEME})")
+    b.add_argument("--nodes", type=int, default=None,
+                   help="collocation intervals or B-spline spans (default: the transcription's, as synth)")
+    b.add_argument("--relabel", choices=("physical", "paper"), default="physical",
+                   help="the leg relabelling synth will use (default physical)")
+    b.add_argument("--fixed-tangent", action="store_true", help="for synth with a given --tangent (default: auto)")
+    b.add_argument("--jobs", type=int, default=None, help="compilers at a time (default: one per core)")
+    b.add_argument("--json", action="store_true", help="print what was compiled as JSON on the last line")
+    b.set_defaults(func=cmd_cache_build)
+    s = cs.add_parser("show", help="list the built NLPs and which are compiled")
+    s.add_argument("--json", action="store_true", help="print the list as JSON on the last line")
+    s.set_defaults(func=cmd_cache_show)
+    k = cs.add_parser("clear", help="remove the built NLPs and their compiled libraries")
+    k.add_argument("--json", action="store_true", help="print what was removed as JSON on the last line")
+    k.set_defaults(func=cmd_cache_clear)
