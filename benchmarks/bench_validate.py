@@ -5,12 +5,14 @@ Medians of repeated runs of the beta = 45 deg J2 gait on the pin (MuJoCo's weld,
 hinge of `--contact hinge`), and of the pin-free gait on MuJoCo's frictional contact (mu = 0.6), as
 two tables. "C" runs the physics steps in C
 (native.walkover_steps) around the native controller; "callback" only the controller; "Python"
-neither. The last two rows are MuJoCo alone on the walker, no controller, no checks: mj_step (RK4) called from
-Python, and mujoco.rollout (MuJoCo's own C loop of mj_step).
+neither. The last rows are MuJoCo alone on the walker, no controller, no checks: mj_step (RK4) called from
+Python, and mujoco.rollout (MuJoCo's own C loop of mj_step), each with MuJoCo's profiling timers on (its
+default) and off (as every walkover run has them, physics.native.timers_off).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 
 from walkover.physics.runner import run
@@ -88,12 +90,20 @@ def main() -> None:
         pin = "weld" if contact == "pin" else contact
         print(f"| {pin} | {integ} | {h:g} | {kind} | {statistics.median(rtf):.1f}x | {statistics.median(sps):,.0f} | "
               f"{statistics.median(err):.1e} | {a.repeats} |")
-    for contact in ("pin", "hinge"):
-        name = "weld" if contact == "pin" else contact
-        print(f"| {name} | rk4 | 0.0005 | `mj_step` alone, from Python | {_floor(gait, a.repeats, contact=contact):.1f}x "
-              f"| | | {a.repeats} |")
-        print(f"| {name} | rk4 | 0.0005 | `mujoco.rollout` alone (C) | "
-              f"{_rollout(gait, a.repeats, contact=contact):.1f}x | | | {a.repeats} |")
+    from walkover.physics.native import timers_off
+
+    floors: dict = {}
+    for _ in range(a.repeats):  # interleaved, so that the machine's drift falls on both alike
+        for contact in ("pin", "hinge"):
+            for timers, context in (("MuJoCo's timers on", contextlib.nullcontext), ("timers off, as runs", timers_off)):
+                with context():
+                    floors.setdefault((contact, timers, "`mj_step` alone, from Python"), []).append(
+                        _floor(gait, 1, 40_000, contact))
+                    floors.setdefault((contact, timers, "`mujoco.rollout` alone (C)"), []).append(
+                        _rollout(gait, 1, 40_000, contact))
+    for (contact, timers, what), rtf in floors.items():
+        print(f"| {'weld' if contact == 'pin' else contact} | rk4 | 0.0005 | {what}, {timers} | "
+              f"{statistics.median(rtf):.1f}x | | | {a.repeats} |")
     free = synthesize_pin_free(Params(), friction=0.6)
     print("\n| frictional contact, pin-free gait | timestep (s) | loop | median real-time factor | "
           "fixed-point rel. error (last impact) | runs |")

@@ -273,6 +273,46 @@ def test_native_callback_equals_python_callback(gait_j2):
     assert all(abs(x.theta_dot_minus - y.theta_dot_minus) < 1e-9 for x, y in zip(a.impacts, b.impacts))
 
 
+def test_a_run_with_mujocos_timers_off_takes_the_same_steps_and_restores_the_timer_callback(gait_j2, monkeypatch):
+    """MuJoCo's profiling timers are switched off for a run (native.timers_off: they cost a third of a bare RK4
+    step here) and back on afterwards; the physics is the same to the bit, on the weld and the hinge."""
+    import contextlib
+
+    import mujoco
+
+    from walkover.physics import native
+
+    if native.library() is None:
+        pytest.skip("no C compiler: the timers stay on")
+
+    class Seen:  # an observer: is MuJoCo's timer callback set while the run reports to it?
+        def __init__(self):
+            self.clocks = set()
+
+        def sample(self, smp):
+            self.clocks.add(mujoco.get_mjcb_time() is not None)
+
+        def impact(self, imp):
+            self.sample(imp)
+
+        def event(self, *args):
+            self.sample(args)
+
+        disturbance = event
+
+    for contact in ("pin", "hinge"):
+        seen = Seen()
+        off = run(gait_j2, steps=2, contact=contact, observers=[seen])
+        assert seen.clocks == {True} and mujoco.get_mjcb_time() is None
+        with monkeypatch.context() as mp:
+            mp.setattr(native, "timers_off", contextlib.nullcontext)
+            on = run(gait_j2, steps=2, contact=contact)
+        assert off.physics_steps == on.physics_steps
+        for f in ("q", "qd", "tau", "h", "grf", "swing_foot"):
+            assert np.array_equal(getattr(off, f), getattr(on, f)), (contact, f)
+        assert [i.theta_dot_minus for i in off.impacts] == [i.theta_dot_minus for i in on.impacts]
+
+
 def test_native_step_loop_takes_the_python_loops_steps(gait_j2):
     """The C step loop and the Python loop (same native controller) take the same physics steps and measure the
     same things, through a push window and a fall."""

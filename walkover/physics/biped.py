@@ -19,6 +19,7 @@ from walkover.physics import native_biped
 from walkover.physics.biped_control import phase_function, torque_function
 from walkover.physics.compiled import Compiled
 from walkover.physics.controller import continuation
+from walkover.physics.native import timers_off
 from walkover.physics.values import BipedImpact, BipedSample
 from walkover.theory.biped import load, relabelling, symbolic, wrap
 from walkover.theory.biped_vcg import vcg_functions
@@ -174,55 +175,56 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
     run.native = so is not None
     De = sym["De"]
     mujoco.set_mjcb_control(source.callback if so is not None else callback)
-    try:
-        mujoco.mj_forward(w.m, w.d)
-        M0 = w.mass_matrix()
-        run.mass_matrix_error = float(np.abs(M0 - np.array(De(w.d.qpos[2:]))).max())
-        k, prev_h = 0, None
-        state = np.zeros(mujoco.mj_stateSize(w.m, mujoco.mjtState.mjSTATE_INTEGRATION))
-        while len(run.impacts) < steps:
-            q, qd = w.q()
-            foot, root, hip = w.site(w.foot[2]), w.site(w.foot[1]), w.site(w.hip)
-            s = ctrl.phase(q)
-            # as the literature does, a swing foot that dips below the ground before it is half a step ahead
-            # (straight legs passing at mid-stance) scuffs: it is measured, not counted as a touchdown
-            ahead = foot[0] - root[0] > TOUCHDOWN_REACH * gait.spec.step_length
-            if prev_h is not None and foot[1] <= 0.0 < prev_h and ahead and s < mid:
-                _touchdown(w, state)
-                _impact(w, run, sym, R, stats)
-                for obs in observers:
-                    obs.impact(run.impacts[-1])
-                prev_h = None
-                continue
-            if s >= mid or not ahead:
-                run.scuff_depth = max(run.scuff_depth, -float(foot[1]))
-            if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
-                run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"
-                break
-            if w.d.time - stats["t0"] > 4 * gait.period:
-                run.fell, run.fall_reason = True, f"no touchdown within {4 * gait.period:.2f} s at t = {w.d.time:.3f} s"
-                break
-            stats["h"] = max(stats["h"], float(np.abs(source.last_h).max()))  # at this state: mj_step's forward
-            ef = np.flatnonzero(w.d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-            if ef.size >= 3:
-                stats["fn"] = min(stats["fn"], float(w.d.efc_force[ef[2]]))
-            if k % sample_every == 0:
-                run.t.append(float(w.d.time))
-                run.q.append(q)
-                run.root.append(root)
-                if observers:
-                    smp = BipedSample(float(w.d.time), len(run.impacts), q, qd, float(root[0]), float(root[1]),
-                                      np.array(source.last_h, float), w.d.ctrl[act].copy())
+    with timers_off():  # MuJoCo's profiling timers read no clock (native.timers_off)
+        try:
+            mujoco.mj_forward(w.m, w.d)
+            M0 = w.mass_matrix()
+            run.mass_matrix_error = float(np.abs(M0 - np.array(De(w.d.qpos[2:]))).max())
+            k, prev_h = 0, None
+            state = np.zeros(mujoco.mj_stateSize(w.m, mujoco.mjtState.mjSTATE_INTEGRATION))
+            while len(run.impacts) < steps:
+                q, qd = w.q()
+                foot, root, hip = w.site(w.foot[2]), w.site(w.foot[1]), w.site(w.hip)
+                s = ctrl.phase(q)
+                # as the literature does, a swing foot that dips below the ground before it is half a step ahead
+                # (straight legs passing at mid-stance) scuffs: it is measured, not counted as a touchdown
+                ahead = foot[0] - root[0] > TOUCHDOWN_REACH * gait.spec.step_length
+                if prev_h is not None and foot[1] <= 0.0 < prev_h and ahead and s < mid:
+                    _touchdown(w, state)
+                    _impact(w, run, sym, R, stats)
                     for obs in observers:
-                        obs.sample(smp)
-            if pushes:
-                _apply_pushes(w, pushes, active, hip_body, observers)
-            mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
-            prev_h = foot[1]
-            mujoco.mj_step(w.m, w.d)
-            k += 1
-    finally:
-        mujoco.set_mjcb_control(None)
+                        obs.impact(run.impacts[-1])
+                    prev_h = None
+                    continue
+                if s >= mid or not ahead:
+                    run.scuff_depth = max(run.scuff_depth, -float(foot[1]))
+                if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
+                    run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"
+                    break
+                if w.d.time - stats["t0"] > 4 * gait.period:
+                    run.fell, run.fall_reason = True, f"no touchdown within {4 * gait.period:.2f} s at t = {w.d.time:.3f} s"
+                    break
+                stats["h"] = max(stats["h"], float(np.abs(source.last_h).max()))  # at this state: mj_step's forward
+                ef = np.flatnonzero(w.d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                if ef.size >= 3:
+                    stats["fn"] = min(stats["fn"], float(w.d.efc_force[ef[2]]))
+                if k % sample_every == 0:
+                    run.t.append(float(w.d.time))
+                    run.q.append(q)
+                    run.root.append(root)
+                    if observers:
+                        smp = BipedSample(float(w.d.time), len(run.impacts), q, qd, float(root[0]), float(root[1]),
+                                          np.array(source.last_h, float), w.d.ctrl[act].copy())
+                        for obs in observers:
+                            obs.sample(smp)
+                if pushes:
+                    _apply_pushes(w, pushes, active, hip_body, observers)
+                mujoco.mj_getState(w.m, w.d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+                prev_h = foot[1]
+                mujoco.mj_step(w.m, w.d)
+                k += 1
+        finally:
+            mujoco.set_mjcb_control(None)
     run.sim_seconds = float(w.d.time)
     return run
 

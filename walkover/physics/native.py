@@ -7,6 +7,7 @@ leg (Walker.swap_legs), so the pins' state is not read.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import glob
@@ -35,6 +36,9 @@ static double *knots = 0, *coef = 0;
 static int nint = 0, qa1, qa2, va1, va2, eq1, act, has_limit = 0;
 static double limit = 0.0, blend = 0.002;
 double walkover_last[5];
+
+/* mjcb_time for runs: MuJoCo's profiling timers read no clock (physics.native.timers_off) */
+double walkover_no_clock(void) { return 0.0; }
 
 static double wrap(double x, double low) { return x - 2 * M_PI * floor((x - low) / (2 * M_PI)); }
 
@@ -262,6 +266,34 @@ def library():
     return so
 
 
+_CLOCK = ctypes.CFUNCTYPE(ctypes.c_double)
+
+
+@functools.cache
+def _no_clock():
+    """walkover_no_clock as MuJoCo's timer callback, or None without the native library."""
+    so = library()
+    return None if so is None else ctypes.cast(so.walkover_no_clock, _CLOCK)
+
+
+@contextlib.contextmanager
+def timers_off():
+    """MuJoCo's profiling timers (mjData.timer) stopped for a run. Without a timer callback MuJoCo reads the
+    system clock at every stage of every step: a third of a bare RK4 step on the hinge walker (75x real time
+    without, 54x with; benchmarks/bench_validate.py). Nothing in walkover reads the timers; the callback that
+    was set before comes back afterwards (it is process-global, like the control callback)."""
+    clock = _no_clock()
+    if clock is None:
+        yield
+        return
+    previous = mujoco.get_mjcb_time()
+    mujoco.set_mjcb_time(clock)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_time(previous)
+
+
 MAXPUSH = 8
 SAMPLE_ROWS = 1024  # rows buffered in C before it returns to Python with them
 TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET = 1, 2, 3, 4, 5  # why walkover_steps returned
@@ -356,4 +388,4 @@ class NativeLoop:
         return ControllerOutput(v[0], v[1], v[2], v[3], v[4])
 
 
-__all__ = ["library", "NativeLoop", "NativeSteps", "LoopState", "MAXPUSH", "SAMPLE_COLUMNS"]
+__all__ = ["library", "NativeLoop", "NativeSteps", "LoopState", "MAXPUSH", "SAMPLE_COLUMNS", "timers_off"]

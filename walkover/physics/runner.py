@@ -83,7 +83,17 @@ def _servo_callback(walker: Walker, ctrl: VHCController, hip: ServoHip):
 @contextlib.contextmanager
 def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True, sensing: Sensing | None = None,
                        hip: ServoHip | None = None):
-    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run.
+    """Install tau* as MuJoCo's control callback (process-global) for the duration of a run, with MuJoCo's
+    profiling timers off (native.timers_off). Yields a function returning the controller's latest output."""
+    from walkover.physics.native import timers_off
+
+    with timers_off(), _controller(walker, ctrl, native, sensing, hip) as last:
+        yield last
+
+
+@contextlib.contextmanager
+def _controller(walker: Walker, ctrl: VHCController, native: bool, sensing: Sensing | None, hip: ServoHip | None):
+    """tau* as MuJoCo's control callback (process-global) while the context lasts.
 
     Yields a function returning the controller's latest output. Runs use the native callback
     (walkover.native) when it can be built; the Python callback computes the same numbers. With
