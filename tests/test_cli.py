@@ -152,6 +152,9 @@ def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path
     r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build", "--nodes", "3"], capture_output=True,
                        text=True, env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 2 and "nodes" in r.stderr and not list(tmp_path.iterdir())
+    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build", "--robot", "rabbit", "--transcription",
+                        "spline"], capture_output=True, text=True, env=env, cwd=WORKDIR, timeout=60)
+    assert r.returncode == 2 and "acrobot's" in r.stderr and not list(tmp_path.iterdir())
     for name in ("nlp-a.casadi", "nlp-a.so", "nlp-b.casadi", "notes.txt"):
         (tmp_path / name).write_bytes(b"x" * 1000)
     r = subprocess.run([sys.executable, "-m", "walkover", "cache", "show", "--json"], capture_output=True, text=True,

@@ -21,15 +21,21 @@ def _folder() -> Path:
     return folder
 
 
-def cmd_cache_build(a) -> int:
+def _need_compiler() -> None:
     from walkover.synthesis import nlp_cache
 
-    folder = _folder()
-    nodes = DEFAULT_NODES[a.transcription] if a.nodes is None else integer("--nodes", a.nodes, low=MIN_NODES,
-                                                                                high=MAX_NODES)
     if nlp_cache.compiler() is None:
         raise UsageError("no C compiler (cc or gcc) on PATH: install one (e.g. apt-get install gcc) to compile the "
                          "NLPs; synth works without, deriving IPOPT's derivatives in each run")
+
+
+def cmd_cache_build(a) -> int:
+    folder = _folder()
+    if a.robot != "acrobot":
+        return _build_biped(a, folder)
+    nodes = DEFAULT_NODES[a.transcription] if a.nodes is None else integer("--nodes", a.nodes, low=MIN_NODES,
+                                                                                high=MAX_NODES)
+    _need_compiler()
     from walkover.synthesis.problem import compile_structures, structures
 
     wanted = structures(a.relabel, "fixed" if a.fixed_tangent else "auto", nodes, DEFAULT_DEGREE[a.transcription],
@@ -38,10 +44,30 @@ def cmd_cache_build(a) -> int:
              f"{'intervals' if a.transcription != 'spline' else 'spans'}, {a.relabel} relabelling, "
              f"{'fixed' if a.fixed_tangent else 'free'} tangent; plain and budgeted) into {folder} ...")
     report = compile_structures(wanted, progress, a.jobs)
+    return _report(a, folder, report, lambda row: "budgeted" if row["structure"]["grf"] else "plain")
+
+
+def _build_biped(a, folder) -> int:
+    """A biped's NLP as `synth --robot R` solves it by default (its collocation, no torque budget)."""
+    from walkover.synthesis import nlp_cache
+
+    if a.transcription != SCHEME or a.fixed_tangent or a.relabel != "physical":
+        raise UsageError("--transcription, --fixed-tangent and --relabel are the acrobot's; a biped's NLP is its own "
+                         "collocation (give --nodes for another interval count)")
+    from walkover.synthesis.biped import NODES, biped_nlp
+
+    nodes = NODES if a.nodes is None else integer("--nodes (collocation intervals)", a.nodes, low=8, high=120)
+    _need_compiler()
+    progress(f"building and compiling {a.robot}'s NLP ({nodes} collocation intervals, no torque budget) into "
+             f"{folder} ...")
+    report = nlp_cache.compile_libraries([biped_nlp(a.robot, nodes)], progress, a.jobs)
+    return _report(a, folder, report, lambda row: a.robot)
+
+
+def _report(a, folder, report, kind) -> int:
     for row in report:
-        kind = "budgeted" if row["structure"]["grf"] else "plain"
         extra = f" in {row['seconds']:.1f} s" if row["status"] == "compiled" else ""
-        print(f"  {kind:9s} {row['status']}{extra}: {row['library']}")
+        print(f"  {kind(row):9s} {row['status']}{extra}: {row['library']}")
         if row["status"] == "failed":
             print(f"    the compiler said: {row['error']}")
     if a.json:
@@ -80,6 +106,9 @@ def add_parser(sub) -> None:
                                    "with gcc; synth then starts its solves in milliseconds instead of a second.")
     cs = c.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
     b = cs.add_parser("build", help="build and compile synth's NLPs (default: its default options)")
+    b.add_argument("--robot", choices=("acrobot", "threelink", "rabbit"), default="acrobot",
+                   help="whose NLP: the acrobot's two (default), or a biped's, as `synth --robot R` solves it "
+                        "(about 25 s for threelink, 100 s for rabbit)")
     b.add_argument("--transcription", choices=CACHEABLE, default=SCHEME,
                    help=f"the transcription synth will use (default {SCHEME})")
     b.add_argument("--nodes", type=int, default=None,
