@@ -336,6 +336,11 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
     # the same iteration counts, 30-50 % less time per solve (one-off, J1 from 20 to 65 deg, the same gaits)
     ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150),
              ("ipopt.limited_memory_aug_solver", "extended")) if grf and scheme in ("legendre", "radau") else ()
+    if scheme in ("legendre", "radau") and not grf:
+        # the paper's problem converged within 123 iterations wherever it converged (J1, 20-70 deg, Table I and
+        # lc = 0.4, every retry of synthesize_robust); a solve that has not by 200 is failing, at up to 20 ms an
+        # iteration, and the retries' other starts and margins are where the time is better spent
+        ipopt = (("ipopt.max_iter", 200),)
     if scheme == "spline" and not grf:
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
