@@ -204,6 +204,10 @@ REFUSED = [
     (["synth", "--robot", "threelink", "--landing-speed=-1", "-o", "x.json"], "--landing-speed=-1"),
     (["synth", "--robot", "threelink", "--clearance", "2", "-o", "x.json"], "--clearance=2"),
     (["synth", "--beta", "45", "--landing-speed", "0.2", "-o", "x.json"], "walking gaits"),
+    (["cache", "build", "--nodes", "3"], "nodes=3"),
+    (["cache", "build", "--jobs", "0"], "--jobs"),
+    (["cache", "build", "--robot", "rabbit", "--transcription", "spline"], "acrobot's"),
+    (["cache", "build", "--robot", "threelink", "--nodes", "500"], "--nodes"),
 ]
 if ROOT:
     UNWRITABLE = []  # root writes anywhere; the permission checks cannot be exercised

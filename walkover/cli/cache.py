@@ -31,6 +31,8 @@ def _need_compiler() -> None:
 
 def cmd_cache_build(a) -> int:
     folder = _folder()
+    if a.jobs is not None:
+        integer("--jobs (compilers at a time)", a.jobs, low=1, high=64)
     if a.robot != "acrobot":
         return _build_biped(a, folder)
     nodes = DEFAULT_NODES[a.transcription] if a.nodes is None else integer("--nodes", a.nodes, low=MIN_NODES,
