@@ -124,6 +124,8 @@ def compile_libraries(nlps: list, progress=None, jobs: int | None = None) -> lis
     `jobs` compilers at a time; skip one already compiled. Returns per NLP its entry, library, and whether it
     was compiled or already there, with the seconds it took. The caller checks `compiler()` and the cache."""
     report, pending = [], []
+    if any(nlp.cache_entry is None for nlp in nlps):
+        raise ValueError("the NLP cache is off (WALKOVER_CACHE_DIR=off): there is nowhere to keep a compiled library")
     with tempfile.TemporaryDirectory() as tmp:
         for k, nlp in enumerate(nlps):
             library = library_path(nlp.cache_entry)
@@ -154,8 +156,12 @@ def compile_libraries(nlps: list, progress=None, jobs: int | None = None) -> lis
             if proc.returncode != 0:
                 row.update(status="failed", error=err.decode(errors="replace").strip()[-400:])
                 continue
-            with atomic_output(Path(row["library"])) as dest:
-                shutil.copyfile(out, dest)
+            try:
+                with atomic_output(Path(row["library"])) as dest:
+                    shutil.copyfile(out, dest)
+            except OSError as e:  # the cache folder cannot be written
+                row.update(status="failed", error=f"cannot write {row['library']}: {e.strerror or e}")
+                continue
             row["status"] = "compiled"
             if progress:
                 progress(f"  compiled {Path(row['library']).name} in {row['seconds']:.1f} s")
