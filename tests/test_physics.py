@@ -282,7 +282,7 @@ def test_a_run_with_mujocos_timers_off_takes_the_same_steps_and_restores_the_tim
 
     from walkover.physics import native
 
-    if native.library() is None:
+    if native._no_clock() is None:
         pytest.skip("no C compiler: the timers stay on")
 
     class Seen:  # an observer: is MuJoCo's timer callback set while the run reports to it?

@@ -37,9 +37,6 @@ static int nint = 0, qa1, qa2, va1, va2, eq1, act, has_limit = 0;
 static double limit = 0.0, blend = 0.002;
 double walkover_last[5];
 
-/* mjcb_time for runs: MuJoCo's profiling timers read no clock (physics.native.timers_off) */
-double walkover_no_clock(void) { return 0.0; }
-
 static double wrap(double x, double low) { return x - 2 * M_PI * floor((x - low) / (2 * M_PI)); }
 
 /* scene._wrap to the bit: Python's float modulo, (x - low) % (2 pi) + low */
@@ -271,8 +268,9 @@ _CLOCK = ctypes.CFUNCTYPE(ctypes.c_double)
 
 @functools.cache
 def _no_clock():
-    """walkover_no_clock as MuJoCo's timer callback, or None without the native library."""
-    so = library()
+    """A C clock that reads 0, as MuJoCo's timer callback: a library of its own, so that a biped's run does not
+    build the acrobot's controller for it. None without a C compiler."""
+    so = build_library("walkover_clock", [], "double walkover_no_clock(void) { return 0.0; }\n")
     return None if so is None else ctypes.cast(so.walkover_no_clock, _CLOCK)
 
 
