@@ -119,3 +119,43 @@ def test_synth_falls_back_to_the_b_splines_only_when_no_transcription_is_named(t
     r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "140", "--no-budgets", "--transcription",
                         "legendre", "-o", str(tmp_path / "h.json")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 4 and not (tmp_path / "h.json").exists()
+
+
+def test_lc_04_at_70_deg_has_a_gait_from_the_energy_envelopes_path_and_it_walks_to_its_cycle():
+    """At 70 deg for lc = 0.4 the cubic start finds no gait on either transcription; the envelope's path of least
+    V (theory.envelope), smoothed, starts IPOPT near the curves that can meet (34). The gait passes every check and
+    its tangent lies in Proposition 2's band. It sweeps q2 fast near its middle and end, so the run's default
+    timestep is finer than 0.5 ms (physics.arguments.default_timestep), and MuJoCo walks it to the predicted
+    fixed point and eigenvalue."""
+    import math
+
+    from walkover.physics.arguments import default_timestep
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
+    from walkover.theory.vcg import admissible_tangents
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    params = Params(lc=0.4)
+    guess = envelope_start(params, 70.0)
+    gait = synthesize(params, 70.0, "J1", "auto", nodes=ENVELOPE_SPANS, margins=Margins(epsilon=0.1), scheme="spline",
+                      guess=guess)
+    assert check_gait(gait).passed
+    (lo, hi), = admissible_tangents(params, math.radians(70.0)).degrees()
+    assert lo <= gait.tangent_deg <= hi
+    assert default_timestep(gait) < 5e-4
+    res = run(gait, steps=6, initial_theta_dot=start_speed(gait, 0.05))
+    assert not res.fell and res.steps_completed == 6
+    ev = evaluate(gait, res)
+    assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)
+    assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.01)
+
+
+@pytest.mark.slow
+def test_synth_reaches_70_deg_for_lc_04_and_says_why_table_i_has_no_gait_there():
+    """The whole retry chain at 70 deg: lc = 0.4 ends on the envelope's start with epsilon eased to 0.1; Table I
+    exits 4 after every try, and its message says that keeping the hip 5 cm up leaves no energy margin."""
+    gait, _ = synthesize_robust(Params(lc=0.4), 70.0, fallback="spline")
+    assert check_gait(gait).passed and gait.margins["epsilon"] <= 0.3 and "envelope" in gait.solver["start"]
+    with pytest.raises(SynthesisError) as e:
+        synthesize_robust(Params(), 70.0, fallback="spline")
+    assert e.value.code == 4 and "keeps the hip 5 cm above the ground" in str(e.value)

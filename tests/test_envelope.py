@@ -31,3 +31,15 @@ def test_wider_apertures_leave_less_energy_margin_and_70_deg_almost_none():
     eps = [energy_envelope(Params(), math.radians(b), **GRID).max_epsilon for b in (45, 60, 65, 70)]
     assert all(a > b for a, b in zip(eps, eps[1:])) and eps[2] > 1 and 0 < eps[3] < 0.3
     assert 0.3 < energy_envelope(Params(lc=0.4), math.radians(70), **GRID).max_epsilon < 1
+
+
+def test_at_70_deg_table_i_has_margin_only_where_the_hip_nears_the_ground_and_lc_04_keeps_it():
+    """W's edge q1 = 0 lays the stance leg on the ground. Kept 5 cm above the ground, the hip leaves Table I no
+    energy margin at 70 deg (the bound turns negative), while for lc = 0.4 it costs none; a floor the hip clears
+    by far anyway changes nothing, and a higher floor never raises the bound (it only removes configurations)."""
+    beta = math.radians(70)
+    free, floored = (energy_envelope(Params(), beta, hip_floor=h, **GRID).max_epsilon for h in (0.0, 0.05))
+    assert free > 0 > floored
+    lc = [energy_envelope(Params(lc=0.4), beta, hip_floor=h, **GRID).max_epsilon for h in (0.0, 0.05)]
+    assert lc[0] == pytest.approx(lc[1], abs=1e-12) and lc[1] > 0.3
+    assert energy_envelope(Params(), beta, hip_floor=0.02, **GRID).max_epsilon <= free

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
 from walkover.physics import KD, KP
@@ -18,6 +20,11 @@ from walkover.theory.params import Params
 # Euler, whose held torque biases the pin-free gait by -0.2 % in theta_dot_b (+1.7 % in its very
 # sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
 DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "hinge": (5e-4, "rk4"), "friction": (1e-4, "euler")}
+# rad: the most a joint may move in one pinned step under the limit cycle's own acceleration, max |q''| dt^2.
+# At 0.5 ms Table I's J1 gaits from 20 to 65 deg reach 0.14-0.64 of it and the sliver's at 140 deg 0.93; the
+# nearly sweeping gait at 70 deg for lc = 0.4 reaches 4.8 times it: it fell at 0.5 ms, and walks to its cycle
+# within 1.1e-5 at 0.25 ms and 4e-6 at 0.2 ms
+STEP_ACCELERATION = 1.5e-3
 MAX_STEPS = 10_000  # about 4 hours of walking at the paper's gait; more is a typo
 TIMESTEP_RANGE = (1e-5, 5e-3)  # s: below, a step takes minutes; above, RK4 misses touchdowns
 MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
@@ -40,7 +47,7 @@ def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=N
     real("torque_limit", torque_limit, low=0.0, allow_none=True)
     choice("contact", contact, tuple(DEFAULT_STEPPING))
     real("mu", mu, low=0.0)
-    timestep = DEFAULT_STEPPING[contact][0] if timestep is None else real("timestep", timestep)
+    timestep = default_timestep(gait, contact) if timestep is None else real("timestep", timestep)
     if not TIMESTEP_RANGE[0] <= timestep <= TIMESTEP_RANGE[1]:
         raise BadValue(f"timestep={timestep:g} s must lie in [{TIMESTEP_RANGE[0]:g}, {TIMESTEP_RANGE[1]:g}] s")
     integrator = choice("integrator", DEFAULT_STEPPING[contact][1] if integrator is None else integrator,
@@ -64,3 +71,15 @@ def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=N
         raise BadValue(f"{steps} steps at timestep {timestep:g} s would record about {samples:.3g} samples (limit "
                        f"{MAX_SAMPLES:g}); walk fewer steps, use a larger timestep or a larger sample_every")
     return robot, timestep, integrator
+
+
+def default_timestep(gait, contact: str = "pin") -> float:
+    """DEFAULT_STEPPING's step, and for a pinned foot that step divided by the least whole number that keeps
+    the limit cycle's peak joint acceleration within STEP_ACCELERATION per step (theory.cycle.cycle_profile)."""
+    base = DEFAULT_STEPPING[contact][0]
+    if contact == "friction":
+        return base
+    from walkover.theory.cycle import cycle_profile
+
+    peak = float(np.abs(cycle_profile(gait).qdd).max())
+    return base / max(1, math.ceil(base * math.sqrt(peak / STEP_ACCELERATION) - 1e-9))

@@ -81,6 +81,9 @@ class InitialGuess:
 
     tangent_deg: float | None = None
     shape: tuple = ()
+    # (theta / theta_b, q2) of a curve to start from instead of the cubic, e.g. the energy envelope's path
+    # (envelope_start); its ends need not meet the end slopes, IPOPT mends them
+    path: tuple = ()
 
     def bump(self, tau, r: int = 0) -> np.ndarray:
         """The shape term's r-th derivative in tau (r = 0, 1, 2)."""
@@ -105,7 +108,11 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
     The guess's shape enters s in q2's units (scaled by G' at q+)."""
     c = Coordinates(params, f_sign)
     t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
-    spline = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
+    if guess.path:
+        tau_p, q2_p = np.asarray(guess.path, float).T
+        spline = CubicSpline(tau_p * theta_b, c.G(q2_p)[0])
+    else:
+        spline = CubicSpline([0.0, theta_b], [s0, s1], bc_type=((1, u_a), (1, u_b)))
     scale = c.G(qp[1])[1][0]
 
     def S(th, r=0):
@@ -609,11 +616,17 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
         except SynthesisError as e:
             if e.code != 4:
                 raise
+    from_envelope = []
+    if gait is None and scheme == ENVELOPE_SCHEME:
+        gait, sol, m, from_envelope = _from_envelope(params, beta_deg, cost, tangent, relabel, [margins, *eased],
+                                                     progress, degree, phase)
     if gait is None:
         tried = ", ".join(f"{x.epsilon:g}" for x in [margins, *eased])
         beyond = f"; not {', '.join(f'{x.epsilon:g}' for x in skipped)}, beyond the energy envelope" if skipped else ""
-        failure = SynthesisError(4, f"{first} (tried epsilon {tried}{beyond}; {nodes} and {finer} {_unit(scheme)})",
-                                 first.details)
+        also = (f"; and epsilon {', '.join(f'{x.epsilon:g}' for x in from_envelope)} from the energy envelope's path on "
+                f"{ENVELOPE_SPANS} spans" if from_envelope else "")
+        failure = SynthesisError(4, f"{first} (tried epsilon {tried}{beyond}; {nodes} and {finer} {_unit(scheme)}"
+                                    f"{also})", first.details)
         if fallback is None or fallback == scheme:  # the last try: say how far (34) can be met at all
             raise SynthesisError(4, f"{failure}{_envelope_note(params, beta_deg, margins, relabel)}",
                                  first.details) from None
@@ -626,17 +639,89 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     return gait, sol
 
 
+def _from_envelope(params, beta_deg, cost, tangent, relabel, ladder, progress, degree, phase):
+    """synthesize_robust's last try: each margin of `ladder` the envelope allows, from the envelope's path
+    (envelope_start) on ENVELOPE_SPANS B-spline spans. (gait, solution, margins, margins tried); the first
+    three are None where every try failed."""
+    allowed = [m for m in ladder if m.epsilon <= _largest_epsilon(params, beta_deg, m, relabel)]
+    if not allowed:
+        return None, None, None, []
+    if _grounded_bound(params, beta_deg, allowed[0].clearance, relabel) <= 0:
+        if progress:  # its path, and any curve near it, would lay the hip on the ground
+            progress(f"  no start from the energy envelope's path: it leaves no margin with the hip {100 * HIP_FLOOR:g} cm "
+                     "above the ground")
+        return None, None, None, []
+    if progress:
+        progress("  from the energy envelope's path (walkover.theory.envelope) instead of the cubic start:")
+    try:
+        guess = envelope_start(params, beta_deg, allowed[0].clearance, relabel)
+        for m in allowed:
+            if progress:
+                progress(f"  epsilon {m.epsilon:g}, {ENVELOPE_SPANS} spans, from the envelope's path:")
+            try:
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, ENVELOPE_SPANS, relabel, m, NO_BUDGETS,
+                                        ENVELOPE_SCHEME, degree, progress=progress, guess=guess, phase=phase)
+            except SynthesisError as e:
+                if e.code != 4:
+                    raise
+                if progress:
+                    progress(f"  epsilon {m.epsilon:g}, from the envelope's path: {e}")
+                continue
+            gait.solver["start"] = "the energy envelope's path (walkover.theory.envelope), smoothed"
+            return gait, sol, m, allowed
+    except SynthesisError as e:
+        if e.code != 3:
+            raise
+    return None, None, None, allowed
+
+
+HIP_FLOOR = 0.05  # m: the hip height below which a failure's message calls a gait grounded (W allows 0)
+ENVELOPE_SCHEME = "spline"  # the envelope's path is a graph q2(theta), the B-splines' own coordinates
 ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
 ENVELOPE_SLACK = 0.05  # an eased epsilon this far beyond the coarse bound is still tried
 
 
-@functools.lru_cache(maxsize=64)
 def _envelope(params, beta_deg, clearance, relabel) -> tuple[float | None, str]:
     """The energy envelope's largest epsilon of (34) here (theory.envelope, coarse grid), or None and why not."""
+    env, why = _envelope_here(params, beta_deg, clearance, relabel)
+    return (None, why) if env is None else (env.max_epsilon, "")
+
+
+@functools.lru_cache(maxsize=64)
+def _envelope_here(params, beta_deg, clearance, relabel):
+    """(the EnergyEnvelope on the coarse grid, "") or (None, why there is none)."""
     try:
-        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, **ENVELOPE_GRID).max_epsilon, ""
+        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, **ENVELOPE_GRID), ""
     except ValueError as e:
         return None, str(e)
+
+
+@functools.lru_cache(maxsize=64)
+def _grounded_bound(params, beta_deg, clearance, relabel) -> float:
+    """The envelope's largest epsilon with the hip HIP_FLOOR above the ground (coarse grid; -inf where none)."""
+    try:
+        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, hip_floor=HIP_FLOOR,
+                               **ENVELOPE_GRID).max_epsilon
+    except ValueError:
+        return -math.inf
+
+
+ENVELOPE_SMOOTHING = 0.0075  # of theta_b: the Gaussian's width that rounds the envelope path's sweeps off
+ENVELOPE_SPANS = 36  # B-spline spans for the envelope's start (24 converge to curves that miss the clearance)
+
+
+def envelope_start(params: Params, beta_deg: float, clearance: float = 0.05, relabel: str = "physical") -> InitialGuess:
+    """IPOPT's start along the path of least V (theory.envelope) smoothed by a Gaussian: where the energy margin
+    (34) leaves little room, curves near it are the ones that can meet (34), and the cubic start lies far
+    from them (beta = 70 deg with lc = 0.4). Raises SynthesisError(3) where the envelope has no path."""
+    from scipy.ndimage import gaussian_filter1d
+
+    env, why = _envelope_here(params, beta_deg, clearance, relabel)
+    if env is None:
+        raise SynthesisError(3, f"the energy envelope has no path here: {why}")
+    tau = env.theta / env.theta[-1]
+    q2 = gaussian_filter1d(env.q2, ENVELOPE_SMOOTHING * (len(tau) - 1), mode="nearest")
+    return InitialGuess(tangent_deg=math.degrees(env.tangent), path=tuple(zip(tau.tolist(), q2.tolist())))
 
 
 def _largest_epsilon(params, beta_deg, margins, relabel) -> float:
@@ -653,8 +738,14 @@ def _envelope_note(params, beta_deg, margins, relabel) -> str:
     if bound <= 0:
         return (f"; no VHC at this aperture meets (19b) at all: the energy envelope (walkover.theory.envelope) "
                 f"leaves its left side at least {-bound:.3g} above 0")
-    return (f"; no VHC at this aperture meets (34) with epsilon above about {bound:.3g} "
+    note = (f"; no VHC at this aperture meets (34) with epsilon above about {bound:.3g} "
             "(the energy envelope, walkover.theory.envelope)")
+    grounded = _grounded_bound(params, beta_deg, margins.clearance, relabel)
+    if grounded <= 0:
+        note += (f", and none with any epsilon > 0 that keeps the hip {100 * HIP_FLOOR:g} cm above the ground (the "
+                 f"same bound with that floor is {grounded:.3g}): every gait here brings the hip that close to the "
+                 "ground, near W's edge q1 = 0")
+    return note
 
 
 def _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme, fallback, phase):

@@ -41,9 +41,10 @@ class EnergyEnvelope:
 
 
 def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabel: str = "physical",
-                    n_theta: int = 801, n_q2: int = 6001) -> EnergyEnvelope:
+                    n_theta: int = 801, n_q2: int = 6001, hip_floor: float = 0.0) -> EnergyEnvelope:
     """V* at `beta` (rad) for the safe set W (36) and the clearance profile of the gait problem,
-    clearance * sin^2(pi theta / theta_b), and the largest epsilon of (34) over Proposition 2's tangents."""
+    clearance * sin^2(pi theta / theta_b), and the largest epsilon of (34) over Proposition 2's tangents.
+    `hip_floor` (m): the hip also kept this high above the ground (W's own edge q1 = 0 puts it on the ground)."""
     pr = proposition1(params, beta)
     if not pr.feasible:
         raise ValueError(f"Proposition 1 fails at beta = {math.degrees(beta):g} deg: {pr.reason}")
@@ -54,7 +55,7 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     q2 = np.linspace(-math.pi - Q2_PAD, math.pi + Q2_PAD, n_q2)
     F = c.F(q2)[0]
     p = np.tile(np.asarray(params.vector(), float).reshape(-1, 1), n_q2)
-    foot, rates = symbolic()["swing_foot"].map(n_q2), virtual_functions().map(n_q2)
+    foot, hip, rates = symbolic()["swing_foot"].map(n_q2), symbolic()["hip"].map(n_q2), virtual_functions().map(n_q2)
     q_plus = np.tile(qp.reshape(-1, 1), n_q2)
     dtheta = theta[1] - theta[0]
     ends = (int(np.argmin(np.abs(q2 - qp[1]))), int(np.argmin(np.abs(q2 - qm[1]))))
@@ -64,6 +65,8 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
         q = np.column_stack([F - pr.f_sign * (t_plus + th), q2])  # q1 from t = f_sign (F(q2) - q1)
         ok = (safe_set(q) <= 0.0).all(axis=1)
         ok &= np.array(foot(q.T, p))[1] >= clearance_floor(clearance, th / pr.theta_b)
+        if hip_floor > 0:
+            ok &= np.array(hip(q.T, p))[1] >= hip_floor
         if i in (0, n_theta - 1):
             ok[ends[0 if i == 0 else 1]] = True  # q+ and q- themselves (the foot is on the ground there)
         elif not ok.any():
