@@ -150,12 +150,32 @@ def test_lc_04_at_70_deg_has_a_gait_from_the_energy_envelopes_path_and_it_walks_
     assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.01)
 
 
+def test_table_i_at_70_deg_has_no_gait_that_keeps_the_hip_off_the_ground():
+    """Kept 5 cm above the ground (the default hip floor), the hip leaves Table I no energy margin at 70 deg (the
+    envelope's bound is negative), so synth says no gait exists (exit 3) once its first try fails, instead of
+    trying every retry."""
+    with pytest.raises(SynthesisError) as e:
+        synthesize_robust(Params(), 70.0, fallback="spline")
+    assert e.value.code == 3 and "hip 0.05 m above the ground" in str(e.value)
+
+
+def test_a_gait_whose_hip_dips_below_its_claimed_floor_fails_check(gait_j1):
+    """check_gait recomputes the hip's least height along the curve against the floor the file claims."""
+    from dataclasses import replace as copy
+
+    low = min(gait_j1.model.hip_heights(gait_j1.q))
+    assert check_gait(gait_j1).passed and low > Margins().hip_floor
+    claims = copy(gait_j1, margins={**gait_j1.margins, "hip_floor": low + 0.01})
+    failed = [i.name for i in check_gait(claims).items if not i.passed]
+    assert len(failed) == 1 and "hip above the claimed floor" in failed[0]
+
+
 @pytest.mark.slow
-def test_synth_reaches_70_deg_for_lc_04_and_says_why_table_i_has_no_gait_there():
-    """The whole retry chain at 70 deg: lc = 0.4 ends on the envelope's start with epsilon eased to 0.1; Table I
-    exits 4 after every try, and its message says that keeping the hip 5 cm up leaves no energy margin."""
+def test_synth_reaches_70_deg_for_lc_04_and_tries_everything_for_table_i_in_the_papers_w():
+    """The whole retry chain at 70 deg: lc = 0.4 ends on the envelope's start with epsilon eased to 0.1; with the
+    paper's W (no hip floor) Table I exits 4 after every try, its message giving the envelope's bound."""
     gait, _ = synthesize_robust(Params(lc=0.4), 70.0, fallback="spline")
     assert check_gait(gait).passed and gait.margins["epsilon"] <= 0.3 and "envelope" in gait.solver["start"]
     with pytest.raises(SynthesisError) as e:
-        synthesize_robust(Params(), 70.0, fallback="spline")
-    assert e.value.code == 4 and "keeps the hip 5 cm above the ground" in str(e.value)
+        synthesize_robust(Params(), 70.0, margins=Margins(hip_floor=0.0), fallback="spline")
+    assert e.value.code == 4 and "the energy envelope" in str(e.value)

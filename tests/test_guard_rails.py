@@ -152,6 +152,8 @@ REFUSED = [
     # bad options to synth (refused before any solve)
     (["synth", "--beta", "45", "--gamma", "-1", "-o", "x.json"], "gamma=-1"),
     (["synth", "--beta", "45", "--epsilon", "0", "-o", "x.json"], "epsilon=0"),
+    (["synth", "--beta", "45", "--hip-floor", "-0.1", "-o", "x.json"], "hip_floor=-0.1"),
+    (["synth", "--robot", "rabbit", "--hip-floor", "0.1", "-o", "x.json"], "--hip-floor is the acrobot walkover's"),
     (["synth", "--beta", "179.999", "-o", "x.json"], "[5, 170]"),
     (["synth", "--beta", "0.001", "-o", "x.json"], "[5, 170]"),
     (["synth", "--beta", "45", "--nodes", "100000", "-o", "x.json"], "nodes=100000"),

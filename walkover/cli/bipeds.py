@@ -116,7 +116,7 @@ BIPED_SPEC_OPTIONS = {"clearance": ("clearance", -0.2, 0.5), "epsilon": ("epsilo
                       "max_torque": ("max_torque", 0.0, 1e4)}
 # and those it does not: said, not ignored (option, its default)
 WALKOVER_ONLY = (("beta", None), ("slope", 0.0), ("cost", "J1"), ("tangent", "auto"), ("impact_cone", None),
-                 ("no_budgets", False), ("no_pin", False), ("params", None),
+                 ("no_budgets", False), ("no_pin", False), ("params", None), ("hip_floor", None),
                  ("relabel", "physical"))
 
 

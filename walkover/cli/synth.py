@@ -201,6 +201,9 @@ def add_problem_arguments(s, costs=("J1", "J2", "margin", "effort")) -> None:
     s.add_argument("--clearance", type=finite_float, default=None,
                    help="swing-foot clearance c (m): height >= c sin^2(pi theta/theta_b) (default 0.05; a biped's own, "
                         "-0.05 where straight legs scuff at mid-stance)")
+    s.add_argument("--hip-floor", type=finite_float, default=None,
+                   help="acrobot: least hip height (m) through the step (default 0.05; 0 is the paper's safe set W, "
+                        "which lets the stance leg lie on the ground)")
     s.add_argument("--epsilon", type=finite_float, default=None,
                    help="energy margin epsilon of (34) (default 1.0, eased to 0.3 or 0.1 where 1.0 cannot be met, and "
                         "said so; an epsilon you give is kept)")
@@ -262,7 +265,8 @@ def problem_from_arguments(a, slope_deg: float = 0.0) -> dict:
         raise UsageError(f"invalid parameters: {e}") from None
     ease = a.epsilon is None  # the default epsilon may be eased where it cannot be met; one you set may not
     margins = Margins(epsilon=1.0 if ease else a.epsilon, clearance=0.05 if a.clearance is None else a.clearance,
-                      **({} if a.gamma is None else {"gamma": a.gamma}))
+                      **({} if a.gamma is None else {"gamma": a.gamma}),
+                      **({} if a.hip_floor is None else {"hip_floor": a.hip_floor}))
     budgets = Budgets(max_torque=a.max_torque, min_normal=a.min_normal, friction=a.friction,
                       impact_cone=a.impact_cone)
     if a.no_budgets and budgets.active:
@@ -296,7 +300,8 @@ def add_parser(sub) -> None:
     s = sub.add_parser("synth", help="synthesize a gait (Sections VIII-IX) and write a gait file",
                        description="Solve the optimal control problem (28)-(36) for one aperture and write the "
                                    "smoothed gait. Exit 0: written; 2: bad input; 3: no gait exists for this "
-                                   "aperture (Proposition 1 or 2 fails); 4: the solver did not converge, or budgets you gave "
+                                   "aperture (Proposition 1 or 2 fails, or the energy envelope leaves no margin (34) inside W "
+                                   "above the clearance and the hip floor); 4: the solver did not converge, or budgets you gave "
                                    "cannot be met (the binding constraint is named); the default budgets give the "
                                    "nearest gait instead, with budgets_met false.")
     from walkover.cli.bipeds import ROBOTS

@@ -158,7 +158,8 @@ TANGENT_TOL_DEG = 0.1  # the quintic through the samples and the gait's own spli
 
 
 def _design_claims(r: Report, gait, tangent, eigenvalue: float) -> None:
-    """The tangent angle at theta_b and the margins of (35) and the clearance, as the file states them."""
+    """The tangent angle at theta_b and the margins of (35), the clearance and the hip floor, as the file states
+    them."""
     got = math.degrees(math.atan2(tangent[1], tangent[0])) % 360.0
     err = abs((gait.tangent_deg - got + 180.0) % 360.0 - 180.0) if math.isfinite(gait.tangent_deg) else math.inf
     r.add("claim", f"claimed tangent_deg matches sigma'(theta_b) ({got:.3f} deg): error (deg)", err,
@@ -176,3 +177,8 @@ def _design_claims(r: Report, gait, tangent, eigenvalue: float) -> None:
         short = float(np.max(clearance_floor(m["clearance"], th / gait.theta_b) - heights))
         r.add("claim", "swing foot above the claimed clearance c sin^2(pi theta/theta_b): shortfall (m)", short,
               "<= 1e-4", short <= 1e-4)
+    if isinstance(m.get("hip_floor"), (int, float)) and m["hip_floor"] > 0:
+        heights = gait.model.hip_heights(gait.curve.sigma(np.linspace(0.0, gait.theta_b, 2001)))
+        short = float(m["hip_floor"] - heights.min())
+        r.add("claim", f"hip above the claimed floor {m['hip_floor']:g} m: shortfall (m)", short, "<= 1e-4",
+              short <= 1e-4)

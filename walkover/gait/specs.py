@@ -18,6 +18,8 @@ class Margins:
     epsilon1: float = 0.01  # (35) lower bound on the eigenvalue
     epsilon2: float = 0.05  # (35) 1 - upper bound on the eigenvalue
     clearance: float = 0.05  # swing-foot height >= clearance * sin^2(pi theta / theta_b) (m)
+    # hip height >= this (m): W (4) lets the stance leg lie on the ground (q1 = 0), where a walker has fallen
+    hip_floor: float = 0.05
     gamma: float = 1e-4  # weight of the smoothing term, integral of u''^2
     # <t, n> >= this in (24) at both ends, so the swing foot lands and the trailing foot lifts with a margin;
     # capped at half the largest margin Proposition 2's tangent set allows at the aperture
@@ -25,7 +27,8 @@ class Margins:
 
     def __post_init__(self):
         for name, low, strict in (("epsilon", 0.0, True), ("epsilon1", 0.0, False), ("epsilon2", 0.0, False),
-                                  ("clearance", 0.0, False), ("gamma", 0.0, False), ("transversality", 0.0, False)):
+                                  ("clearance", 0.0, False), ("hip_floor", 0.0, False), ("gamma", 0.0, False),
+                                  ("transversality", 0.0, False)):
             object.__setattr__(self, name, real(name, getattr(self, name), low=low, strict=strict))
         if self.epsilon1 >= 1 - self.epsilon2:
             raise BadValue(f"epsilon1={self.epsilon1:g} and epsilon2={self.epsilon2:g} leave no eigenvalue in "

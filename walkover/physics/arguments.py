@@ -21,7 +21,7 @@ from walkover.theory.params import Params
 # sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
 DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "hinge": (5e-4, "rk4"), "friction": (1e-4, "euler")}
 # rad: the most a joint may move in one pinned step under the limit cycle's own acceleration, max |q''| dt^2.
-# At 0.5 ms Table I's J1 gaits from 20 to 65 deg reach 0.14-0.64 of it and the sliver's at 140 deg 0.93; the
+# At 0.5 ms Table I's J1 gaits at 20-65 deg reach 0.14-0.64 of it and the sliver's at 140 deg 0.93; the
 # nearly sweeping gait at 70 deg for lc = 0.4 reaches 4.8 times it: it fell at 0.5 ms, and walks to its cycle
 # within 1.1e-5 at 0.25 ms and 4e-6 at 0.2 ms
 STEP_ACCELERATION = 1.5e-3

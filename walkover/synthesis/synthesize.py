@@ -603,11 +603,12 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
             raise
         first = e
     if gait is None:  # the eased margins, less those no VHC can meet here
+        _no_vhc_can(params, beta_deg, margins, relabel)
         eased = [x for x in ladder[1:] if x.epsilon <= _largest_epsilon(params, beta_deg, margins, relabel)]
         skipped = [x for x in ladder[1:] if x not in eased]
         if skipped and progress:
             progress(f"  epsilon {', '.join(f'{x.epsilon:g}' for x in skipped)} skipped: the energy envelope allows "
-                     f"about {_envelope(params, beta_deg, margins.clearance, relabel)[0]:.3g} here")
+                     f"about {_envelope(params, beta_deg, margins, relabel)[0]:.3g} here")
         try:
             if eased:
                 gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS,
@@ -646,79 +647,60 @@ def _from_envelope(params, beta_deg, cost, tangent, relabel, ladder, progress, d
     allowed = [m for m in ladder if m.epsilon <= _largest_epsilon(params, beta_deg, m, relabel)]
     if not allowed:
         return None, None, None, []
-    if _grounded_bound(params, beta_deg, allowed[0].clearance, relabel) <= 0:
-        if progress:  # its path, and any curve near it, would lay the hip on the ground
-            progress(f"  no start from the energy envelope's path: it leaves no margin with the hip {100 * HIP_FLOOR:g} cm "
-                     "above the ground")
-        return None, None, None, []
     if progress:
         progress("  from the energy envelope's path (walkover.theory.envelope) instead of the cubic start:")
-    try:
-        guess = envelope_start(params, beta_deg, allowed[0].clearance, relabel)
-        for m in allowed:
+    guess = envelope_start(params, beta_deg, allowed[0].clearance, relabel, allowed[0].hip_floor)
+    for m in allowed:
+        if progress:
+            progress(f"  epsilon {m.epsilon:g}, {ENVELOPE_SPANS} spans, from the envelope's path:")
+        try:
+            gait, sol = _synthesize(params, beta_deg, cost, tangent, ENVELOPE_SPANS, relabel, m, NO_BUDGETS,
+                                    ENVELOPE_SCHEME, degree, progress=progress, guess=guess, phase=phase)
+        except SynthesisError as e:
+            if e.code != 4:
+                raise
             if progress:
-                progress(f"  epsilon {m.epsilon:g}, {ENVELOPE_SPANS} spans, from the envelope's path:")
-            try:
-                gait, sol = _synthesize(params, beta_deg, cost, tangent, ENVELOPE_SPANS, relabel, m, NO_BUDGETS,
-                                        ENVELOPE_SCHEME, degree, progress=progress, guess=guess, phase=phase)
-            except SynthesisError as e:
-                if e.code != 4:
-                    raise
-                if progress:
-                    progress(f"  epsilon {m.epsilon:g}, from the envelope's path: {e}")
-                continue
-            gait.solver["start"] = "the energy envelope's path (walkover.theory.envelope), smoothed"
-            return gait, sol, m, allowed
-    except SynthesisError as e:
-        if e.code != 3:
-            raise
+                progress(f"  epsilon {m.epsilon:g}, from the envelope's path: {e}")
+            continue
+        gait.solver["start"] = "the energy envelope's path (walkover.theory.envelope), smoothed"
+        return gait, sol, m, allowed
     return None, None, None, allowed
 
 
-HIP_FLOOR = 0.05  # m: the hip height below which a failure's message calls a gait grounded (W allows 0)
 ENVELOPE_SCHEME = "spline"  # the envelope's path is a graph q2(theta), the B-splines' own coordinates
 ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
 ENVELOPE_SLACK = 0.05  # an eased epsilon this far beyond the coarse bound is still tried
-
-
-def _envelope(params, beta_deg, clearance, relabel) -> tuple[float | None, str]:
-    """The energy envelope's largest epsilon of (34) here (theory.envelope, coarse grid), or None and why not."""
-    env, why = _envelope_here(params, beta_deg, clearance, relabel)
-    return (None, why) if env is None else (env.max_epsilon, "")
-
-
-@functools.lru_cache(maxsize=64)
-def _envelope_here(params, beta_deg, clearance, relabel):
-    """(the EnergyEnvelope on the coarse grid, "") or (None, why there is none)."""
-    try:
-        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, **ENVELOPE_GRID), ""
-    except ValueError as e:
-        return None, str(e)
-
-
-@functools.lru_cache(maxsize=64)
-def _grounded_bound(params, beta_deg, clearance, relabel) -> float:
-    """The envelope's largest epsilon with the hip HIP_FLOOR above the ground (coarse grid; -inf where none)."""
-    try:
-        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, hip_floor=HIP_FLOOR,
-                               **ENVELOPE_GRID).max_epsilon
-    except ValueError:
-        return -math.inf
-
-
 ENVELOPE_SMOOTHING = 0.0075  # of theta_b: the Gaussian's width that rounds the envelope path's sweeps off
 ENVELOPE_SPANS = 36  # B-spline spans for the envelope's start (24 converge to curves that miss the clearance)
 
 
-def envelope_start(params: Params, beta_deg: float, clearance: float = 0.05, relabel: str = "physical") -> InitialGuess:
+def _envelope(params, beta_deg, margins, relabel) -> tuple[float | None, str]:
+    """The energy envelope's largest epsilon of (34) here for the margins' clearance and hip floor (theory.envelope,
+    coarse grid), or None and why there is none."""
+    env, why = _envelope_here(params, beta_deg, margins.clearance, relabel, margins.hip_floor)
+    return (None, why) if env is None else (env.max_epsilon, "")
+
+
+@functools.lru_cache(maxsize=64)
+def _envelope_here(params, beta_deg, clearance, relabel, hip_floor):
+    """(the EnergyEnvelope on the coarse grid, "") or (None, why there is none)."""
+    try:
+        return energy_envelope(params, math.radians(beta_deg), clearance, relabel, hip_floor=hip_floor,
+                               **ENVELOPE_GRID), ""
+    except ValueError as e:
+        return None, str(e)
+
+
+def envelope_start(params: Params, beta_deg: float, clearance: float = 0.05, relabel: str = "physical",
+                   hip_floor: float = Margins().hip_floor) -> InitialGuess:
     """IPOPT's start along the path of least V (theory.envelope) smoothed by a Gaussian: where the energy margin
     (34) leaves little room, curves near it are the ones that can meet (34), and the cubic start lies far
     from them (beta = 70 deg with lc = 0.4). Raises SynthesisError(3) where the envelope has no path."""
     from scipy.ndimage import gaussian_filter1d
 
-    env, why = _envelope_here(params, beta_deg, clearance, relabel)
+    env, why = _envelope_here(params, beta_deg, clearance, relabel, hip_floor)
     if env is None:
-        raise SynthesisError(3, f"the energy envelope has no path here: {why}")
+        raise SynthesisError(3, f"no VHC exists here: {why} (the energy envelope, walkover.theory.envelope)")
     tau = env.theta / env.theta[-1]
     q2 = gaussian_filter1d(env.q2, ENVELOPE_SMOOTHING * (len(tau) - 1), mode="nearest")
     return InitialGuess(tangent_deg=math.degrees(env.tangent), path=tuple(zip(tau.tolist(), q2.tolist())))
@@ -726,26 +708,35 @@ def envelope_start(params: Params, beta_deg: float, clearance: float = 0.05, rel
 
 def _largest_epsilon(params, beta_deg, margins, relabel) -> float:
     """The largest epsilon worth trying here: the envelope's bound and its slack (infinite where it has none)."""
-    bound, _ = _envelope(params, beta_deg, margins.clearance, relabel)
+    bound, _ = _envelope(params, beta_deg, margins, relabel)
     return math.inf if bound is None else bound + ENVELOPE_SLACK
+
+
+def _no_vhc_can(params, beta_deg, margins, relabel) -> None:
+    """Raise SynthesisError(3) where the energy envelope shows that no VHC keeps (34) with any epsilon > 0 inside W,
+    above the clearance and the hip floor (its coarse bound below -ENVELOPE_SLACK, within which the 4x finer grid's
+    has stayed), or that no such curve joins q+ to q- at all."""
+    bound, why = _envelope(params, beta_deg, margins, relabel)
+    floor = (f" and the hip {margins.hip_floor:g} m above the ground (--hip-floor 0 is the paper's W, which lets the "
+             "stance leg lie on the ground)") if margins.hip_floor > 0 else ""
+    if bound is None and why.startswith("no "):
+        raise SynthesisError(3, f"no gait exists at beta = {beta_deg:g} deg inside W, above the clearance{floor}: {why}")
+    if bound is not None and bound + ENVELOPE_SLACK <= 0:
+        raise SynthesisError(3, f"no gait exists at beta = {beta_deg:g} deg: no VHC meets (34) with any epsilon > 0 "
+                                f"inside W, above the clearance{floor}; the energy envelope (walkover.theory.envelope) "
+                                f"bounds epsilon by {bound:.3g}")
 
 
 def _envelope_note(params, beta_deg, margins, relabel) -> str:
     """What the energy envelope (theory.envelope) says about the margin epsilon any VHC can meet here."""
-    bound, why = _envelope(params, beta_deg, margins.clearance, relabel)
+    bound, why = _envelope(params, beta_deg, margins, relabel)
     if bound is None:
         return f"; the energy envelope: {why}"
     if bound <= 0:
         return (f"; no VHC at this aperture meets (19b) at all: the energy envelope (walkover.theory.envelope) "
                 f"leaves its left side at least {-bound:.3g} above 0")
-    note = (f"; no VHC at this aperture meets (34) with epsilon above about {bound:.3g} "
+    return (f"; no VHC at this aperture meets (34) with epsilon above about {bound:.3g} "
             "(the energy envelope, walkover.theory.envelope)")
-    grounded = _grounded_bound(params, beta_deg, margins.clearance, relabel)
-    if grounded <= 0:
-        note += (f", and none with any epsilon > 0 that keeps the hip {100 * HIP_FLOOR:g} cm above the ground (the "
-                 f"same bound with that floor is {grounded:.3g}): every gait here brings the hip that close to the "
-                 "ground, near W's edge q1 = 0")
-    return note
 
 
 def _on_fallback(failure, params, beta_deg, cost, tangent, relabel, margins, ease, progress, scheme, fallback, phase):

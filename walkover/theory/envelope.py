@@ -70,7 +70,8 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
         if i in (0, n_theta - 1):
             ok[ends[0 if i == 0 else 1]] = True  # q+ and q- themselves (the foot is on the ground there)
         elif not ok.any():
-            raise ValueError(f"no configuration at theta = {th:.4g} rad is in W above the clearance: no VHC exists")
+            raise ValueError(f"no configuration at theta = {th:.4g} rad is in W above the clearance"
+                             f"{' and the hip floor' if hip_floor > 0 else ''}: no VHC exists")
         rate = np.array(rates(q.T, q_plus, pr.f_sign, p)[1]).reshape(-1)
         if rate_before is not None:  # a step in t at fixed q2 (trapezoid)
             V = V + 0.5 * (rate_before + rate) * dtheta
@@ -79,7 +80,8 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
         least[i], rate_before = V.min(), rate
     V_b = float(V[ends[1]])
     if not math.isfinite(V_b):
-        raise ValueError("no curve inside W and above the clearance joins q+ to q-: no VHC exists")
+        raise ValueError(f"no curve inside W and above the clearance{' and the hip floor' if hip_floor > 0 else ''} "
+                         "joins q+ to q-: no VHC exists")
     path = np.empty(n_theta, dtype=np.int64)
     path[-1] = ends[1]
     for i in range(n_theta - 1, 0, -1):

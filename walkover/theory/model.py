@@ -264,6 +264,10 @@ class Acrobot:
         """p^v at each row of qs, in one CasADi call."""
         return np.array(symbolic()["swing_foot"](np.asarray(qs, float).T, self.p))[1]
 
+    def hip_heights(self, qs) -> np.ndarray:
+        """The hip's height above the (possibly sloped) ground line at each row of qs."""
+        return np.array(symbolic()["hip"](np.asarray(qs, float).T, self.p))[1]
+
     def swing_foot_velocity(self, q, qd) -> np.ndarray:
         return _np(symbolic()["swing_foot_jac"](q, self.p)) @ np.asarray(qd, float)
 

@@ -175,7 +175,7 @@ def sweep_figure(rows: list[dict], out_dir: str, params=None, relabel: str = "ph
     lo_y = a1.get_ylim()[0] if (met or near) else 0.0
     if none:
         a1.scatter([r["beta_deg"] for r in none], [y(r) if over_slope else lo_y for r in none], marker="x",
-                   color="grey", s=30, label="no gait exists (Prop. 1/2)", zorder=3)
+                   color="grey", s=30, label="no gait exists (Prop. 1/2, energy envelope)", zorder=3)
     if failed:
         a1.scatter([r["beta_deg"] for r in failed], [y(r) for r in failed], marker="v", color="#c0392b", s=30,
                    label="not converged (IPOPT)", zorder=3)
