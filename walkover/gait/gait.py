@@ -167,6 +167,13 @@ class Gait:
     def model(self) -> Acrobot:
         return Acrobot(self.params)
 
+    @functools.cached_property
+    def peak_joint_acceleration(self) -> float:
+        """max |q''| (rad/s^2) along the limit cycle (theory.cycle.cycle_profile), looked up once per gait."""
+        from walkover.theory.cycle import cycle_profile
+
+        return float(np.abs(cycle_profile(self).qdd).max())
+
     def to_dict(self) -> dict:
         return {
             "schema": SCHEMA,

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.gait import Gait
 from walkover.physics import KD, KP
@@ -75,11 +73,8 @@ def check_run_arguments(gait, steps, *, robot=None, kp=KP, kd=KD, torque_limit=N
 
 def default_timestep(gait, contact: str = "pin") -> float:
     """DEFAULT_STEPPING's step, and for a pinned foot that step divided by the least whole number that keeps
-    the limit cycle's peak joint acceleration within STEP_ACCELERATION per step (theory.cycle.cycle_profile)."""
+    the limit cycle's peak joint acceleration (Gait.peak_joint_acceleration) within STEP_ACCELERATION per step."""
     base = DEFAULT_STEPPING[contact][0]
     if contact == "friction":
         return base
-    from walkover.theory.cycle import cycle_profile
-
-    peak = float(np.abs(cycle_profile(gait).qdd).max())
-    return base / max(1, math.ceil(base * math.sqrt(peak / STEP_ACCELERATION) - 1e-9))
+    return base / max(1, math.ceil(base * math.sqrt(gait.peak_joint_acceleration / STEP_ACCELERATION) - 1e-9))

@@ -72,6 +72,7 @@ def specs(gait_path: str, gait_digest: str, grid: BasinGrid) -> list[dict]:
 
 
 @functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=4)  # a worker walks many points of one gait
 def _gait(path: str):
     from walkover.gait.gait import Gait
 
