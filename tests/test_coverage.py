@@ -1,5 +1,6 @@
 """Synthesis wherever Proposition 2 admits a tangent: eased margins, and the nearest gait to budgets."""
 import json
+import math
 import subprocess
 import sys
 
@@ -179,3 +180,23 @@ def test_synth_reaches_70_deg_for_lc_04_and_tries_everything_for_table_i_in_the_
     with pytest.raises(SynthesisError) as e:
         synthesize_robust(Params(), 70.0, margins=Margins(hip_floor=0.0), fallback="spline")
     assert e.value.code == 4 and "the energy envelope" in str(e.value)
+
+
+def test_a_curve_that_801_samples_cannot_hold_is_written_on_3201_and_walks_to_its_cycle():
+    """beta = 155 deg (Table I, Proposition 2's sliver): the B-spline solve converges, but its curve smoothed on
+    the gait file's 801 samples misses a re-check, so synthesis smooths the same solution on FINE_SAMPLES. That
+    gait passes every check, the 801-sample one does not, and MuJoCo walks it to its predicted cycle."""
+    import walkover.synthesis.synthesize as S
+    from walkover.physics.runner import run
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    gait, sol = S.synthesize_robust(Params(), 155.0, scheme="spline")
+    assert gait.solver["samples"] == S.FINE_SAMPLES and check_gait(gait).passed
+    pr, _ = S._feasibility(Params(), 155.0, "physical")
+    coarse = S._smoothed_gait(Params(), 155.0, "J1", math.radians(gait.tangent_deg), "physical", pr, sol,
+                              Margins(**gait.margins), S.N_SAMPLES)
+    assert not check_gait(coarse).passed
+    res = run(gait, steps=30, initial_theta_dot=start_speed(gait, 0.01))
+    assert not res.fell and res.steps_completed == 30
+    ev = evaluate(gait, res)
+    assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=2e-3)

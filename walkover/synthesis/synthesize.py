@@ -63,6 +63,9 @@ ELASTIC_WEIGHT = 100.0  # per budget's worth of excess: far above any J1 or J2, 
 # or B-spline spans
 RETRY_NODES = {"legendre": (80, 60), "radau": (80, 60), "spline": (24, 24), "bezier": (24, 24)}
 N_SAMPLES = 801
+# the gait file's samples where a curve smoothed on N_SAMPLES misses a re-check: the B-spline gaits of the sliver
+# at 155 and 160 deg pass on 3201 (their smoothed theta_dot_b was off by 0.24-0.66 % on 801)
+FINE_SAMPLES = 3201
 
 
 class SynthesisError(Exception):
@@ -428,8 +431,24 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
 
 def _finished(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts, nodes, degree, scheme, phase,
               elastic, budgets):
-    """The converged solution smoothed into a gait, its solve recorded, and re-checked."""
-    gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins)
+    """The converged solution smoothed into a gait, its solve recorded, and re-checked; where the smoothed gait
+    misses a re-check, smoothed again on FINE_SAMPLES samples before the miss is reported."""
+    try:
+        return _finished_on(N_SAMPLES, params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts, nodes,
+                            degree, scheme, phase, elastic, budgets)
+    except SynthesisError as e:
+        if not e.details.get("after_smoothing"):
+            raise
+        try:
+            return _finished_on(FINE_SAMPLES, params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts,
+                                nodes, degree, scheme, phase, elastic, budgets)
+        except SynthesisError:
+            raise e from None
+
+
+def _finished_on(samples, params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attempts, nodes, degree, scheme,
+                 phase, elastic, budgets):
+    gait = _smoothed_gait(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, samples)
     gait.solver = {
         "status": sol.status, "iterations": sum(a["iterations"] for a in attempts),
         "solve_seconds": sum(a["solve_seconds"] for a in attempts), "attempts": attempts, "nodes": nodes,
@@ -440,6 +459,7 @@ def _finished(params, beta_deg, cost, phi_opt, relabel, pr, sol, margins, attemp
         **({"phase": phase} if phase else {}),
         "objective": sol.cost,
         "binding": sorted((k for k, m in sol.multipliers.items() if m > 1e-6), key=lambda k: -sol.multipliers[k]),
+        "samples": samples,
     }
     gait.name += _method_tag(gait)
     if elastic:  # a nearest gait claims no budget (its file names none); `unmet_budgets` says how far it is
@@ -536,7 +556,7 @@ def synthesize_pin_free(params: Params, friction: float = 0.6, progress=None, **
                          {"tried": tried})
 
 
-def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Gait:
+def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins, samples: int | None = None) -> Gait:
     """Footnote 8: clamped spline through the solution's points, reparametrized by the exact clock t."""
     beta = math.radians(beta_deg)
     ep = endpoint_data(params, beta, phi, relabel)
@@ -554,7 +574,7 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins) -> Ga
                                 "solution points, so it cannot be smoothed; try more --nodes or a larger --epsilon",
                              {"after_smoothing": True})
     S = CubicSpline(t, s, bc_type=((1, ep.u_a), (1, ep.u_b)))
-    theta = np.linspace(0.0, pr.theta_b, N_SAMPLES)
+    theta = np.linspace(0.0, pr.theta_b, samples or N_SAMPLES)
     qs = c.q_of_ts(c.t(pr.q_plus)[0] + theta, S(theta))
     qs[0], qs[-1] = pr.q_plus, pr.q_minus
     us = S(theta, 1)
