@@ -853,6 +853,9 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                              first.details)
     best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme,
                     degree, phase)
+    if best is plain and ease:
+        best = _nearer(best, _slowest(params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol,
+                                      progress, scheme, degree, phase), params, budgets)
     best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets),
                        **_fallback_note(plain))
     # never a plain name
@@ -867,6 +870,38 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 # needs; IPOPT's path from there is fragile (beta = 55: no convergence from 1 %, the same nearest gait, 25.6 N m
 # against 318, from 2 % and from 5 %), so a second start follows a failed first
 ELASTIC_SLACKS = (0.01, 0.05)
+
+
+def _slowest(params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol, progress, scheme, degree,
+             phase) -> Gait | None:
+    """The paper's problem at the smallest eased epsilon (a slower step needs less torque and pull), from the
+    unbudgeted solution; None where it is that gait already or does not converge."""
+    slow = replace(margins, epsilon=EASED_EPSILONS[-1])
+    if plain.margins["epsilon"] <= slow.epsilon:
+        return None
+    if progress:
+        progress(f"  the paper's problem at epsilon {slow.epsilon:g}, the slowest eased step, for a nearer gait:")
+    try:
+        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, slow, NO_BUDGETS, scheme, degree,
+                              progress=progress, warm=plain_sol, phase=phase)
+    except SynthesisError:
+        return None
+    gait.solver["eased"] = (f"the unbudgeted gait at epsilon {plain.margins['epsilon']:g} of (34) was further from the "
+                            f"budgets; this one has {slow.epsilon:g}")
+    return gait
+
+
+def _nearer(best: Gait, other: Gait | None, params, budgets: Budgets) -> Gait:
+    """Of two gaits, the one whose demands miss the budgets by less, each miss in its budget's own scale (the
+    torque budget, the weight, a friction ratio): the elastic solve's measure."""
+    if other is None:
+        return best
+    scale = {"max_torque": budgets.max_torque or 1.0, "min_normal": _nlp_weight(params)}
+
+    def miss(g):
+        return sum(abs(v["achieved"] - v["asked"]) / scale.get(k, 1.0) for k, v in unmet_budgets(g.budgets, budgets).items())
+
+    return other if miss(other) < miss(best) else best
 
 
 def _fallback_note(plain: Gait) -> dict:
@@ -975,8 +1010,8 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
         raise SynthesisError(4, f"no gait at the starting slope {params.slope_deg:g} deg for beta={beta_deg:g}, so "
                                 "there is no steepest slope to search for; " + tried[-1]["why"], {"slope_search": tried})
     lo, hi, step = params.slope_deg, None, 1.0
-    while hi is None:
-        s_try = min(lo + step, SLOPE_LIMIT)
+    while hi is None:  # every bracket end is a slope tried, as `attempt` rounds it
+        s_try = round(min(lo + step, SLOPE_LIMIT), 6)
         g = attempt(s_try)
         if g is None:
             hi = s_try
@@ -986,7 +1021,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
                 hi = s_try
             step *= 2
     while hi - lo > resolution:
-        mid = 0.5 * (lo + hi)
+        mid = round(0.5 * (lo + hi), 6)
         g = attempt(mid)
         if g is None:
             hi = mid
