@@ -116,6 +116,9 @@ REFUSED = [
     (["validate", "g.json", "--record", "missing/r.mcap"], "does not exist"),
     (["validate", "g.json", "--record", "g.json/r.mcap"], "is a file, not a folder"),
     (["validate", "g.json", "--record", "fifo.mcap"], "not a regular file"),
+    # a word meant as "no recording" is not taken as a file name (every run is recorded)
+    (["validate", "g.json", "--record", "none"], "every run is recorded to MCAP"),
+    (["disturb", "g.json", "--record", "Off"], "every run is recorded to MCAP"),
     (["validate", "g.json", "--record", "r.mcap", "--rerun", "save:missing/r.rrd"], "does not exist"),
     (["validate", "g.json", "--record", "r.mcap", "--rerun", "save:notes.txt/r.rrd"], "is a file, not a folder"),
     (["replay", "run.mcap", "--save", "missing/r.rrd"], "does not exist"),

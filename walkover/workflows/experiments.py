@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import sys
 
-from walkover.common.outputs import Output, plan_outputs
+from walkover.common.outputs import Output, OutputError, plan_outputs
 from walkover.physics.arguments import check_run_arguments
 from walkover.physics.runner import run
 from walkover.recording.background import Background
@@ -20,6 +20,10 @@ def plan_recording(gait_name: str, record: str | None, rerun: str, inputs=(), fo
     """The MCAP path (the default one under recordings/ if none is given, its folder made) and the rerun
     .rrd, checked against the inputs and each other before the run; returns (MCAP path, notes)."""
     kind, arg = parse_sink(rerun)
+    if record is not None and os.fspath(record).strip().lower() in ("none", "off", "no"):
+        raise OutputError(f"{names[0]} {record}: every run is recorded to MCAP, so {names[0]} takes the recording's "
+                          "path (default recordings/<gait>-<time>.mcap); name a file such as run.mcap "
+                          "(--rerun none is what turns the rerun review off)")
     if record is None:
         record = default_path(gait_name)
         os.makedirs(os.path.dirname(record), exist_ok=True)
