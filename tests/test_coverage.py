@@ -1,6 +1,7 @@
 """Synthesis wherever Proposition 2 admits a tangent: eased margins, and the nearest gait to budgets."""
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -138,7 +139,7 @@ def test_lc_04_at_70_deg_has_a_gait_from_the_energy_envelopes_path_and_it_walks_
 
     params = Params(lc=0.4)
     guess = envelope_start(params, 70.0)
-    gait = synthesize(params, 70.0, "J1", "auto", nodes=ENVELOPE_SPANS, margins=Margins(epsilon=0.1), scheme="spline",
+    gait = synthesize(params, 70.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], margins=Margins(epsilon=0.1), scheme="spline",
                       guess=guess)
     assert check_gait(gait).passed
     (lo, hi), = admissible_tangents(params, math.radians(70.0)).degrees()
@@ -200,3 +201,61 @@ def test_a_curve_that_801_samples_cannot_hold_is_written_on_3201_and_walks_to_it
     assert not res.fell and res.steps_completed == 30
     ev = evaluate(gait, res)
     assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=2e-3)
+
+
+def test_the_sliver_at_125_deg_has_a_gait_from_the_energy_envelopes_path_that_walks_to_its_cycle():
+    """At 125 deg Table I admits tangents in a 5 deg band near 283 deg, where the cubic start finds no gait on
+    either transcription. The envelope's path of least V (theory.envelope), kept 5 cm above the ground, starts
+    IPOPT on 36 spans: the gait passes every check, its tangent lies in the band, and MuJoCo walks it to the
+    predicted fixed point and eigenvalue."""
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
+    from walkover.theory.vcg import admissible_tangents
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    params = Params()
+    gait = synthesize(params, 125.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], scheme="spline",
+                      guess=envelope_start(params, 125.0))
+    assert check_gait(gait).passed
+    (lo, hi), = admissible_tangents(params, math.radians(125.0)).degrees()
+    assert lo <= gait.tangent_deg <= hi
+    assert min(gait.model.hip_heights(gait.q)) >= Margins().hip_floor
+    res = run(gait, steps=12, initial_theta_dot=start_speed(gait, 0.05))
+    assert not res.fell and res.steps_completed == 12
+    ev = evaluate(gait, res)
+    assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)
+    assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.01)
+
+
+def test_the_hip_floor_is_a_row_of_the_nlp_and_names_itself_with_its_unit_where_it_binds():
+    """The sliver gait at 125 deg brings its hip down to about 0.11 m. Asked to keep it 0.15 m up, IPOPT, from the
+    same start, finds the problem infeasible and names the hip floor, in metres; without the row it would return
+    a curve that only the re-check catches."""
+    from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
+
+    params = Params()
+    with pytest.raises(SynthesisError) as e:
+        synthesize(params, 125.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], scheme="spline",
+                   guess=envelope_start(params, 125.0), margins=Margins(hip_floor=0.15))
+    assert e.value.code == 4
+    assert re.search(r"binding constraint: hip floor \(violated by [0-9.e+-]+ m\)", str(e.value))
+
+
+@pytest.mark.slow
+def test_the_sliver_at_120_deg_needs_72_spans_from_the_envelopes_path_and_walks():
+    """At 120 deg the curve IPOPT finds from the envelope's path on 36 spans misses its re-checks after smoothing
+    (VCG residual 0.006); on 72 spans, the second of synth's span counts, it passes every check and walks."""
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    params = Params()
+    guess = envelope_start(params, 120.0)
+    with pytest.raises(SynthesisError) as e:
+        synthesize(params, 120.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], scheme="spline", guess=guess)
+    assert e.value.code == 4 and e.value.details.get("after_smoothing")
+    gait = synthesize(params, 120.0, "J1", "auto", nodes=ENVELOPE_SPANS[1], scheme="spline", guess=guess)
+    assert check_gait(gait).passed and min(gait.model.hip_heights(gait.q)) >= Margins().hip_floor
+    res = run(gait, steps=12, initial_theta_dot=start_speed(gait, 0.05))
+    assert not res.fell and res.steps_completed == 12
+    assert evaluate(gait, res)["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)

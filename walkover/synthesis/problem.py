@@ -65,7 +65,7 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) -
 
 def _declared(ocp: Ocp, tangent_free: bool, beta_free: bool) -> dict:
     """The aperture, tangent, robot and margins every formulation of the gait problem names."""
-    names = ("f_sign", "epsilon", "epsilon1", "epsilon2", "clearance", "gamma", "w_j1", "w_j2")
+    names = ("f_sign", "epsilon", "epsilon1", "epsilon2", "clearance", "hip_floor", "gamma", "w_j1", "w_j2")
     c = {"beta": ocp.variable("beta_free") if beta_free else ocp.parameter("beta"), "p": ocp.parameter("p", 6)}
     c.update({n: ocp.parameter(n) for n in names})
     phi_fixed, c["kappa"] = ocp.parameter("phi"), ocp.parameter("transversality")
@@ -89,6 +89,7 @@ def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V
     ocp.subject_to("path", "swing-foot clearance",
                    sym["swing_foot"](q, p)[1] - clearance_floor(c["clearance"], ocp.tau if phase is None else phase),
                    0.0, np.inf)
+    ocp.subject_to("path", "hip floor", sym["hip"](q, p)[1] - c["hip_floor"], 0.0, np.inf)
     ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0)
     ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + c["epsilon"],
                    -np.inf, 0.0)

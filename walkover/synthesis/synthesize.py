@@ -239,7 +239,8 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
     w_j1, w_j2 = {"J1": (1.0, 0.0), "J2": (0.0, 1.0)}.get(cost, (0.0, 0.0))
     values = {**({} if beta_free else {"beta": beta}), "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
               "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
-              "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0, "transversality": margins.transversality}
+              "hip_floor": margins.hip_floor, "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0,
+              "transversality": margins.transversality}
     if budgets.active or cost in GRF_COSTS:
         def cone(x):  # no budget: mu 0 and the cone's rows offset out of reach (cone_off below)
             return 0.0 if x is None else TIGHTEN * float(x)
@@ -257,6 +258,9 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False)
 
 BUDGET_UNITS = {"torque budget": "N m", "normal-force budget": "N", "friction cone": "N",
                 "impact friction cone": "N s per rad/s of theta_dot_b"}
+# the other rows whose violation has one unit (V is in (rad/s)^2: 1/2 M theta_dot^2 + V is conserved, M (16a) pure)
+ROW_UNITS = {"swing-foot clearance": "m", "hip floor": "m", "safe set W (36)": "rad", "final configuration q- (31)": "rad",
+             "stability (34)": "(rad/s)^2", "stability (34) at the endpoints": "(rad/s)^2", "V(theta_b)": "(rad/s)^2"}
 VIOLATED = 1e-6  # a budget's rows violated beyond this at a failed solve are what binds
 
 
@@ -271,7 +275,7 @@ def _binding(violations: dict, budgets: Budgets, params) -> tuple[str, str]:
         worst = max(budget_rows, key=lambda k: budget_rows[k] / scale.get(k, _nlp_weight(params)))
         return worst, f"{budget_rows[worst]:.3g} {BUDGET_UNITS[worst]}"
     worst = max((k for k in violations if k not in BUDGET_CONSTRAINTS), key=violations.get)
-    return worst, f"{violations[worst]:.3g}"
+    return worst, f"{violations[worst]:.3g}" + (f" {ROW_UNITS[worst]}" if worst in ROW_UNITS else "")
 
 
 def _nlp_weight(params) -> float:
@@ -334,6 +338,12 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
             progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg" + (" (warm start)" if not attempts and warm
                                                                           is not None else "") + " ...")
         values = _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None)
+        if not guess.path:
+            # the NLP holds the hip floor only where its start does (the envelope's path is drawn above it): the cubic
+            # start dips below it in the sliver, and IPOPT started there converged to other curves or none (135 deg:
+            # 12 spans converge in 37 iterations without the row and fail with it); check_gait holds every gait to
+            # the floor either way
+            values["hip_floor"] = 0.0
         if bezier:
             values["phase_k"] = PHASES[phase]
         sol = nlp.solve(values, start, x_g, v_g, bounds, progress)
@@ -645,7 +655,7 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
         tried = ", ".join(f"{x.epsilon:g}" for x in [margins, *eased])
         beyond = f"; not {', '.join(f'{x.epsilon:g}' for x in skipped)}, beyond the energy envelope" if skipped else ""
         also = (f"; and epsilon {', '.join(f'{x.epsilon:g}' for x in from_envelope)} from the energy envelope's path on "
-                f"{ENVELOPE_SPANS} spans" if from_envelope else "")
+                f"{', '.join(map(str, ENVELOPE_SPANS[:-1]))} and {ENVELOPE_SPANS[-1]} spans" if from_envelope else "")
         failure = SynthesisError(4, f"{first} (tried epsilon {tried}{beyond}; {nodes} and {finer} {_unit(scheme)}"
                                     f"{also})", first.details)
         if fallback is None or fallback == scheme:  # the last try: say how far (34) can be met at all
@@ -671,19 +681,22 @@ def _from_envelope(params, beta_deg, cost, tangent, relabel, ladder, progress, d
         progress("  from the energy envelope's path (walkover.theory.envelope) instead of the cubic start:")
     guess = envelope_start(params, beta_deg, allowed[0].clearance, relabel, allowed[0].hip_floor)
     for m in allowed:
-        if progress:
-            progress(f"  epsilon {m.epsilon:g}, {ENVELOPE_SPANS} spans, from the envelope's path:")
-        try:
-            gait, sol = _synthesize(params, beta_deg, cost, tangent, ENVELOPE_SPANS, relabel, m, NO_BUDGETS,
-                                    ENVELOPE_SCHEME, degree, progress=progress, guess=guess, phase=phase)
-        except SynthesisError as e:
-            if e.code != 4:
-                raise
+        for spans in ENVELOPE_SPANS:
             if progress:
-                progress(f"  epsilon {m.epsilon:g}, from the envelope's path: {e}")
-            continue
-        gait.solver["start"] = "the energy envelope's path (walkover.theory.envelope), smoothed"
-        return gait, sol, m, allowed
+                progress(f"  epsilon {m.epsilon:g}, {spans} spans, from the envelope's path:")
+            try:
+                gait, sol = _synthesize(params, beta_deg, cost, tangent, spans, relabel, m, NO_BUDGETS,
+                                        ENVELOPE_SCHEME, degree, progress=progress, guess=guess, phase=phase)
+            except SynthesisError as e:
+                if e.code != 4:
+                    raise
+                if progress:
+                    progress(f"  epsilon {m.epsilon:g}, {spans} spans, from the envelope's path: {e}")
+                if not e.details.get("after_smoothing"):
+                    break  # more spans only help a smoothed curve that missed a check
+                continue
+            gait.solver["start"] = "the energy envelope's path (walkover.theory.envelope), smoothed"
+            return gait, sol, m, allowed
     return None, None, None, allowed
 
 
@@ -691,7 +704,9 @@ ENVELOPE_SCHEME = "spline"  # the envelope's path is a graph q2(theta), the B-sp
 ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
 ENVELOPE_SLACK = 0.05  # an eased epsilon this far beyond the coarse bound is still tried
 ENVELOPE_SMOOTHING = 0.0075  # of theta_b: the Gaussian's width that rounds the envelope path's sweeps off
-ENVELOPE_SPANS = 36  # B-spline spans for the envelope's start (24 converge to curves that miss the clearance)
+# B-spline spans for the envelope's start (24 converge to curves that miss the clearance), then twice as many
+# while the smoothed curve misses a re-check (Table I's sliver: 120 deg passes on 72, 115 deg only on 144)
+ENVELOPE_SPANS = (36, 72, 144)
 
 
 def _envelope(params, beta_deg, margins, relabel) -> tuple[float | None, str]:
