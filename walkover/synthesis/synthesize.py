@@ -339,10 +339,10 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
                                                                           is not None else "") + " ...")
         values = _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None)
         if not guess.path:
-            # the NLP holds the hip floor only where its start does (the envelope's path is drawn above it): the cubic
-            # start dips below it in the sliver, and IPOPT started there converged to other curves or none (135 deg:
-            # 12 spans converge in 37 iterations without the row and fail with it); check_gait holds every gait to
-            # the floor either way
+            # the NLP holds the hip floor only where its start does (the envelope's path is drawn above it); from the
+            # cubic start, which dips below it in the sliver, the row keeps W's own edge, hip >= 0: held at 5 cm there,
+            # IPOPT failed at 135 deg on 12 spans, where it converges in 37 iterations. (Out of reach, at -1e6 m, the
+            # row took IPOPT 1 s per iteration at 30 deg for lc = 0.4.) check_gait holds every gait to the floor
             values["hip_floor"] = 0.0
         if bezier:
             values["phase_k"] = PHASES[phase]
