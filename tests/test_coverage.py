@@ -129,24 +129,30 @@ def test_lc_04_at_70_deg_has_a_gait_from_the_energy_envelopes_path_and_it_walks_
     its tangent lies in Proposition 2's band. It sweeps q2 fast near its middle and end, so the run's default
     timestep is finer than 0.5 ms (physics.arguments.default_timestep), and MuJoCo walks it to the predicted
     fixed point and eigenvalue."""
-    import math
 
     from walkover.physics.arguments import default_timestep
-    from walkover.physics.runner import run
     from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
-    from walkover.theory.vcg import admissible_tangents
-    from walkover.validation.evaluate import evaluate, start_speed
 
     params = Params(lc=0.4)
     guess = envelope_start(params, 70.0)
     gait = synthesize(params, 70.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], margins=Margins(epsilon=0.1), scheme="spline",
                       guess=guess)
-    assert check_gait(gait).passed
-    (lo, hi), = admissible_tangents(params, math.radians(70.0)).degrees()
-    assert lo <= gait.tangent_deg <= hi
     assert default_timestep(gait) < 5e-4
-    res = run(gait, steps=6, initial_theta_dot=start_speed(gait, 0.05))
-    assert not res.fell and res.steps_completed == 6
+    _passes_check_and_walks_to_its_cycle(gait, params, steps=6)
+
+
+def _passes_check_and_walks_to_its_cycle(gait, params, steps):
+    """The gait passes check_gait, its tangent lies in Proposition 2's band, and MuJoCo walks it from 5 % off the
+    cycle to the predicted fixed point and eigenvalue."""
+    from walkover.physics.runner import run
+    from walkover.theory.vcg import admissible_tangents
+    from walkover.validation.evaluate import evaluate, start_speed
+
+    assert check_gait(gait).passed
+    (lo, hi), = admissible_tangents(params, math.radians(gait.beta_deg)).degrees()
+    assert lo <= gait.tangent_deg <= hi
+    res = run(gait, steps=steps, initial_theta_dot=start_speed(gait, 0.05))
+    assert not res.fell and res.steps_completed == steps
     ev = evaluate(gait, res)
     assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)
     assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.01)
@@ -208,23 +214,13 @@ def test_the_sliver_at_125_deg_has_a_gait_from_the_energy_envelopes_path_that_wa
     either transcription. The envelope's path of least V (theory.envelope), kept 5 cm above the ground, starts
     IPOPT on 36 spans: the gait passes every check, its tangent lies in the band, and MuJoCo walks it to the
     predicted fixed point and eigenvalue."""
-    from walkover.physics.runner import run
     from walkover.synthesis.synthesize import ENVELOPE_SPANS, envelope_start, synthesize
-    from walkover.theory.vcg import admissible_tangents
-    from walkover.validation.evaluate import evaluate, start_speed
 
     params = Params()
     gait = synthesize(params, 125.0, "J1", "auto", nodes=ENVELOPE_SPANS[0], scheme="spline",
                       guess=envelope_start(params, 125.0))
-    assert check_gait(gait).passed
-    (lo, hi), = admissible_tangents(params, math.radians(125.0)).degrees()
-    assert lo <= gait.tangent_deg <= hi
     assert min(gait.model.hip_heights(gait.q)) >= Margins().hip_floor
-    res = run(gait, steps=12, initial_theta_dot=start_speed(gait, 0.05))
-    assert not res.fell and res.steps_completed == 12
-    ev = evaluate(gait, res)
-    assert ev["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)
-    assert ev["measured"]["eigenvalue"] == pytest.approx(gait.eigenvalue, abs=0.01)
+    _passes_check_and_walks_to_its_cycle(gait, params, steps=12)
 
 
 def test_the_hip_floor_is_a_row_of_the_nlp_and_names_itself_with_its_unit_where_it_binds():
