@@ -84,6 +84,7 @@ def test_the_steepest_slope_is_bracketed_to_a_tenth_of_a_degree_and_walks():
     assert verdict["passed"] and not res.fell, [c for c in verdict["checks"] if not c["passed"]]
 
 
+@pytest.mark.slow  # the default run's longest test; the 155 deg B-spline gait walks there
 def test_proposition_2s_sliver_has_gaits_on_the_b_splines_that_walk_in_mujoco():
     """beta = 140 deg lies in Proposition 2's sliver (tangents 278.75-286.25 deg for Table I). The collocation's
     smoothed curve misses the re-checks there; the same problem on the B-splines of the graph formulation gives a
