@@ -234,13 +234,18 @@ def _fixed_tangent(params, beta, tangent, relabel, adm, margins):
     return phi
 
 
-def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False) -> dict:
-    """The gait problem's named parameters for one solve (the aperture is one unless it is free)."""
+def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False, from_path=False) -> dict:
+    """The gait problem's named parameters for one solve (the aperture is one unless it is free).
+
+    The hip floor row holds margins.hip_floor only `from_path` (IPOPT started from the envelope's path, drawn above
+    the floor); from the cubic start, which dips below it in the sliver, it keeps W's own edge, hip >= 0: held at
+    5 cm there, IPOPT failed at 135 deg on 12 spans, where it converges in 37 iterations (out of reach, at -1e6 m,
+    the row took IPOPT 1 s per iteration at 30 deg for lc = 0.4). check_gait holds every gait to the floor."""
     w_j1, w_j2 = {"J1": (1.0, 0.0), "J2": (0.0, 1.0)}.get(cost, (0.0, 0.0))
     values = {**({} if beta_free else {"beta": beta}), "p": params.vector(), "f_sign": pr.f_sign, "epsilon": margins.epsilon,
               "epsilon1": margins.epsilon1, "epsilon2": margins.epsilon2, "clearance": margins.clearance,
-              "hip_floor": margins.hip_floor, "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2, "phi": phi0,
-              "transversality": margins.transversality}
+              "hip_floor": margins.hip_floor if from_path else 0.0, "gamma": margins.gamma, "w_j1": w_j1, "w_j2": w_j2,
+              "phi": phi0, "transversality": margins.transversality}
     if budgets.active or cost in GRF_COSTS:
         def cone(x):  # no budget: mu 0 and the cone's rows offset out of reach (cone_off below)
             return 0.0 if x is None else TIGHTEN * float(x)
@@ -337,13 +342,8 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
         if progress:
             progress(f"  IPOPT from tangent {_angle_deg(phi0):.1f} deg" + (" (warm start)" if not attempts and warm
                                                                           is not None else "") + " ...")
-        values = _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None)
-        if not guess.path:
-            # the NLP holds the hip floor only where its start does (the envelope's path is drawn above it); from the
-            # cubic start, which dips below it in the sliver, the row keeps W's own edge, hip >= 0: held at 5 cm there,
-            # IPOPT failed at 135 deg on 12 spans, where it converges in 37 iterations. (Out of reach, at -1e6 m, the
-            # row took IPOPT 1 s per iteration at 30 deg for lc = 0.4.) check_gait holds every gait to the floor
-            values["hip_floor"] = 0.0
+        values = _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_bounds is not None,
+                             from_path=bool(guess.path))
         if bezier:
             values["phase_k"] = PHASES[phase]
         sol = nlp.solve(values, start, x_g, v_g, bounds, progress)
