@@ -11,6 +11,7 @@ Gauss point and interior node, so they hold between nodes too.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import signal
 import threading
@@ -650,9 +651,9 @@ class SplineNlp(TranscribedNlp):
             """All states and the controls at phases tau: chains from the splines, quadratures integrated on the
             Gauss points' interpolant of their rates."""
             X, Vc, _ = chain_values(tau)
-            for i, t in enumerate(tau):
-                k = min(int(t * N), N - 1)
-                a = _gauss_integration(gauss, np.array([t * N - k]))[0][0]
+            span = [min(int(t * N), N - 1) for t in tau]
+            A, _ = _gauss_integration(gauss, np.array([t * N - k for t, k in zip(tau, span)]))
+            for i, (a, k) in enumerate(zip(A, span)):
                 X[i, quad] = (starts[k] + h * T * sum(a[r] * rates[k][r] for r in range(d))).T
             return X, Vc
 
@@ -715,15 +716,21 @@ def _gauss_points(d: int) -> np.ndarray:
 def _gauss_integration(points: np.ndarray, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A[j, r] = integral from 0 to at[j] (default: the points) and B[r] = integral from 0 to 1 of the r-th
     Lagrange basis polynomial on the points: a quadrature's values there and at the span's end."""
-    d = len(points)
+    integrals = _lagrange_integrals(tuple(points.tolist()))
     at = points if at is None else at
-    A, B = np.zeros((len(at), d)), np.zeros(d)
+    A = np.stack([integral(at) - integral(0.0) for integral in integrals], axis=-1)
+    return A, np.array([integral(1.0) - integral(0.0) for integral in integrals])
+
+
+@functools.lru_cache(maxsize=16)
+def _lagrange_integrals(points: tuple) -> tuple:
+    """The antiderivatives of the Lagrange basis polynomials on the points (a Bezier transcription asks for them at
+    hundreds of phases: built once)."""
+    d, integrals = len(points), []
     for r in range(d):
         poly = np.poly1d([1.0])
         for m in range(d):
             if m != r:
                 poly *= np.poly1d([1.0, -points[m]]) / (points[r] - points[m])
-        integral = np.polyint(poly)
-        A[:, r] = integral(at) - integral(0.0)
-        B[r] = integral(1.0) - integral(0.0)
-    return A, B
+        integrals.append(np.polyint(poly))
+    return tuple(integrals)
