@@ -165,10 +165,10 @@ def test_ray_executor_matches_local(serial_rows, tmp_path):
 
 
 def test_sweep_cli(tmp_path):
-    r = cli("sweep", "--beta", "40:50:10", "--workers", "2", "-o", str(tmp_path))
+    r = cli("sweep", "--beta", "35:45:10", "--workers", "2", "-o", str(tmp_path))
     assert r.returncode == 0 and "2/2 points have a gait" in r.stdout
     assert (tmp_path / "sweep_map.png").exists() and (tmp_path / "sweep.csv").exists()
-    r = cli("sweep", "--beta", "40:50:10", "-o", str(tmp_path))
+    r = cli("sweep", "--beta", "35:45:10", "-o", str(tmp_path))
     assert "resuming: 2 of 2 points already done" in r.stderr
     assert cli("sweep", "--beta", "40:30:10", "-o", str(tmp_path)).returncode == 2
 
