@@ -216,3 +216,32 @@ def test_an_nlp_built_on_another_thread_solves_to_the_same_gait():
     assert structure in problem._built  # claimed by the other thread before this one asks
     fetched = synthesize(Params(), 40, "J1")
     assert fetched.theta_dot_b == in_line.theta_dot_b and np.array_equal(fetched.q, in_line.q)
+
+
+@pytest.mark.parametrize("scheme", ["legendre", "spline", "bezier"])
+def test_every_row_group_of_the_nlp_has_the_unit_a_failed_solve_names_it_in(scheme):
+    """A failed solve names its worst row group with its violation and unit (issue: every number in a message
+    carries its unit). The groups partition the NLP's rows, the collocation's defects are grouped per state, and
+    each state's rows count what the transcription writes on it."""
+    from walkover.synthesis import synthesize as S
+    from walkover.synthesis.problem import transcription
+
+    for grf in (False, True):
+        nlp = transcription("physical", True, S._resolution(scheme, None), S._degree(scheme, None), grf, scheme, False)
+        rows = sorted(i for group in nlp._g_groups.values() for i in group)
+        assert rows == list(range(len(nlp.lbg)))
+        assert [k for k in nlp._g_groups if not nlp.ocp.unit(k)] == []
+        assert ("torque budget" in nlp._g_groups) == grf and nlp.ocp.unit("hip floor") == "m"
+        if scheme == "legendre":  # every interval: degree collocation equations and one continuity row per state
+            N, d = nlp.N, nlp.method.degree
+            assert {k: len(v) for k, v in nlp._g_groups.items() if k.startswith("dynamics")} == {
+                "dynamics of q": 2 * N * (d + 1), "dynamics of u": N * (d + 1), "dynamics of V": N * (d + 1)}
+            assert nlp.ocp.unit("dynamics of u") == "kg m^2" and nlp.ocp.unit("dynamics of q") == "rad"
+
+
+def test_every_row_group_of_the_biped_nlps_has_a_unit():
+    from walkover.synthesis.biped import biped_nlp
+
+    for method in ("vcg", "bezier"):
+        nlp = biped_nlp("threelink", 40, method, 6, False)
+        assert [k for k in nlp._g_groups if not nlp.ocp.unit(k)] == []

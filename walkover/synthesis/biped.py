@@ -44,38 +44,43 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     torque budget if asked and the cost. `measure` is dtheta per unit of the Ocp's independent variable."""
     sym, F, curve = symbolic(name), vcg_functions(name), curve_functions(name)
     qd_plus, impulse, trailing_vz = F["impact"](end["q"], end["dq"])
-    ocp.subject_to("terminal", "hybrid invariance", qd_plus - delta * dq_a, 0.0, 0.0)
-    ocp.subject_to("terminal", "fixed point of the Poincare map", delta**2 * end["z"] - z_a, 0.0, 0.0)
+    ocp.subject_to("terminal", "hybrid invariance", qd_plus - delta * dq_a, 0.0, 0.0, "rad/rad")
+    ocp.subject_to("terminal", "fixed point of the Poincare map", delta**2 * end["z"] - z_a, 0.0, 0.0,
+                   "(rad/s)^2")
     ocp.subject_to("terminal", "impact impulse in the cone", ca.vertcat(impulse[1], p["mu"] * impulse[1] - impulse[0],
-                                                                        p["mu"] * impulse[1] + impulse[0]), 0.0, np.inf)
-    ocp.subject_to("terminal", "the trailing foot leaves the ground", trailing_vz, 0.0, np.inf)
-    ocp.subject_to("terminal", "speed", p["step_length"] - p["speed"] * end["t"], 0.0, 0.0)
+                                                                        p["mu"] * impulse[1] + impulse[0]), 0.0, np.inf,
+                   "N s per rad/s of theta_dot")
+    ocp.subject_to("terminal", "the trailing foot leaves the ground", trailing_vz, 0.0, np.inf,
+                   "m/s per rad/s of theta_dot")
+    ocp.subject_to("terminal", "speed", p["step_length"] - p["speed"] * end["t"], 0.0, 0.0, "m")
     # a foot that reached the ground from below (the clearance allows a scuff) would meet it without an impact
     landing_vz = curve["foot_vz"](end["q"], end["dq"], end["z"])
-    ocp.subject_to("terminal", "the swing foot comes down onto the ground", -landing_vz - p["landing_speed"], 0.0, np.inf)
+    ocp.subject_to("terminal", "the swing foot comes down onto the ground", -landing_vz - p["landing_speed"], 0.0, np.inf,
+                   "m/s")
     ocp.subject_to("scalar", "swing foot lands at the step length", sym["swing_foot"](qm) - ca.vertcat(p["step_length"], 0.0),
-                   0.0, 0.0)
+                   0.0, 0.0, "m")
     eig = delta**2 / F["mv"](qm, qp)[0]
     ocp.subject_to("scalar", "eigenvalue bounds (35)", ca.vertcat(eig - p["epsilon1"], 1 - p["epsilon2"] - eig), 0.0,
-                   np.inf)
-    ocp.subject_to("path", "theta_dot^2 stays positive (19b)", z - p["epsilon"], 0.0, np.inf)
+                   np.inf, "(a pure number)")
+    ocp.subject_to("path", "theta_dot^2 stays positive (19b)", z - p["epsilon"], 0.0, np.inf, "(rad/s)^2")
     foot = sym["swing_foot"](q)
-    ocp.subject_to("path", "swing-foot clearance", foot[1] - clearance_floor(p["clearance"], phase), 0.0, np.inf)
+    ocp.subject_to("path", "swing-foot clearance", foot[1] - clearance_floor(p["clearance"], phase), 0.0, np.inf, "m")
     psi1, psi2 = curve["psi"](q, dq, ddq)
     tau, _ = curve["torques"](q, dq, ddq, z)
     if budget:
         ocp.subject_to("path", "motor torque budget |tau| <= max_torque (N m)",
-                       ca.vertcat(p["max_torque"] - tau, p["max_torque"] + tau), 0.0, np.inf)
+                       ca.vertcat(p["max_torque"] - tau, p["max_torque"] + tau), 0.0, np.inf, "N m")
     grf = curve["grf"](q, dq, ddq, z)
     ocp.subject_to("path", "stance foot: normal force and friction cone",
-                   ca.vertcat(grf[1] - p["f_min"], p["mu"] * grf[1] - grf[0], p["mu"] * grf[1] + grf[0]), 0.0, np.inf)
+                   ca.vertcat(grf[1] - p["f_min"], p["mu"] * grf[1] - grf[0], p["mu"] * grf[1] + grf[0]), 0.0, np.inf, "N")
     # walking: the hip moves forward throughout the step, so the stance foot-to-hip angle is a monotone phase
-    ocp.subject_to("path", "the hip moves forward", ca.mtimes(sym["hip_jac"](q)[0, :], dq) - p["hip_rate"], 0.0, np.inf)
+    ocp.subject_to("path", "the hip moves forward", ca.mtimes(sym["hip_jac"](q)[0, :], dq) - p["hip_rate"], 0.0, np.inf,
+                   "m/rad")
     angles = sym["angles"](q)
     for what, (lo, hi) in getattr(_description(name), "GAIT_LIMITS", {}).items():
         kind, idx = what
         expr = angles[idx] if kind == "angle" else q[idx]
-        ocp.subject_to("path", f"gait limit on {kind} {idx}", expr, lo, hi)
+        ocp.subject_to("path", f"gait limit on {kind} {idx}", expr, lo, hi, "rad")
     zs = ca.fmax(z, 1e-6)
     ocp.lagrange = p["w_cost"] * ca.sumsqr(tau) / ca.sqrt(zs) / p["step_length"] * measure
     return psi1, psi2
@@ -102,13 +107,14 @@ def biped_problem(name: str, budget: bool = False) -> Ocp:
     robot, F = load(name), vcg_functions(name)
     n = robot.n
     ocp = Ocp()
-    q, w, z, t = ocp.state("q", n), ocp.state("w", n - 1), ocp.state("z"), ocp.state("t")
+    q, w, z = ocp.state("q", n, "rad"), ocp.state("w", n - 1, "rad/rad"), ocp.state("z", unit="(rad/s)^2")
+    t = ocp.state("t", unit="s")
     v = ocp.control("v", n - 1)
     theta_b = ocp.variable("theta_b", lb=0.05, ub=4.0)
     qm, qp, delta, z_a, p, (w_a,) = _declared(ocp, name, (("w_a", n - 1),))
     dq, ddq, u = F["slopes"](q, w, v)
     dq_a = F["slopes"](qp, w_a, ca.DM.zeros(n - 1))[0]
-    ocp.subject_to("terminal", "final configuration q-", q - qm, 0.0, 0.0)
+    ocp.subject_to("terminal", "final configuration q-", q - qm, 0.0, 0.0, "rad")
     psi1, psi2 = _walking(ocp, name, p, q, dq, ddq, z, ocp.tau, {"q": q, "dq": dq, "z": z, "t": t}, qm, qp, dq_a,
                           delta, z_a, budget=budget)
     zs = ca.fmax(z, 1e-6)
@@ -133,7 +139,7 @@ def biped_bezier_problem(name: str, degree: int, budget: bool = False) -> Ocp:
     robot, sym = load(name), symbolic(name)
     n = robot.n
     ocp = Ocp()
-    z, t, th = ocp.state("z"), ocp.state("t"), ocp.state("theta")
+    z, t, th = ocp.state("z", unit="(rad/s)^2"), ocp.state("t", unit="s"), ocp.state("theta", unit="rad")
     theta_b = ocp.variable("theta_b", lb=0.05, ub=4.0)
     # the inner coefficients alpha_1 .. alpha_{M-1}, joint by joint
     qm, qp, delta, z_a, p, (inner,) = _declared(ocp, name, (("alpha", (n - 1) * (degree - 1)),))
@@ -151,8 +157,8 @@ def biped_bezier_problem(name: str, degree: int, budget: bool = False) -> Ocp:
     ends = {k: ca.substitute(dq, tau, ca.DM(v)) for k, v in (("a", 0.0), ("b", 1.0))}
     psi1, psi2 = _walking(ocp, name, p, q, dq, ddq, z, th / theta_b, {"q": qm, "dq": ends["b"], "z": z, "t": t}, qm, qp,
                           ends["a"], delta, z_a, measure=rate, budget=budget)
-    ocp.subject_to("path", "regularity (12)", rate - REGULARITY * theta_b, 0.0, np.inf)
-    ocp.subject_to("terminal", "theta(1) = theta_b", th - theta_b, 0.0, 0.0)
+    ocp.subject_to("path", "regularity (12)", rate - REGULARITY * theta_b, 0.0, np.inf, "rad")
+    ocp.subject_to("terminal", "theta(1) = theta_b", th - theta_b, 0.0, 0.0, "rad")
     zs = ca.fmax(z, 1e-6)
     ocp.ode = ca.vertcat(2 * (psi1 + psi2 * z) * rate, rate / ca.sqrt(zs), rate)
     ocp.x_initial = ca.vertcat(z_a, 0.0, 0.0)
@@ -291,8 +297,9 @@ def synthesize_biped(name: str, spec: BipedSpec, nodes: int = NODES, q_minus_gue
     sol = nlp.solve(pars, variables, x_guess, v_guess, progress=progress)
     if not sol.success:
         worst = max(sol.violations, key=sol.violations.get)
+        unit = nlp.ocp.unit(worst)
         raise BipedSynthesisError(f"{name}: IPOPT did not converge ({sol.status}); largest violation: {worst} "
-                                  f"({sol.violations[worst]:.3g})", sol)
+                                  f"({sol.violations[worst]:.3g}{' ' + unit if unit else ''})", sol)
     z, out = sol.z, {k: v[:, 0] if v.shape[1] == 1 else v for k, v in sol.outputs.items()}
     qm = np.asarray(z["q_minus"])
     qp = R @ qm + offset

@@ -56,6 +56,7 @@ class Ocp:
     outputs: dict = field(default_factory=dict)  # name -> expression in x, z, par, tau, reported with solutions
     _decl: dict = field(default_factory=lambda: {"state": [], "control": [], "variable": [], "parameter": []})
     _bounds: dict = field(default_factory=dict)
+    _units: dict = field(default_factory=dict)  # a state's or a constraint's name -> the unit of its rows
     _rate: ca.SX | None = None
 
     # --- declarations ---
@@ -66,8 +67,11 @@ class Ocp:
         self._decl[kind].append((name, sym))
         return sym
 
-    def state(self, name: str, n: int = 1) -> ca.SX:
-        return self._declare("state", name, n)
+    def state(self, name: str, n: int = 1, unit: str = "") -> ca.SX:
+        """A state; its unit is that of the rows the transcription writes on it ("dynamics of q")."""
+        sym = self._declare("state", name, n)
+        self._units[name] = unit
+        return sym
 
     def control(self, name: str, n: int = 1) -> ca.SX:
         """Piecewise constant on each interval."""
@@ -88,11 +92,18 @@ class Ocp:
         every `Solution` reports it at its phases, so no consumer derives it again."""
         self.outputs[name] = expr
 
-    def subject_to(self, where: str, name: str, expr, lb, ub) -> None:
-        """where: 'terminal' (x means x(1)), 'path' (every point) or 'scalar' (variables and parameters only)."""
+    def subject_to(self, where: str, name: str, expr, lb, ub, unit: str = "") -> None:
+        """where: 'terminal' (x means x(1)), 'path' (every point) or 'scalar' (variables and parameters only); `unit`
+        is that of expr, in which a failed solve reports the violation."""
         getattr(self, choice("where", where, ("terminal", "path", "scalar"))).append(Constraint(name, expr, lb, ub))
+        self._units[name] = unit
 
     # --- layout ---
+    def unit(self, row: str) -> str:
+        """The unit of a group of constraint rows: the constraint's, or for a transcription's rows on a state
+        ("dynamics of q", `_Builder.add_per_state`) the state's; "" where none was declared."""
+        return self._units.get(row) or self._units.get(row.rpartition(" of ")[2], "")
+
     def names(self, kind: str) -> list[str]:
         return [k for k, _ in self._decl[kind]]
 
@@ -251,6 +262,17 @@ class _Builder:
         self.n += expr.numel()
         self.lbg.append(_bounds(lb, expr.numel()))
         self.ubg.append(_bounds(ub, expr.numel()))
+
+    def add_per_state(self, ocp: Ocp, name: str, expr, rows=None) -> None:
+        """expr = 0, its rows on the stacked states `rows` (default all), grouped by state ("dynamics of q") so
+        that a violation has the state's unit; the rows keep their order."""
+        owner = [k for k, n in zip(ocp.names("state"), ocp.sizes("state")) for _ in range(n)]
+        rows = range(len(owner)) if rows is None else rows
+        start = 0
+        for i in range(1, len(rows) + 1):
+            if i == len(rows) or owner[rows[i]] != owner[rows[start]]:
+                self.add(f"{name} of {owner[rows[start]]}", expr[start:i], 0.0, 0.0)
+                start = i
 
     def add_all(self, constraints, values):
         o = 0
@@ -493,7 +515,7 @@ class CollocationNlp(TranscribedNlp):
         h = 1.0 / N
         Xk = ca.SX.sym("X0", nx)
         w, J, Vs, Xs = [Z, Xk], 0.0, [], [Xk]
-        build.add("initial state", Xk - _f("x0", [ocp.z, ocp.par], ocp.x_initial)(Z, par), 0.0, 0.0)
+        build.add_per_state(ocp, "initial state", Xk - _f("x0", [ocp.z, ocp.par], ocp.x_initial)(Z, par))
 
         def add_path(xx, vv, tau_val):
             build.add_all(ocp.path, f_path(xx, vv, Z, par, tau_val))
@@ -508,7 +530,7 @@ class CollocationNlp(TranscribedNlp):
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * pts[r] for r in range(d + 1))
                 fj, qj = f_ode(pts[j], Vk, Z, par, (k + self.tc[j]) * h)
-                build.add("dynamics", h * T * fj - xp, 0.0, 0.0)
+                build.add_per_state(ocp, "dynamics", h * T * fj - xp)
                 J = J + B[j] * qj * h * T
                 Xend = Xend + Dend[j] * pts[j]
                 add_path(pts[j], Vk, (k + self.tc[j]) * h)
@@ -517,7 +539,7 @@ class CollocationNlp(TranscribedNlp):
             Xk = ca.SX.sym(f"X{k + 1}", nx)
             w.append(Xk)
             Xs.append(Xk)
-            build.add("dynamics", Xend - Xk, 0.0, 0.0)
+            build.add_per_state(ocp, "dynamics", Xend - Xk)
         self._T = T
         return w, J, Xk, Vs, Xs
 
@@ -660,7 +682,7 @@ class SplineNlp(TranscribedNlp):
         build = _Builder()
         chain_states = [i for chain, _ in self.chains for i in chain]
         X, Vc = states(points)
-        build.add("initial state", X[0, chain_states].T - x0[chain_states], 0.0, 0.0)
+        build.add_per_state(ocp, "initial state", X[0, chain_states].T - x0[chain_states], chain_states)
         path_tau = np.unique(np.r_[points, np.linspace(0.0, 1.0, (method.extra + 1) * N + 1)])[1:-1]
         Xp, Vp = states(path_tau)
         for i in range(len(path_tau)):

@@ -51,14 +51,16 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) -
     # a cone without a budget is switched off by an offset: a huge mu instead would still force Fn >= 0
     cone_off, impact_off = ocp.parameter("cone_off"), ocp.parameter("impact_cone_off")
     hip_torque, force = _limit_cycle_demands(D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p)
-    ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin + fn_excess, 0.0, np.inf)
+    ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin + fn_excess, 0.0, np.inf,
+                   "N")
     ocp.subject_to("path", "friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]) + cone_off,
-                   0.0, np.inf)
+                   0.0, np.inf, "N")
     ocp.subject_to("path", "torque budget", ca.vertcat(tau_max + tau_excess - hip_torque, tau_max + tau_excess + hip_torque),
-                   0.0, np.inf)
+                   0.0, np.inf, "N m")
     _, impulse = symbolic()["impact"](qm, ep["dsigma_b"], p)  # the cone is homogeneous in theta_dot_b > 0
     ocp.subject_to("scalar", "impact friction cone", ca.vertcat(impulse[1], mu_imp * impulse[1] - impulse[0] + impact_off,
-                                                                 mu_imp * impulse[1] + impulse[0] + impact_off), 0.0, np.inf)
+                                                                 mu_imp * impulse[1] + impulse[0] + impact_off), 0.0, np.inf,
+                   "N s per rad/s of theta_dot_b")
     elastic = w_elastic * (tau_excess / tau_scale + fn_excess / fn_scale)
     return w_effort * hip_torque**2, w_margin * s_margin - elastic
 
@@ -85,22 +87,24 @@ def _specifications(ocp: Ocp, c: dict, relabel: str, grf: bool, q, dq, ddq, V, V
     d11_plus = sym["D"](qp, p)[0, 0]
     M_b = mass_ratio(sym["D"](qm, p)[0, 0], d11_plus)  # closed-form M(theta_b) (16a)
     barrier = delta**2 * V_b / (M_b - delta**2)
-    ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0)
+    # V is in (rad/s)^2: 1/2 M theta_dot^2 + V is conserved and M (16a) is a pure number
+    ocp.subject_to("path", "safe set W (36)", safe_set(q), -np.inf, 0.0, "rad")
     ocp.subject_to("path", "swing-foot clearance",
                    sym["swing_foot"](q, p)[1] - clearance_floor(c["clearance"], ocp.tau if phase is None else phase),
-                   0.0, np.inf)
-    ocp.subject_to("path", "hip floor", sym["hip"](q, p)[1] - c["hip_floor"], 0.0, np.inf)
-    ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0)
+                   0.0, np.inf, "m")
+    ocp.subject_to("path", "hip floor", sym["hip"](q, p)[1] - c["hip_floor"], 0.0, np.inf, "m")
+    ocp.subject_to("path", "stability (34)", barrier + V + c["epsilon"], -np.inf, 0.0, "(rad/s)^2")
     ocp.subject_to("scalar", "stability (34) at the endpoints", ca.vertcat(barrier, barrier + V_b) + c["epsilon"],
-                   -np.inf, 0.0)
+                   -np.inf, 0.0, "(rad/s)^2")
     effort_term, margin_term = (_budgets(ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) if grf
                                 else (0.0, 0.0))
     # (35) and Proposition 2 with the transversality margin: constant rows when the tangent is fixed (checked
     # before solving, with a message), constraints on phi when it is free
     ocp.subject_to("scalar", "eigenvalue bounds (35)", delta**2 / M_b - ca.vertcat(c["epsilon1"], 1 - c["epsilon2"]),
-                   [0, -np.inf], [np.inf, 0])
+                   [0, -np.inf], [np.inf, 0], "(a pure number)")
     ocp.subject_to("scalar", "Proposition 2 (23)-(24) with transversality margin",
-                   ep["cond"] - ca.vertcat(0, 0, c["kappa"], c["kappa"]), [1e-6, 1e-6, 0, 0], np.inf)
+                   ep["cond"] - ca.vertcat(0, 0, c["kappa"], c["kappa"]), [1e-6, 1e-6, 0, 0], np.inf,
+                   "(a pure number)")
     ocp.lagrange = (c["w_j1"] * ca.norm_2(dq) + effort_term) * measure  # J1: path length
     ocp.mayer = c["w_j2"] * delta**2 / M_b - margin_term  # J2: the eigenvalue
 
@@ -118,7 +122,8 @@ def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free:
     """(28)-(36) with the extended VCG (38). With `grf`, budgets on the hip torque and the stance-foot force;
     with `beta_free`, the aperture is a decision variable (its bounds given at solve time)."""
     ocp = Ocp()
-    q, u, V = ocp.state("q", 2), ocp.state("u"), ocp.state("V")
+    # u in kg m^2: sigma' = f + g u with g = D^-1 B (20); V in (rad/s)^2, as 1/2 M theta_dot^2 + V is conserved
+    q, u, V = ocp.state("q", 2, "rad"), ocp.state("u", unit="kg m^2"), ocp.state("V", unit="(rad/s)^2")
     v = ocp.control("v")  # u' (38)
     theta_b = ocp.variable("theta_b")
     V_b = ocp.variable("V_b")  # V(theta_b)
@@ -129,9 +134,9 @@ def gait_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free:
     dq = c["f_sign"] * ca.DM(F_ACR) + g_vec * u  # VCG (29)
     ddq = ca.mtimes(ca.jacobian(g_vec, q), dq) * u + g_vec * v  # sigma'' from the extended VCG
     ocp.ode, ocp.horizon, ocp.x_initial = ca.vertcat(dq, v, _potential_rate(c, q)), theta_b, ca.vertcat(qp, ep["u_a"], 0.0)
-    ocp.subject_to("terminal", "final configuration q- (31)", q - qm, 0.0, 0.0)
-    ocp.subject_to("terminal", "final control u_b (33)", u - ep["u_b"], 0.0, 0.0)
-    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
+    ocp.subject_to("terminal", "final configuration q- (31)", q - qm, 0.0, 0.0, "rad")
+    ocp.subject_to("terminal", "final control u_b (33)", u - ep["u_b"], 0.0, 0.0, "kg m^2")
+    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0, "(rad/s)^2")
     _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
     ocp.smoothing = c["gamma"] * ca.sumsqr(ocp.control_rate)  # J_reg: u''^2
     ocp.output("q", q)
@@ -144,7 +149,7 @@ def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free
     theta_b = t(q-) - t(q+) follow from q2 in closed form, q1 = F(q2) - F(q2+) + q1+ - f_sign theta, and every
     VHC is the graph of one function q2(theta): the dynamics are the chain q2' = w, w' = a, with u = G'(q2) w."""
     ocp = Ocp()
-    q2, w, V = ocp.state("q2"), ocp.state("w"), ocp.state("V")
+    q2, w, V = ocp.state("q2", unit="rad"), ocp.state("w", unit="rad/rad"), ocp.state("V", unit="(rad/s)^2")
     a = ocp.control("a")  # q2''
     V_b = ocp.variable("V_b")
     c = _declared(ocp, tangent_free, beta_free)
@@ -159,9 +164,9 @@ def graph_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_free
     ddq = ca.vertcat(ddF * w**2 + dF * a, a)
     ocp.ode, ocp.horizon = ca.vertcat(w, a, _potential_rate(c, q)), theta_b
     ocp.x_initial = ca.vertcat(qp[1], ep["u_a"] / G(qp[1], c["p"])[1], 0.0)
-    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0)
-    ocp.subject_to("terminal", "final control u_b (33)", w - ep["u_b"] / G(qm[1], c["p"])[1], 0.0, 0.0)
-    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
+    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0, "rad")
+    ocp.subject_to("terminal", "final control u_b (33)", w - ep["u_b"] / G(qm[1], c["p"])[1], 0.0, 0.0, "rad/rad")
+    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0, "(rad/s)^2")
     _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b)
     ddd_g = ca.jacobian(ddG, q2)
     ocp.smoothing = c["gamma"] * (ddd_g * w**3 + 3 * ddG * w * a + dG * ocp.control_rate) ** 2  # J_reg: u''^2
@@ -202,7 +207,7 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
     by construction there, is an inequality here (constraint (i) of Section XI), and hybrid invariance fixes
     the first two and (with a fixed tangent) the last two coefficients, the literature's relations."""
     ocp = Ocp()
-    q2, w, V = ocp.state("q2"), ocp.state("w"), ocp.state("V")
+    q2, w, V = ocp.state("q2", unit="rad"), ocp.state("w", unit="rad/rad"), ocp.state("V", unit="(rad/s)^2")
     a = ocp.control("a")
     V_b = ocp.variable("V_b")
     c = _declared(ocp, tangent_free, beta_free)
@@ -225,11 +230,12 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
         return phase_slope()(qe[1], u, k, c["f_sign"], c["p"])
 
     ocp.x_initial = ca.vertcat(qp[1], slope(qp, ep["u_a"]), 0.0)
-    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0)
-    ocp.subject_to("terminal", "final control u_b (33)", w - slope(qm, ep["u_b"]), 0.0, 0.0)
-    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0)
+    ocp.subject_to("terminal", "final configuration q- (31)", q2 - qm[1], 0.0, 0.0, "rad")
+    ocp.subject_to("terminal", "final control u_b (33)", w - slope(qm, ep["u_b"]), 0.0, 0.0, "rad/rad")
+    ocp.subject_to("terminal", "V(theta_b)", V - V_b, 0.0, 0.0, "(rad/s)^2")
     theta_b = _clock(c, qm) - _clock(c, qp)
-    ocp.subject_to("path", "regularity (12)", rate * (xi_m - xi_p) / theta_b - REGULARITY, 0.0, np.inf)
+    ocp.subject_to("path", "regularity (12)", rate * (xi_m - xi_p) / theta_b - REGULARITY, 0.0, np.inf,
+                   "rad/rad")
     _specifications(ocp, c, relabel, grf, q, dq, ddq, V, V_b, measure=rate,
                     phase=(_clock(c, q) - _clock(c, qp)) / theta_b)
     ocp.output("q", q)  # no J_reg: a polynomial of low degree is smooth already, and the literature has none

@@ -261,16 +261,11 @@ def _parameters(params, beta, pr, margins, cost, phi0, budgets, beta_free=False,
     return values
 
 
-BUDGET_UNITS = {"torque budget": "N m", "normal-force budget": "N", "friction cone": "N",
-                "impact friction cone": "N s per rad/s of theta_dot_b"}
-# the other rows whose violation has one unit (V is in (rad/s)^2: 1/2 M theta_dot^2 + V is conserved, M (16a) pure)
-ROW_UNITS = {"swing-foot clearance": "m", "hip floor": "m", "safe set W (36)": "rad", "final configuration q- (31)": "rad",
-             "stability (34)": "(rad/s)^2", "stability (34) at the endpoints": "(rad/s)^2", "V(theta_b)": "(rad/s)^2"}
 VIOLATED = 1e-6  # a budget's rows violated beyond this at a failed solve are what binds
 
 
-def _binding(violations: dict, budgets: Budgets, params) -> tuple[str, str]:
-    """The constraint a failed solve names, and by how much it is violated (with its unit where it has one).
+def _binding(violations: dict, budgets: Budgets, params, ocp) -> tuple[str, str]:
+    """The constraint a failed solve names, and by how much it is violated, in the unit the problem declares.
     A budget violated at the end: the problem without budgets has solutions, so a budget is what binds (the
     one violated most, torque against its own budget, forces against the weight); otherwise the worst row."""
     budget_rows = {k: v for k, v in violations.items()
@@ -278,9 +273,10 @@ def _binding(violations: dict, budgets: Budgets, params) -> tuple[str, str]:
     if budget_rows:
         scale = {"torque budget": abs(budgets.max_torque or 1.0) or 1.0}
         worst = max(budget_rows, key=lambda k: budget_rows[k] / scale.get(k, _nlp_weight(params)))
-        return worst, f"{budget_rows[worst]:.3g} {BUDGET_UNITS[worst]}"
+        return worst, f"{budget_rows[worst]:.3g} {ocp.unit(worst)}"
     worst = max((k for k in violations if k not in BUDGET_CONSTRAINTS), key=violations.get)
-    return worst, f"{violations[worst]:.3g}" + (f" {ROW_UNITS[worst]}" if worst in ROW_UNITS else "")
+    unit = ocp.unit(worst)
+    return worst, f"{violations[worst]:.3g}" + (f" {unit}" if unit else "")
 
 
 def _nlp_weight(params) -> float:
@@ -420,7 +416,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
                            warm, warm_only, beta_bounds, elastic, guess, phase)
     if not sol.success:
-        worst, amount = _binding(sol.violations, budgets, params)
+        worst, amount = _binding(sol.violations, budgets, params, nlp.ocp)
         hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
                 if worst in BUDGET_CONSTRAINTS
                 else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
