@@ -333,3 +333,23 @@ def test_native_step_loop_takes_the_python_loops_steps(gait_j2):
         assert np.allclose(a.theta, b.theta, rtol=0, atol=1e-12)
         assert (a.penetrations, a.min_swing_height) == (b.penetrations, b.min_swing_height)
     assert b.fell and "rolled back" in b.fall_reason
+
+
+@pytest.mark.parametrize("cache", ["folder", "off"])
+def test_native_code_is_kept_in_the_one_cache_folder_or_nowhere_when_it_is_off(tmp_path, monkeypatch, cache):
+    """WALKOVER_CACHE_DIR governs the NLPs and the controller's native libraries alike; off, a library is compiled for
+    the process and nothing is kept. Either way the compiled function computes what CasADi does."""
+    import casadi as ca
+
+    from walkover.physics.compiled import Compiled
+
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(folder) if cache == "folder" else "off")
+    x = ca.SX.sym("x", 2)
+    f = ca.Function(f"probe_{cache}", [x], [ca.vertcat(ca.sin(x[0]) * x[1], x[0] ** 3)])
+    c = Compiled(f)
+    if not c.native:
+        pytest.skip("no C compiler")
+    assert np.allclose(c([0.3, -2.0]), np.array(f([0.3, -2.0])).ravel(), rtol=1e-15, atol=0)
+    kept = sorted(p.name for p in folder.glob("*.so")) if folder.exists() else []
+    assert (len(kept) == 1 and kept[0].startswith(f"probe_{cache}_flat-")) if cache == "folder" else kept == []

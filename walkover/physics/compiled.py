@@ -15,7 +15,7 @@ import tempfile
 
 import casadi as ca
 
-CACHE = os.environ.get("WALKOVER_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "walkover"))
+from walkover.common.cache import cache_dir
 
 
 def _flat(f: ca.Function) -> ca.Function:
@@ -29,7 +29,8 @@ def _flat(f: ca.Function) -> ca.Function:
 
 def build_library(name: str, functions: list[ca.Function], extra_source: str = "", include: tuple = (),
                   key_extra: str = "", link: tuple = ()) -> ctypes.CDLL | None:
-    """Generate C for `functions` (plus `extra_source`), compile once into CACHE keyed by content, load it.
+    """Generate C for `functions` (plus `extra_source`), compile once into the cache folder (common.cache) keyed
+    by content, load it. With the cache off, it is compiled for this process only.
 
     None when there is no C compiler or the build fails: callers then use the CasADi functions.
     """
@@ -37,11 +38,13 @@ def build_library(name: str, functions: list[ca.Function], extra_source: str = "
     if cc is None:
         return None
     digest = "".join(f.serialize() for f in functions) + extra_source + key_extra + ca.__version__ + "".join(link)
-    path = os.path.join(CACHE, f"{name}-{hashlib.sha256(digest.encode()).hexdigest()[:16]}.so")
-    if not os.path.exists(path):
-        try:
-            os.makedirs(CACHE, exist_ok=True)
-            with tempfile.TemporaryDirectory() as tmp:
+    folder = cache_dir()
+    with tempfile.TemporaryDirectory() as tmp:  # a library loaded from it stays mapped once it is removed
+        key = hashlib.sha256(digest.encode()).hexdigest()[:16]
+        path = os.path.join(tmp if folder is None else folder, f"{name}-{key}.so")
+        if not os.path.exists(path):
+            try:
+                os.makedirs(os.path.dirname(path), exist_ok=True)
                 gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
                 for f in functions:
                     gen.add(f)
@@ -49,14 +52,14 @@ def build_library(name: str, functions: list[ca.Function], extra_source: str = "
                 src = os.path.join(tmp, f"{name}.c")
                 with open(src, "a") as fh:
                     fh.write(extra_source)
-                out = os.path.join(tmp, f"{name}.so")
+                out = os.path.join(tmp, f"{name}.build.so")
                 flags = [x for d in include for x in ("-I", d)]
                 subprocess.run([cc, "-O2", "-shared", "-fPIC", *flags, src, "-o", out, *link, "-lm"], check=True,
                                capture_output=True)
                 os.replace(out, path)  # atomic: concurrent processes never load a half-written library
-        except (subprocess.CalledProcessError, OSError):
-            return None
-    return ctypes.CDLL(path)
+            except (subprocess.CalledProcessError, OSError):
+                return None
+        return ctypes.CDLL(path)
 
 
 class Compiled:

@@ -4,8 +4,8 @@ Building a transcription (expressions, common subexpressions, IPOPT's derivative
 second; loading the built expression graph costs a few hundredths. The key hashes the problem's
 structural arguments, the transcription, CasADi's version and the source of the theory and
 synthesis layers, so a change to any equation builds afresh. A cache entry that cannot be read is
-rebuilt; a cache folder that cannot be written is skipped. WALKOVER_CACHE_DIR names the folder
-(default: $XDG_CACHE_HOME/walkover or ~/.cache/walkover); WALKOVER_CACHE_DIR=off turns it off.
+rebuilt; a cache folder that cannot be written is skipped. The folder is `common.cache.cache_dir`
+(WALKOVER_CACHE_DIR; off turns it off).
 Most of a restored NLP's second is CasADi deriving IPOPT's derivatives; `compile_libraries` compiles the
 NLP and those derivatives to C beside its entry once (`walkover cache build`), and later builds load them.
 """
@@ -23,18 +23,10 @@ from pathlib import Path
 
 import casadi as ca
 
+from walkover.common.cache import cache_dir
 from walkover.common.files import atomic_output
 
 FORMAT = 1  # bump when the layout of a saved entry changes
-
-
-def cache_dir() -> Path | None:
-    """Where built NLPs are kept, or None when caching is off."""
-    env = os.environ.get("WALKOVER_CACHE_DIR")
-    if env is not None:
-        return None if env.strip().lower() in ("", "off", "0", "no") else Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "walkover"
 
 
 @functools.cache
