@@ -23,10 +23,10 @@ lint: $(STAMP)
 
 # pytest-xdist runs the tests in one process per core (the suite is CPU-bound: 2 cores halve it)
 test: lint
-	$(PY) -m pytest -q -n auto -m "not slow"
+	$(PY) -m pytest -q -n auto --dist worksteal -m "not slow"
 
 test-all: lint
-	$(PY) -m pytest -q -n auto
+	$(PY) -m pytest -q -n auto --dist worksteal
 
 # Every declared dependency at its floor (uv's lowest-direct resolution), installed as a wheel (not editable)
 # in its own environment, then a quick subset of the tests against that install.

@@ -5,6 +5,11 @@ from walkover.synthesis.synthesize import synthesize
 from walkover.theory.params import Params
 
 
+def pytest_collection_modifyitems(items):
+    """The tests marked `long` first: started last, one of them would keep one worker busy while the others idle."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
 @pytest.fixture(scope="session")
 def gait_j1():
     return synthesize(Params(), 45.0, "J1")

@@ -103,6 +103,7 @@ def _cli(*args, cwd):
                           timeout=300)
 
 
+@pytest.mark.long
 def test_basin_command_maps_resumes_and_refuses_bad_input(j1_file, tmp_path):
     out = tmp_path / "map"
     r = _cli("basin", j1_file, "--grid", "2", "--steps", "3", "--workers", "1", "-o", str(out), "--json", cwd=tmp_path)

@@ -103,6 +103,7 @@ def test_vary_parses_ranges_and_refuses_nonsense():
             parse_vary(bad)
 
 
+@pytest.mark.long
 def test_robustness_command_sweeps_maps_and_reports(gait_j1, tmp_path):
     gait = tmp_path / "j1.json"
     gait_j1.save(gait)

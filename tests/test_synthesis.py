@@ -226,7 +226,7 @@ def test_every_row_group_of_the_nlp_has_the_unit_a_failed_solve_names_it_in(sche
     from walkover.synthesis import synthesize as S
     from walkover.synthesis.problem import transcription
 
-    for grf in (False, True):
+    for grf in (False, True) if scheme != "bezier" else (False,):  # the budgeted Bezier NLP is built nowhere else
         nlp = transcription("physical", True, S._resolution(scheme, None), S._degree(scheme, None), grf, scheme, False)
         rows = sorted(i for group in nlp._g_groups.values() for i in group)
         assert rows == list(range(len(nlp.lbg)))
@@ -240,8 +240,8 @@ def test_every_row_group_of_the_nlp_has_the_unit_a_failed_solve_names_it_in(sche
 
 
 def test_every_row_group_of_the_biped_nlps_has_a_unit():
-    from walkover.synthesis.biped import biped_nlp
+    from walkover.synthesis.biped import BEZIER_DEGREE, NODES, biped_nlp
 
-    for method in ("vcg", "bezier"):
-        nlp = biped_nlp("threelink", 40, method, 6, False)
+    for method in ("vcg", "bezier"):  # the NLPs synth builds for the three-link biped by default
+        nlp = biped_nlp("threelink", NODES, method, BEZIER_DEGREE, False)
         assert [k for k in nlp._g_groups if not nlp.ocp.unit(k)] == []

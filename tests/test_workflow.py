@@ -21,6 +21,7 @@ def cli(*args, env=None, timeout=600):
                           env={**os.environ, **(env or {})})
 
 
+@pytest.mark.long
 def test_demo_end_to_end(tmp_path):
     r = cli("demo", "--quick", "--out", str(tmp_path))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
