@@ -37,6 +37,26 @@ def test_sensor_noise_is_seeded(gait_j1):
     assert max(abs(x / gait_j1.theta_dot_b - 1) for x in wa) < 2e-2  # small noise: still the same walk
 
 
+@pytest.mark.parametrize("contact, sensing", [("pin", Sensing(noise_q=1e-4, noise_qd=1e-3, delay=5e-4, seed=3)),
+                                               ("hinge", Sensing(delay=1e-3))])
+def test_the_c_loop_samples_the_controller_as_the_python_loop_does(gait_j2, contact, sensing):
+    """Noise and delay in the C step loop: the same reading errors, the same delayed torques, the same physics steps
+    as runner.SampledController in the Python loop, through a push and across batches of reading errors."""
+    from walkover.physics.native import library
+    from walkover.physics.runner import Push
+    from walkover.physics.values import READING_BATCH
+
+    if library() is None or not library().stepping:
+        pytest.skip("no C compiler or no libmujoco to link: the Python loop is the only one")
+    kw = {"sensing": sensing, "contact": contact, "pushes": [Push((-0.9, 0.3), 1.1 * gait_j2.period, 0.4)]}
+    a, b = run(gait_j2, 3, native=True, **kw), run(gait_j2, 3, native=False, **kw)
+    assert a.physics_steps == b.physics_steps > READING_BATCH * sensing.noisy and not a.fell
+    assert [i.theta_dot_minus for i in a.impacts] == [i.theta_dot_minus for i in b.impacts]
+    for f in ("q", "qd", "tau", "h", "hdot", "grf", "theta", "theta_dot", "swing_foot"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert not np.array_equal(a.tau, run(gait_j2, 3, contact=contact, pushes=kw["pushes"]).tau)  # sensing acts
+
+
 def test_the_constraint_runs_on_beyond_both_ends_c2_then_straight(gait_j1):
     c = _Curve(gait_j1.curve.S)
     for end, out in ((c.x[-1], 1.0), (c.x[0], -1.0)):  # past theta_b, and rolled back before 0

@@ -18,6 +18,7 @@ import numpy as np
 
 from walkover.physics.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C, ControllerOutput, phase_function, torque_function
+from walkover.physics.values import READING_BATCH
 
 # a sample row as walkover_steps writes it: the Sample's fields that change within a step
 SAMPLE_COLUMNS = ("t", "theta", "theta_dot", "q1", "q2", "qd1", "qd2", "tau", "h", "hdot", "grf_tangential",
@@ -57,12 +58,8 @@ void walkover_configure(const double* phase_tail, const double* tau_tail, double
   arg_phase[0] = in_phase; res_phase[0] = out_phase; arg_tau[0] = in_tau; res_tau[0] = out_tau;
 }
 
-void walkover_control(const mjModel* m, mjData* d) {
-  double a1 = d->qpos[qa1], r = d->qpos[qa2], w1 = d->qvel[va1], wr = d->qvel[va2];
-  int s1 = eq1 < 0 ? 1 : d->eq_active[eq1];  /* eq1 < 0: frictional contact, leg 1 always stands */
-  /* theory.model.other_leg when leg 2 stands (a test holds the two equal) */
-  double q1 = s1 ? a1 : a1 + r + M_PI, q2 = s1 ? r : -r, v1 = s1 ? w1 : w1 + wr, v2 = s1 ? wr : -wr;
-  q1 = wrap(q1, -M_PI / 2); q2 = wrap(q2, -M_PI);
+/* tau* at the joint readings (q1, q2, v1, v2): the latest output in walkover_last, the torque within the limit */
+static double control_at(double q1, double q2, double v1, double v2) {
   in_phase[0] = q1; in_phase[1] = q2;
   phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
   double th = out_phase[0];
@@ -96,9 +93,24 @@ void walkover_control(const mjModel* m, mjData* d) {
   tau_star_flat(arg_tau, res_tau, iw_buf, w_buf, 0);
   double tau = out_tau[0];
   if (has_limit) tau = tau < -limit ? -limit : (tau > limit ? limit : tau);
-  d->ctrl[act] = s1 ? tau : -tau;
   walkover_last[0] = tau; walkover_last[1] = out_tau[1]; walkover_last[2] = out_tau[2];
   walkover_last[3] = th; walkover_last[4] = out_tau[3];
+  return tau;
+}
+
+static double phase_at(double q1, double q2) {
+  in_phase[0] = q1; in_phase[1] = q2;
+  phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
+  return out_phase[0];
+}
+
+void walkover_control(const mjModel* m, mjData* d) {
+  double a1 = d->qpos[qa1], r = d->qpos[qa2], w1 = d->qvel[va1], wr = d->qvel[va2];
+  int s1 = eq1 < 0 ? 1 : d->eq_active[eq1];  /* eq1 < 0: frictional contact, leg 1 always stands */
+  /* theory.model.other_leg when leg 2 stands (a test holds the two equal) */
+  double q1 = s1 ? a1 : a1 + r + M_PI, q2 = s1 ? r : -r, v1 = s1 ? w1 : w1 + wr, v2 = s1 ? wr : -wr;
+  double tau = control_at(wrap(q1, -M_PI / 2), wrap(q2, -M_PI), v1, v2);
+  d->ctrl[act] = s1 ? tau : -tau;
 }
 
 /* The run loop's physics steps (runner.Episode.loop, leg 1 standing: on the weld, the hinge or frictional contact)
@@ -120,9 +132,13 @@ typedef struct {
   /* samples, a row of SAMPLE_COLUMNS each, written here until the buffer is full (then LOOP_SAMPLE) */
   int qa2, va1, va2, nrows, cap;
   double* rows;
+  /* a sampled controller (runner.SampledController): read once per step with the noise rows' errors (none without
+     them), the torque held over the step and applied `lag` steps later through the ring `pending` */
+  int sampled, lag, head, noise_row, noise_cap;
+  double *noise, *pending;
 } walkover_loop_t;
 
-enum { LOOP_TOUCHDOWN = 1, LOOP_FALL = 2, LOOP_PUSH = 3, LOOP_SAMPLE = 4, LOOP_BUDGET = 5 };
+enum { LOOP_TOUCHDOWN = 1, LOOP_FALL = 2, LOOP_PUSH = 3, LOOP_SAMPLE = 4, LOOP_BUDGET = 5, LOOP_NOISE = 6 };
 
 static void slope_xy(const walkover_loop_t* s, const double* w, double* out) {
   out[0] = s->cs * w[0] + s->sn * w[2];
@@ -162,7 +178,9 @@ int walkover_steps(mjModel* m, mjData* d, walkover_loop_t* s, int entry, long bu
   for (long n = 0; n < budget; n++) {
     slope_xy(s, d->site_xpos + 3 * s->sw_site, sw);
     slope_xy(s, d->site_xpos + 3 * s->st_site, st);
-    double th = walkover_last[3];
+    /* theta at the true state: the callback's, or (sampled) read here as Walker.joint_coordinates */
+    double th = s->sampled ? phase_at(py_wrap(d->qpos[s->qa1], -M_PI / 2), py_wrap(d->qpos[s->qa2], -M_PI))
+                           : walkover_last[3];
     if (entry == 0) {
       if (s->have_prev && sw[1] <= 0.0 && 0.0 < s->prev_height && sw[0] > st[0] && th > 0.5 * s->theta_b)
         return LOOP_TOUCHDOWN;
@@ -186,6 +204,23 @@ int walkover_steps(mjModel* m, mjData* d, walkover_loop_t* s, int entry, long bu
         if ((s->push_t0[k] <= d->time && d->time < s->push_t1[k]) != s->push_state[k]) return LOOP_PUSH;
     }
     if (entry <= 1) {
+      if (s->sampled) {                /* leg 1 stands: the readings are its joints, the motor's sign is + */
+        double z[4] = {0, 0, 0, 0};
+        if (s->noise) {
+          if (s->noise_row == s->noise_cap) return LOOP_NOISE;
+          for (int i = 0; i < 4; i++) z[i] = s->noise[4 * s->noise_row + i];
+          s->noise_row++;
+        }
+        double tau = control_at(py_wrap(d->qpos[s->qa1], -M_PI / 2) + z[0], py_wrap(d->qpos[s->qa2], -M_PI) + z[1],
+                                d->qvel[s->va1] + z[2], d->qvel[s->va2] + z[3]);
+        if (s->lag > 0) {
+          double sent = tau;
+          tau = s->pending[s->head];
+          s->pending[s->head] = sent;
+          s->head = (s->head + 1) % s->lag;
+        }
+        d->ctrl[act] = tau;
+      }
       double fw[3] = {0, 0, 0}, grf[2];
       int found = 0;
       if (s->friction) {
@@ -294,7 +329,7 @@ def timers_off():
 
 MAXPUSH = 8
 SAMPLE_ROWS = 1024  # rows buffered in C before it returns to Python with them
-TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET = 1, 2, 3, 4, 5  # why walkover_steps returned
+TOUCHDOWN, FALL, PUSH, SAMPLE, BUDGET, NOISE = 1, 2, 3, 4, 5, 6  # why walkover_steps returned
 _i, _d = ctypes.c_int, ctypes.c_double
 
 
@@ -312,7 +347,9 @@ class LoopState(ctypes.Structure):
                [(n, _i) for n in ("friction", "st_geom", "sw_geom")] + [("lost", ctypes.c_long)] + \
                [(n, _d) for n in ("clearance", "foot_radius", "lift_failure", "slip_failure")] + \
                [("foot_start", _d * 3)] + [(n, _d) for n in ("max_slip", "max_lift")] + \
-               [(n, _i) for n in ("qa2", "va1", "va2", "nrows", "cap")] + [("rows", ctypes.POINTER(_d))]
+               [(n, _i) for n in ("qa2", "va1", "va2", "nrows", "cap")] + [("rows", ctypes.POINTER(_d))] + \
+               [(n, _i) for n in ("sampled", "lag", "head", "noise_row", "noise_cap")] + \
+               [("noise", ctypes.POINTER(_d)), ("pending", ctypes.POINTER(_d))]
 
 
 class NativeSteps:
@@ -348,6 +385,24 @@ class NativeSteps:
             s.push_site[k] = w.site["hip"] if p.body == "hip" else -1
             s.push_f[k][0], s.push_f[k][1] = p.force
             s.push_t0[k], s.push_t1[k] = p.start, p.start + p.duration
+
+    def sample(self, sensing) -> None:
+        """Sample the controller once per step as runner.SampledController does: the same reading errors (drawn
+        from the sensing's seed) and the torque reaching the motor `sensing.lag` steps later."""
+        s = self.state
+        s.sampled, s.lag, s.head = 1, sensing.lag(self.walker.model.opt.timestep), 0
+        self._pending = np.zeros(max(s.lag, 1))
+        s.pending = self._pending.ctypes.data_as(ctypes.POINTER(_d))
+        if sensing.noisy:
+            self._sensing, self._rng = sensing, np.random.default_rng(sensing.seed)
+            self._errors = np.zeros((READING_BATCH, 4))
+            s.noise, s.noise_cap = self._errors.ctypes.data_as(ctypes.POINTER(_d)), READING_BATCH
+            self.draw_errors()
+
+    def draw_errors(self) -> None:
+        """The next READING_BATCH steps' reading errors."""
+        self._errors[:] = self._sensing.reading_errors(self._rng, READING_BATCH)
+        self.state.noise_row = 0
 
     def __call__(self, entry: int) -> int:
         return self.so.walkover_steps(self._m, self._d, ctypes.byref(self.state), entry, self.BUDGET_STEPS)

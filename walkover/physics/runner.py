@@ -27,7 +27,7 @@ from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
 from walkover.physics.scene import FOOT_RADIUS, FORCE, TORQUE, Walker
 from walkover.physics.servo import ServoHip, ServoSetpoint
-from walkover.physics.values import BODIES, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
+from walkover.physics.values import BODIES, READING_BATCH, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
 
@@ -48,15 +48,18 @@ class SampledController:
     def __init__(self, walker: Walker, ctrl: VHCController, sensing: Sensing):
         self.walker, self.ctrl, self.sensing = walker, ctrl, sensing
         self.rng = np.random.default_rng(sensing.seed)
-        lag = round(sensing.delay / walker.model.opt.timestep)
+        self.errors, self.row = [], 0
+        lag = sensing.lag(walker.model.opt.timestep)
         self.pending: collections.deque = collections.deque([0.0] * lag)  # commands on their way to the motor
 
     def __call__(self):
-        s, w = self.sensing, self.walker
+        w = self.walker
         q1, q2, v1, v2 = w.joint_coordinates()
-        nq, nv = (self.rng.normal(0.0, s.noise_q, 2) if s.noise_q > 0 else (0.0, 0.0),
-                  self.rng.normal(0.0, s.noise_qd, 2) if s.noise_qd > 0 else (0.0, 0.0))
-        out = self.ctrl((q1 + nq[0], q2 + nq[1]), (v1 + nv[0], v2 + nv[1]))
+        if self.row == len(self.errors):
+            self.errors, self.row = self.sensing.reading_errors(self.rng, READING_BATCH).tolist(), 0
+        e = self.errors[self.row]
+        self.row += 1
+        out = self.ctrl((q1 + e[0], q2 + e[1]), (v1 + e[2], v2 + e[3]))
         self.pending.append(out.tau)
         tau = self.pending.popleft()
         w.ctrl["hip"] = tau if (w.stance == 1) else -tau
@@ -82,26 +85,34 @@ def _servo_callback(walker: Walker, ctrl: VHCController, hip: ServoHip):
 
 @contextlib.contextmanager
 def controller_in_loop(walker: Walker, ctrl: VHCController, native: bool = True, sensing: Sensing | None = None,
-                       hip: ServoHip | None = None):
+                       hip: ServoHip | None = None, stepping: bool = False):
     """Install tau* as MuJoCo's control callback (process-global) for the duration of a run, with MuJoCo's
     profiling timers off (native.timers_off). Yields a function returning the controller's latest output."""
     from walkover.physics.native import timers_off
 
-    with timers_off(), _controller(walker, ctrl, native, sensing, hip) as last:
+    with timers_off(), _controller(walker, ctrl, native, sensing, hip, stepping) as last:
         yield last
 
 
 @contextlib.contextmanager
-def _controller(walker: Walker, ctrl: VHCController, native: bool, sensing: Sensing | None, hip: ServoHip | None):
+def _controller(walker: Walker, ctrl: VHCController, native: bool, sensing: Sensing | None, hip: ServoHip | None,
+                stepping: bool = False):
     """tau* as MuJoCo's control callback (process-global) while the context lasts.
 
     Yields a function returning the controller's latest output. Runs use the native callback
     (walkover.native) when it can be built; the Python callback computes the same numbers. With
     `sensing` (noise or delay) there is no callback: the yielded function is a SampledController,
-    called once per physics step before the integrator.
+    called once per physics step before the integrator, or, when the physics steps run in C
+    (`stepping`), the C loop samples the native controller itself and the function reads its output.
     """
     if sensing is not None and sensing.active:
-        yield SampledController(walker, ctrl, sensing)
+        if stepping:
+            from walkover.physics.native import NativeLoop, library
+
+            loop = NativeLoop(library(), walker, ctrl)
+            yield lambda: loop.last
+        else:
+            yield SampledController(walker, ctrl, sensing)
         return
     if hip is not None:
         mujoco.set_mjcb_control(_servo_callback(walker, ctrl, hip))
@@ -312,7 +323,7 @@ class Episode:
         s.lost, self.max_slip, self.max_lift = n.lost, n.max_slip, n.max_lift
 
     def _native_loop(self, last_output, stepper) -> None:
-        from walkover.physics.native import FALL, PUSH, SAMPLE, TOUCHDOWN
+        from walkover.physics.native import FALL, NOISE, PUSH, SAMPLE, TOUCHDOWN
 
         stepper.pushes(self.pushes)
         entry = 0
@@ -334,6 +345,9 @@ class Episode:
                 entry = 1
             elif code == SAMPLE:  # the buffer was full; the step that filled it goes on to the integrator
                 entry = 2
+            elif code == NOISE:  # the reading errors ran out before the step's reading
+                stepper.draw_errors()
+                entry = 1
 
     def _native_samples(self, rows) -> None:
         """Samples the C loop wrote (native.SAMPLE_COLUMNS), made and reported as `_sample` makes them."""
@@ -453,7 +467,7 @@ def _run(gait, steps, robot, kp, kd, torque_limit, timestep, integrator, pushes,
     ep = Episode(gait, walker, ctrl, steps, pushes, list(observers), progress, max_step_time, sample_every, mu)
     wall0 = time.perf_counter()
     stepper = None if hip is not None else _native_steps(walker, ep, native, sensing)
-    with controller_in_loop(walker, ctrl, native, sensing, hip) as last_output:
+    with controller_in_loop(walker, ctrl, native, sensing, hip, stepper is not None) as last_output:
         _set_pushes(walker, pushes, walker.data.time)
         mujoco.mj_forward(walker.model, walker.data)
         ep.mm_err = _mass_matrix_error(walker, ep.De)
@@ -465,13 +479,14 @@ def _native_steps(walker, ep, native, sensing):
     """The C step loop for a run under the native controller, or None (then Python steps)."""
     from walkover.physics.native import MAXPUSH, NativeSteps, library
 
-    if native is not True or (sensing is not None and sensing.active) or \
-            len(ep.pushes) > MAXPUSH:  # the C loop's push table is fixed-size; more pushes step in Python
+    if native is not True or len(ep.pushes) > MAXPUSH:  # the C loop's push table is fixed-size; more step in Python
         return None
     so = library()
     if so is None or not so.stepping:
         return None
     stepper = NativeSteps(so, walker, ep.prev_state)
+    if sensing is not None and sensing.active:
+        stepper.sample(sensing)
     n = stepper.state
     n.clearance, n.foot_radius, n.lift_failure, n.slip_failure = (SWING_CONTACT_CLEARANCE, FOOT_RADIUS, LIFT_FAILURE,
                                                                   SLIP_FAILURE)

@@ -9,6 +9,7 @@ import numpy as np
 from walkover.common.values import choice, integer, real
 
 BODIES = ("hip", "stance", "swing")
+READING_BATCH = 4096  # a sampled controller's reading errors are drawn this many steps at a time
 
 
 @dataclass
@@ -59,6 +60,24 @@ class Sensing:
     @property
     def active(self) -> bool:
         return self.noise_q > 0 or self.noise_qd > 0 or self.delay > 0
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise_q > 0 or self.noise_qd > 0
+
+    def lag(self, timestep: float) -> int:
+        """Physics steps between a reading and the motor's use of the torque computed from it."""
+        return round(self.delay / timestep)
+
+    def reading_errors(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """The next n steps' reading errors (q1, q2, qd1, qd2), drawn step after step from rng: the Python and
+        the native sampled controllers read the same stream whatever batches they draw it in."""
+        stds = [s for s in (self.noise_q, self.noise_qd) if s > 0]
+        z = rng.standard_normal((n, 2 * len(stds)))
+        out = np.zeros((n, 4))
+        for j, (k, std) in enumerate((k, s) for k, s in enumerate((self.noise_q, self.noise_qd)) if s > 0):
+            out[:, 2 * k:2 * k + 2] = std * z[:, 2 * j:2 * j + 2]
+        return out
 
 
 @dataclass(frozen=True)
