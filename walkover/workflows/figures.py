@@ -335,10 +335,19 @@ def biped_walk(gait, run, n: int = 9):
     return fig
 
 
+PNG_DPI = 200
+
+
 def save(fig, folder: str, name: str) -> str:
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, name)
-    fig.savefig(path, dpi=200, bbox_inches="tight")
-    fig.savefig(os.path.splitext(path)[0] + ".pdf", bbox_inches="tight")  # vector, for the paper
+    # one layout pass, at the PNG's resolution, finds the tight box for both files (bbox_inches="tight" would lay
+    # out each file twice)
+    dpi, fig.dpi = fig.dpi, PNG_DPI
+    fig.draw_without_rendering()
+    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+    fig.dpi = dpi
+    fig.savefig(path, dpi=PNG_DPI, bbox_inches=box)
+    fig.savefig(os.path.splitext(path)[0] + ".pdf", bbox_inches=box)  # vector, for the paper
     plt.close(fig)
     return path
