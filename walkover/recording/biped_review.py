@@ -6,17 +6,16 @@ placed by its kinematics from the walk's samples, so what is drawn is the model 
 from __future__ import annotations
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
 from walkover.recording.biped_geometry import capsules, kinematics
-from walkover.recording.review import Review, _join
+from walkover.recording.review import Review, _join, rr
 from walkover.theory.biped import load
 
 
-def biped_blueprint(roots=("",), labels=None) -> rrb.Blueprint:
+def biped_blueprint(roots=("",), labels=None) -> rr.blueprint.Blueprint:
     """The review of one walk, or (two roots) two walks side by side: a robot view and an event log per walk,
     every plot holding both."""
+    rrb = rr.blueprint
     prefix = [f"{lab}: " for lab in labels] if labels else [""] * len(roots)
     robots = [rrb.Spatial2DView(name=f"{pre}robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
                                 origin=_join(r, "robot"),
@@ -40,7 +39,7 @@ class BipedReview(Review):
     """The rerun stream of one biped walk, written after the walk from its samples and impacts."""
 
     def __init__(self, sink: str, gait, bind: str, root: str = "", label: str | None = None,
-                 share: BipedReview | None = None, layout: rrb.Blueprint | None = None):
+                 share: BipedReview | None = None, layout: rr.blueprint.Blueprint | None = None):
         """`root`, `label`, `share`: one walk of a comparison, logged under `root` into the stream of `share`
         (the first walk's review), as Review's are."""
         self.gait = gait

@@ -20,11 +20,13 @@ import sys
 import time
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
+from walkover.common.lazy import lazy_import
 from walkover.common.values import BadValue
 from walkover.physics.values import SAMPLE_FIELDS
+
+# rerun takes 0.6 s to import: a run whose review is off (--rerun none, the default) never loads it
+rr = lazy_import("rerun")
 
 SINK_HELP = "save:PATH.rrd | serve | connect:URL | none"
 PHASE_Y = 0.25  # the phase view draws theta_dot / 4 up, so a cycle (theta ~ 2 rad, theta_dot ~ 8 rad/s) fills it
@@ -99,6 +101,8 @@ def parse_sink(text: str | None) -> tuple[str, str]:
 
 def _plot_views(roots=("",)):
     """The time plots, each holding the same quantity of every run given (one run, or two side by side)."""
+    rrb = rr.blueprint
+
     def contents(entity):
         return [f"{_join(r, entity)}/**" for r in roots]
 
@@ -114,9 +118,10 @@ def _plot_views(roots=("",)):
                 ("plots/tau", "hip torque (N m) and pushes (N)", {}))]
 
 
-def blueprint(roots=("",), labels=None) -> rrb.Blueprint:
+def blueprint(roots=("",), labels=None) -> rr.blueprint.Blueprint:
     """The review of one run, or (two roots) two runs side by side: robots and phase portraits per run,
     every time plot overlaying both, one event log each."""
+    rrb = rr.blueprint
     prefix = [f"{lab}: " for lab in labels] if labels else [""] * len(roots)
     robots = [rrb.Spatial2DView(name=f"{pre}robot, following the hip (red: hip path, green: swing foot, yellow: impacts)",
                                 origin=_join(r, "robot"),
@@ -149,7 +154,7 @@ class Review:
 
     def __init__(self, sink: str, name: str, params, recording_id: str | None = None, bind: str = LOOPBACK,
                  mu: float | None = None, root: str = "", label: str | None = None, share: Review | None = None,
-                 layout: rrb.Blueprint | None = None):
+                 layout: rr.blueprint.Blueprint | None = None):
         """`mu`: the friction limit drawn on the |Ft|/Fn plot. `root`, `label`, `share`: one run of a
         comparison, logged under `root` into the stream of `share` (the first run's review)."""
         self.kind, self.arg = (share.kind, share.arg) if share else parse_sink(sink)
