@@ -341,7 +341,7 @@ def test_native_code_is_kept_in_the_one_cache_folder_or_nowhere_when_it_is_off(t
     the process and nothing is kept. Either way the compiled function computes what CasADi does."""
     import casadi as ca
 
-    from walkover.physics.compiled import Compiled
+    from walkover.common.compiled import Compiled
 
     folder = tmp_path / "cache"
     monkeypatch.setenv("WALKOVER_CACHE_DIR", str(folder) if cache == "folder" else "off")
@@ -353,3 +353,26 @@ def test_native_code_is_kept_in_the_one_cache_folder_or_nowhere_when_it_is_off(t
     assert np.allclose(c([0.3, -2.0]), np.array(f([0.3, -2.0])).ravel(), rtol=1e-15, atol=0)
     kept = sorted(p.name for p in folder.glob("*.so")) if folder.exists() else []
     assert (len(kept) == 1 and kept[0].startswith(f"probe_{cache}_flat-")) if cache == "folder" else kept == []
+
+
+@pytest.mark.parametrize("compiler", [True, False])
+def test_a_batch_of_points_is_evaluated_as_casadis_map_evaluates_it(monkeypatch, compiler):
+    """common.compiled.Batched (the energy envelope's grid rows): the C loop over points, and without a C compiler
+    CasADi's own map, give f.map(n) to the bit, with (k, 1) columns and scalars holding for every point."""
+    import shutil
+
+    from walkover.common.compiled import Batched
+    from walkover.theory.reduced import virtual_functions
+
+    if not compiler:
+        monkeypatch.setattr(shutil, "which", lambda name: None)
+    f = virtual_functions()
+    b = Batched(f)
+    if compiler and not b.native:
+        pytest.skip("no C compiler")
+    assert b.native == compiler
+    q = np.random.default_rng(0).uniform(-3, 3, (2, 257))
+    q_plus, p = np.array([[0.4], [-2.5]]), np.asarray(Params(lc=0.4).vector(), float).reshape(-1, 1)
+    got = b(q, q_plus, -1.0, p)
+    want = np.vstack([np.array(x) for x in f.map(257)(q, np.tile(q_plus, 257), -1.0, np.tile(p, 257))])
+    assert got.shape == (2, 257) and np.array_equal(got, want)

@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from walkover.common.compiled import Compiled
 from walkover.common.values import BadValue
 from walkover.physics import native_biped
 from walkover.physics.biped_control import phase_function, torque_function
-from walkover.physics.compiled import Compiled
 from walkover.physics.controller import continuation
 from walkover.physics.native import timers_off
 from walkover.physics.values import BipedImpact, BipedSample

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from walkover.common.compiled import Compiled
 from walkover.common.values import real
 from walkover.gait.gait import Gait, implicit_function
 from walkover.physics import KD, KP
-from walkover.physics.compiled import Compiled
 from walkover.theory.model import control_field, symbolic
 from walkover.theory.params import Params
 from walkover.theory.vcg import Coordinates

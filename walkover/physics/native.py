@@ -16,7 +16,7 @@ import os
 import mujoco
 import numpy as np
 
-from walkover.physics.compiled import _flat, build_library
+from walkover.common.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C, ControllerOutput, phase_function, torque_function
 from walkover.physics.values import READING_BATCH
 

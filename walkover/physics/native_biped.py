@@ -11,8 +11,8 @@ import os
 
 import mujoco
 
+from walkover.common.compiled import _flat, build_library
 from walkover.physics.biped_control import phase_function, torque_function
-from walkover.physics.compiled import _flat, build_library
 from walkover.physics.controller import BLEND, CONTINUATION_C
 
 MAXJ = 8  # actuated joints the C buffers hold (RABBIT has 4)

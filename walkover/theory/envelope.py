@@ -12,11 +12,13 @@ end slopes, so it bounds from above what smooth curves reach.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from walkover.common.compiled import Batched
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
 from walkover.theory.reduced import virtual_functions, virtual_mass
@@ -54,9 +56,9 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     theta = np.linspace(0.0, pr.theta_b, n_theta)
     q2 = np.linspace(-math.pi - Q2_PAD, math.pi + Q2_PAD, n_q2)
     F = c.F(q2)[0]
-    p = np.tile(np.asarray(params.vector(), float).reshape(-1, 1), n_q2)
-    foot, hip, rates = symbolic()["swing_foot"].map(n_q2), symbolic()["hip"].map(n_q2), virtual_functions().map(n_q2)
-    q_plus = np.tile(qp.reshape(-1, 1), n_q2)
+    p = np.asarray(params.vector(), float).reshape(-1, 1)
+    foot, hip, rates = _grid_functions()
+    q_plus = qp.reshape(-1, 1)
     dtheta = theta[1] - theta[0]
     ends = (int(np.argmin(np.abs(q2 - qp[1]))), int(np.argmin(np.abs(q2 - qm[1]))))
     V, least, came = np.full(n_q2, np.inf), np.empty(n_theta), np.empty((n_theta, n_q2), dtype=np.int64)
@@ -64,15 +66,15 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     for i, th in enumerate(theta):
         q = np.column_stack([F - pr.f_sign * (t_plus + th), q2])  # q1 from t = f_sign (F(q2) - q1)
         ok = (safe_set(q) <= 0.0).all(axis=1)
-        ok &= np.array(foot(q.T, p))[1] >= clearance_floor(clearance, th / pr.theta_b)
+        ok &= foot(q.T, p)[1] >= clearance_floor(clearance, th / pr.theta_b)
         if hip_floor > 0:
-            ok &= np.array(hip(q.T, p))[1] >= hip_floor
+            ok &= hip(q.T, p)[1] >= hip_floor
         if i in (0, n_theta - 1):
             ok[ends[0 if i == 0 else 1]] = True  # q+ and q- themselves (the foot is on the ground there)
         elif not ok.any():
             raise ValueError(f"no configuration at theta = {th:.4g} rad is in W above the clearance"
                              f"{' and the hip floor' if hip_floor > 0 else ''}: no VHC exists")
-        rate = np.array(rates(q.T, q_plus, pr.f_sign, p)[1]).reshape(-1)
+        rate = rates(q.T, q_plus, pr.f_sign, p)[1]  # (M, dV/dtheta) per point
         if rate_before is not None:  # a step in t at fixed q2 (trapezoid)
             V = V + 0.5 * (rate_before + rate) * dtheta
         V = np.where(ok, V, np.inf)
@@ -97,6 +99,12 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     j = int(np.argmin(reach))
     return EnergyEnvelope(beta, theta, least, V_b, q2[path], M_b, float(adm.phi[usable][j]),
                           float(np.sqrt(d2[usable][j])), float(-reach[j]))
+
+
+@functools.cache
+def _grid_functions() -> tuple[Batched, Batched, Batched]:
+    """The swing foot, the hip and (M, dV/dtheta) (16) at a whole row of the grid per call."""
+    return Batched(symbolic()["swing_foot"]), Batched(symbolic()["hip"]), Batched(virtual_functions())
 
 
 def _sweep(V: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

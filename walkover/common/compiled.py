@@ -1,8 +1,9 @@
-"""CasADi functions compiled to C and called through ctypes, for the controller's hot loop.
+"""CasADi functions compiled to C and called through ctypes: the controller's hot loop, and grids of points.
 
 A CasADi call from Python costs ~20 us, more than the physics step. The same expression graph is
 generated as C, compiled once into a cache folder keyed by its hash, and called with preallocated
-buffers (~1 us). Without a C compiler the CasADi function itself is used: same numbers, slower.
+buffers (~1 us); `Batched` evaluates it at many points in one call. Without a C compiler the CasADi
+function itself is used: same numbers, slower.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import subprocess
 import tempfile
 
 import casadi as ca
+import numpy as np
 
 from walkover.common.cache import cache_dir
 
@@ -103,3 +105,55 @@ class Compiled:
 
     def __call__(self, values) -> list[float]:
         return self._call(values)
+
+
+BATCH_C = """
+int {name}_batch(const double* x, double* y, long n) {{
+  const double* arg[{n_arg}];
+  double* res[{n_res}];
+  casadi_int iw[{n_iw}];
+  double w[{n_w}];
+  for (long k = 0; k < n; k++) {{
+    arg[0] = x + {n_in} * k;
+    res[0] = y + {n_out} * k;
+    if ({name}(arg, res, iw, w, 0)) return 1;
+  }}
+  return 0;
+}}
+"""
+
+
+class Batched:
+    """`f` at many points in one call: inputs as the columns of a (n_in, n) array (CasADi's own layout for
+    f.map(n)), outputs likewise (n_out, n). Native when a C compiler is present, else f.map(n): same numbers."""
+
+    def __init__(self, f: ca.Function):
+        self.f = _flat(f)
+        self.n_in, self.n_out = self.f.nnz_in(0), self.f.nnz_out(0)
+        name = self.f.name()
+        sizes = {"n_arg": max(self.f.sz_arg(), 1), "n_res": max(self.f.sz_res(), 1), "n_iw": max(self.f.sz_iw(), 1),
+                 "n_w": max(self.f.sz_w(), 1)}
+        so = build_library(name + "_batch", [self.f], BATCH_C.format(name=name, n_in=self.n_in, n_out=self.n_out,
+                                                                        **sizes))
+        self.native = so is not None
+        if so is not None:
+            self._fn = getattr(so, name + "_batch")
+            self._fn.restype = ctypes.c_int
+            self._fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]
+            self._so = so
+
+    def __call__(self, *inputs) -> np.ndarray:
+        """f at n points, its inputs in f's order: each a (k, n) array, a (k, 1) column or a scalar that holds for
+        every point, or an (n,) row of one-number inputs."""
+        rows = [np.asarray(c, float).reshape(1, -1) if np.ndim(c) < 2 else np.asarray(c, float) for c in inputs]
+        n = max(r.shape[1] for r in rows)
+        x = np.vstack([np.broadcast_to(r, (r.shape[0], n)) for r in rows])
+        if x.shape[0] != self.n_in:
+            raise ValueError(f"{self.f.name()}: {x.shape[0]} inputs per point, it takes {self.n_in}")
+        if not self.native:
+            return np.array(self.f.map(n)(x))
+        xt = np.ascontiguousarray(x.T)
+        y = np.empty((n, self.n_out))
+        if self._fn(xt.ctypes.data, y.ctypes.data, n):
+            raise ArithmeticError(f"{self.f.name()} failed at one of {n} points")
+        return y.T
