@@ -264,6 +264,21 @@ def test_the_native_callback_takes_the_python_callbacks_steps_exactly(threelink)
     assert np.array_equal(np.array(a.q), np.array(b.q)) and a.scuff_depth == b.scuff_depth
 
 
+def test_the_c_step_loop_takes_the_python_loops_steps_exactly(threelink):
+    """walk_biped's uneventful steps in C (native_biped.biped_steps) against the Python loop with the same native
+    controller: the same samples (at another sampling too), impacts with their extremes, scuff, and fall."""
+    if not walk_biped(threelink, 1, native=True).native:
+        pytest.skip("no C compiler: the Python loop is the only one")
+    for kw in ({"start_scale": 1.1}, {"start_scale": 1.15, "sample_every": 7}, {"start_scale": 0.3}):
+        a, b = walk_biped(threelink, 3, native=True, **kw), walk_biped(threelink, 3, native="callback", **kw)
+        assert (a.steps_completed, a.fell, a.fall_reason) == (b.steps_completed, b.fell, b.fall_reason)
+        assert a.t == b.t and np.array_equal(np.array(a.q), np.array(b.q)) and a.scuff_depth == b.scuff_depth
+        assert [(x.time, x.max_abs_h, x.grf_min_normal) for x in a.impacts] == \
+            [(y.time, y.max_abs_h, y.grf_min_normal) for y in b.impacts]
+        assert all(np.array_equal(x.qd_plus, y.qd_plus) for x, y in zip(a.impacts, b.impacts))
+    assert b.fell and "hip" in b.fall_reason and a.steps_completed == 0  # the slow start falls back
+
+
 def test_the_three_link_gait_walks_in_mujoco_at_its_predicted_cycle(threelink):
     """10 % off the cycle: theta_dot at impact approaches the fixed point at the predicted eigenvalue."""
     g = threelink

@@ -141,12 +141,14 @@ class _Walker:
 
 
 def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD, timestep: float = 5e-4,
-               start_scale: float = 1.0, sample_every: int = 20, observers=(), pushes=(), native: bool = True) -> BipedRun:
+               start_scale: float = 1.0, sample_every: int = 20, observers=(), pushes=(), native: bool | str = True
+               ) -> BipedRun:
     """Walk `steps` steps from q+ at theta_dot = start_scale * delta * theta_dot_b* under the VHC controller.
     `observers` hear each BipedSample (.sample), BipedImpact (.impact) and push window (.disturbance) as it
     happens; `pushes` (physics.values.Push on the "hip") act at the hip point, in the world frame. `native`
-    runs the controller as MuJoCo's own C callback (physics.native_biped) where a C compiler is present,
-    else as a Python callback of the same compiled functions: the same numbers."""
+    runs the controller as MuJoCo's own C callback (physics.native_biped) where a C compiler is present, and
+    (without pushes) the loop's physics steps in C too; "callback" only the controller; False neither, a Python
+    callback of the same compiled functions. All three take the same steps."""
     for push in pushes:
         if push.body != "hip":
             raise BadValue(f"a biped is pushed at its hip, not its {push.body!r} (Push(body='hip'))")
@@ -172,6 +174,10 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
 
     so = native_biped.library(name) if native else None
     source = native_biped.NativeBipedControl(so, ctrl) if so is not None else ctrl  # .last_h: the latest h
+    state = np.zeros(mujoco.mj_stateSize(w.m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    reach, max_step_time = TOUCHDOWN_REACH * gait.spec.step_length, 4 * gait.period
+    stepper = native_biped.BipedSteps(so, w, state, reach, mid, max_step_time, sample_every) \
+        if so is not None and native is True and not pushes else None
     run.native = so is not None
     De = sym["De"]
     mujoco.set_mjcb_control(source.callback if so is not None else callback)
@@ -181,14 +187,15 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
             M0 = w.mass_matrix()
             run.mass_matrix_error = float(np.abs(M0 - np.array(De(w.d.qpos[2:]))).max())
             k, prev_h = 0, None
-            state = np.zeros(mujoco.mj_stateSize(w.m, mujoco.mjtState.mjSTATE_INTEGRATION))
             while len(run.impacts) < steps:
+                if stepper is not None:  # the steps where nothing happens; this iteration is Python's
+                    k, prev_h, run.scuff_depth = stepper(k, prev_h, stats, run.scuff_depth)
                 q, qd = w.q()
                 foot, root, hip = w.site(w.foot[2]), w.site(w.foot[1]), w.site(w.hip)
                 s = ctrl.phase(q)
                 # as the literature does, a swing foot that dips below the ground before it is half a step ahead
                 # (straight legs passing at mid-stance) scuffs: it is measured, not counted as a touchdown
-                ahead = foot[0] - root[0] > TOUCHDOWN_REACH * gait.spec.step_length
+                ahead = foot[0] - root[0] > reach
                 if prev_h is not None and foot[1] <= 0.0 < prev_h and ahead and s < mid:
                     _touchdown(w, state)
                     _impact(w, run, sym, R, stats)
@@ -201,8 +208,8 @@ def walk_biped(gait, steps: int = 10, kp: float = BIPED_KP, kd: float = BIPED_KD
                 if hip[1] < 0.2 or not np.all(np.isfinite(w.d.qvel)):
                     run.fell, run.fall_reason = True, f"fell (hip at {hip[1]:.2f} m) at t = {w.d.time:.3f} s"
                     break
-                if w.d.time - stats["t0"] > 4 * gait.period:
-                    run.fell, run.fall_reason = True, f"no touchdown within {4 * gait.period:.2f} s at t = {w.d.time:.3f} s"
+                if w.d.time - stats["t0"] > max_step_time:
+                    run.fell, run.fall_reason = True, f"no touchdown within {max_step_time:.2f} s at t = {w.d.time:.3f} s"
                     break
                 stats["h"] = max(stats["h"], float(np.abs(source.last_h).max()))  # at this state: mj_step's forward
                 ef = np.flatnonzero(w.d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)

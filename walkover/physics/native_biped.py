@@ -71,6 +71,39 @@ void biped_control(const mjModel* mm, mjData* d) {
   for (int j = 0; j < 3 * m; j++) biped_last[j] = out_tau[j];
   biped_last[3 * m] = out_tau[3 * m];
 }
+
+/* physics.biped.walk_biped's loop without leaving C for as long as nothing happens: it returns, before doing any of
+   it, at the first iteration with a touchdown, a fall or a sample due (Python does that one), or after `budget`. */
+typedef struct {
+  int foot_sw, foot_st, hip, sample_every, have_prev;
+  long k;
+  double reach, mid, max_step_time, t0, h, fn, prev_h, scuff;
+  double* prev_state;
+} biped_loop_t;
+
+int biped_steps(const mjModel* mm, mjData* d, biped_loop_t* s, long budget) {
+  for (long it = 0; it < budget; it++) {
+    const double *f = d->site_xpos + 3 * s->foot_sw, *r = d->site_xpos + 3 * s->foot_st;
+    for (int i = 0; i < n; i++) in_s[i] = d->qpos[qadr + i];
+    s_flat(arg_s, res_s, iw_buf, w_buf, 0);
+    double ph = out_s[0];
+    int ahead = f[0] - r[0] > s->reach, finite = 1;
+    if (s->have_prev && f[2] <= 0.0 && 0.0 < s->prev_h && ahead && ph < s->mid) return 1;
+    for (int i = 0; i < mm->nv; i++) finite &= isfinite(d->qvel[i]);
+    if (d->site_xpos[3 * s->hip + 2] < 0.2 || !finite || d->time - s->t0 > s->max_step_time) return 2;
+    if (s->k % s->sample_every == 0) return 3;
+    if (ph >= s->mid || !ahead) s->scuff = fmax(s->scuff, -f[2]);
+    for (int j = 0; j < m; j++) s->h = fmax(s->h, fabs(biped_last[m + j]));
+    for (int i = 0, seen = 0; i < d->nefc; i++)   /* the pin's third row: the normal force */
+      if (d->efc_type[i] == mjCNSTR_EQUALITY && seen++ == 2) { s->fn = fmin(s->fn, d->efc_force[i]); break; }
+    mj_getState(mm, d, s->prev_state, mjSTATE_INTEGRATION);
+    s->prev_h = f[2];
+    s->have_prev = 1;
+    mj_step(mm, d);
+    s->k++;
+  }
+  return 0;
+}
 """
 
 
@@ -93,7 +126,42 @@ def library(name: str):
         return None
     dp, ip, dd = ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_double
     so.biped_configure.argtypes = [ip, ip, ip, dp, dp, ip, dp, dd, dd, dd, dd, dd]
+    so.biped_steps.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(BipedLoop), ctypes.c_long]
+    so.biped_steps.restype = ip
     return so
+
+
+class BipedLoop(ctypes.Structure):
+    """biped_loop_t: where the sites are, the step's thresholds, and what the loop carries between calls."""
+
+    _fields_ = [(k, ctypes.c_int) for k in ("foot_sw", "foot_st", "hip", "sample_every", "have_prev")] + \
+               [("k", ctypes.c_long)] + \
+               [(k, ctypes.c_double) for k in ("reach", "mid", "max_step_time", "t0", "h", "fn", "prev_h", "scuff")] + \
+               [("prev_state", ctypes.POINTER(ctypes.c_double))]
+
+
+class BipedSteps:
+    """walk_biped's uneventful iterations in C (biped_steps): it comes back at the first one that has a touchdown,
+    a fall or a sample due, untouched, for the Python loop to do, or after BUDGET_STEPS (so Ctrl-C is seen)."""
+
+    BUDGET_STEPS = 20_000
+
+    def __init__(self, so, walker, prev_state, reach: float, mid: float, max_step_time: float, sample_every: int):
+        s = self.state = BipedLoop()
+        s.foot_sw, s.foot_st, s.hip = walker.foot[2], walker.foot[1], walker.hip
+        s.sample_every, s.reach, s.mid, s.max_step_time = sample_every, reach, mid, max_step_time
+        self._prev = prev_state  # the buffer the touchdown search rolls back to; C writes into it
+        s.prev_state = prev_state.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.so, self._m, self._d = so, walker.m._address, walker.d._address
+
+    def __call__(self, k: int, prev_h, stats: dict, scuff: float) -> tuple[int, float | None, float]:
+        """Step from the loop's (k, prev_h, stats, scuff); returns them as C leaves them (stats in place)."""
+        s = self.state
+        s.k, s.have_prev, s.prev_h, s.scuff = k, prev_h is not None, prev_h or 0.0, scuff
+        s.t0, s.h, s.fn = stats["t0"], stats["h"], stats["fn"]
+        self.so.biped_steps(self._m, self._d, ctypes.byref(s), self.BUDGET_STEPS)
+        stats.update(h=s.h, fn=s.fn)
+        return s.k, s.prev_h if s.have_prev else None, s.scuff
 
 
 class NativeBipedControl:
@@ -121,4 +189,4 @@ class NativeBipedControl:
         return self._last[self.m:2 * self.m]
 
 
-__all__ = ["library", "NativeBipedControl"]
+__all__ = ["library", "NativeBipedControl", "BipedSteps"]
