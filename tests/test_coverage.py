@@ -161,11 +161,16 @@ def _passes_check_and_walks_to_its_cycle(gait, params, steps):
 
 def test_table_i_at_70_deg_has_no_gait_that_keeps_the_hip_off_the_ground():
     """Kept 5 cm above the ground (the default hip floor), the hip leaves Table I no energy margin at 70 deg (the
-    envelope's bound is negative), so synth says no gait exists (exit 3) once its first try fails, instead of
-    trying every retry."""
-    with pytest.raises(SynthesisError) as e:
-        synthesize_robust(Params(), 70.0, fallback="spline")
-    assert e.value.code == 3 and "hip 0.05 m above the ground" in str(e.value)
+    envelope's bound is negative), so synth says no gait exists (exit 3) before any solve, instead of trying every
+    retry."""
+    from walkover.synthesis import ocp
+
+    solves = []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ocp.TranscribedNlp, "solve", lambda *a, **k: solves.append(a))
+        with pytest.raises(SynthesisError) as e:
+            synthesize_robust(Params(), 70.0, fallback="spline")
+    assert e.value.code == 3 and "hip 0.05 m above the ground" in str(e.value) and not solves
 
 
 def test_a_gait_whose_hip_dips_below_its_claimed_floor_fails_check(gait_j1):

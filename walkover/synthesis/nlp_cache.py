@@ -8,12 +8,14 @@ rebuilt; a cache folder that cannot be written is skipped. The folder is `common
 (WALKOVER_CACHE_DIR; off turns it off).
 Most of a restored NLP's second is CasADi deriving IPOPT's derivatives; `compile_libraries` compiles the
 NLP and those derivatives to C beside its entry once (`walkover cache build`), and later builds load them.
+Small derived values (the energy envelope's bound per aperture) are kept the same way as JSON.
 """
 from __future__ import annotations
 
 import contextlib
 import functools
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -24,7 +26,7 @@ from pathlib import Path
 import casadi as ca
 
 from walkover.common.cache import cache_dir
-from walkover.common.files import atomic_output
+from walkover.common.files import atomic_output, write_atomic
 
 FORMAT = 1  # bump when the layout of a saved entry changes
 
@@ -41,12 +43,33 @@ def _source_digest() -> str:
     return h.hexdigest()
 
 
-def entry_path(key: tuple) -> Path | None:
+def entry_path(key: tuple, kind: str = "nlp", suffix: str = ".casadi") -> Path | None:
+    """Where what `key` names is kept (None with the cache off); the source digest is in the name, so an edit of
+    the theory or synthesis layers never reads an old entry."""
     folder = cache_dir()
     if folder is None:
         return None
     text = repr((FORMAT, key, ca.__version__, _source_digest()))
-    return folder / f"nlp-{hashlib.sha256(text.encode()).hexdigest()[:32]}.casadi"
+    return folder / f"{kind}-{hashlib.sha256(text.encode()).hexdigest()[:32]}{suffix}"
+
+
+def load_json(path: Path | None):
+    """The JSON value saved at `path`, or None if there is none or it cannot be read."""
+    if path is None or not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def save_json(path: Path | None, value) -> None:
+    """Save a JSON value at `path`, atomically; skip on failure."""
+    if path is None:
+        return
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, json.dumps(value))
 
 
 def load(path: Path | None) -> list | None:

@@ -32,6 +32,7 @@ from walkover.synthesis import (
     SCHEME,
     TRANSCRIPTIONS,
     check_arguments,
+    nlp_cache,
 )
 from walkover.synthesis.problem import (
     BEZIER_PHASE,
@@ -621,6 +622,7 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
     nodes = _resolution(scheme, nodes)
     finer = max(nodes, RETRY_NODES[scheme][0])
     ladder, gait = _margin_ladder(margins, ease), None
+    _no_vhc_can(params, beta_deg, margins, relabel)  # where the energy envelope rules every gait out, solve nothing
     try:
         gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS, [(margins, [nodes, finer])],
                                       progress, scheme=scheme, degree=degree, phase=phase)
@@ -629,7 +631,6 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
             raise
         first = e
     if gait is None:  # the eased margins, less those no VHC can meet here
-        _no_vhc_can(params, beta_deg, margins, relabel)
         eased = [x for x in ladder[1:] if x.epsilon <= _largest_epsilon(params, beta_deg, margins, relabel)]
         skipped = [x for x in ladder[1:] if x not in eased]
         if skipped and progress:
@@ -707,9 +708,16 @@ ENVELOPE_SPANS = (36, 72, 144)
 
 def _envelope(params, beta_deg, margins, relabel) -> tuple[float | None, str]:
     """The energy envelope's largest epsilon of (34) here for the margins' clearance and hip floor (theory.envelope,
-    coarse grid), or None and why there is none."""
+    coarse grid), or None and why there is none. Kept in the cache folder (nlp_cache), as every synth asks."""
+    key = ("envelope", repr(params), float(beta_deg), margins.clearance, relabel, margins.hip_floor, ENVELOPE_GRID)
+    path = nlp_cache.entry_path(key, "envelope", ".json")
+    saved = nlp_cache.load_json(path)
+    if isinstance(saved, list) and len(saved) == 2:
+        return (None if saved[0] is None else float(saved[0])), str(saved[1])
     env, why = _envelope_here(params, beta_deg, margins.clearance, relabel, margins.hip_floor)
-    return (None, why) if env is None else (env.max_epsilon, "")
+    bound = None if env is None else env.max_epsilon
+    nlp_cache.save_json(path, [bound, why])
+    return bound, why
 
 
 @functools.lru_cache(maxsize=64)
