@@ -1,6 +1,7 @@
 """The bipeds' synthesis and walk: IPOPT solve times of the default gait (issue #15's targets: RABBIT 1.5 s,
-three-link 0.5 s) and real-time factors in MuJoCo (RK4, 0.5 ms, the VHC controller as MuJoCo's own C
-callback, and as a Python callback of the same compiled C), medians of several runs, as tables.
+three-link 0.5 s) and real-time factors in MuJoCo (RK4, 0.5 ms): the loop's steps in C around the VHC controller
+as MuJoCo's own C callback, that callback under the Python loop, and a Python callback of the same compiled C;
+medians of several runs, as tables.
 
 Run: .venv/bin/python benchmarks/bench_bipeds.py [--repeats 3] [--steps 10]
 Each robot's default gait (0.5 m steps at 0.6 m/s) is solved `--repeats` times after the NLP is built (the
@@ -34,11 +35,11 @@ def main() -> None:
         print(f"{name:10s} {statistics.median(x['solve_seconds'] for x in solves):22.3f} {target:>10s} "
               f"{solves[0]['iterations']:10d} {a.repeats:4d}")
     print()
-    print(f"{'robot':10s} {'controller':>10s} {'steps':>5s} {'simulated (s)':>13s} {'median wall (s)':>15s} "
+    print(f"{'robot':10s} {'loop':>10s} {'steps':>5s} {'simulated (s)':>13s} {'median wall (s)':>15s} "
           f"{'real-time factor':>16s} {'runs':>4s}")
     for name in ROBOTS:
         g = gaits[name]
-        for native in (True, False):
+        for native in (True, "callback", False):
             walk_biped(g, 2, native=native)
             runs = []
             for _ in range(a.repeats):
@@ -47,7 +48,7 @@ def main() -> None:
                 runs.append((time.perf_counter() - t0, r.sim_seconds))
             wall = statistics.median(w for w, _ in runs)
             sim = statistics.median(s for _, s in runs)
-            kind = "C" if r.native else "Python"
+            kind = {True: "C steps", "callback": "C callback"}.get(native, "Python") if r.native else "Python"
             print(f"{name:10s} {kind:>10s} {a.steps:5d} {sim:13.2f} {wall:15.2f} "
                   f"{statistics.median(s / w for w, s in runs):15.2f}x {a.repeats:4d}")
 

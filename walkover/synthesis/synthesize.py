@@ -698,7 +698,7 @@ def _from_envelope(params, beta_deg, cost, tangent, relabel, ladder, progress, d
 
 
 ENVELOPE_SCHEME = "spline"  # the envelope's path is a graph q2(theta), the B-splines' own coordinates
-ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # about 1 s; the bound it gives is within 0.03 of a 4x finer grid's
+ENVELOPE_GRID = {"n_theta": 201, "n_q2": 2001}  # 0.25 s; the bound it gives is within 0.03 of a 4x finer grid's
 ENVELOPE_SLACK = 0.05  # an eased epsilon this far beyond the coarse bound is still tried
 ENVELOPE_SMOOTHING = 0.0075  # of theta_b: the Gaussian's width that rounds the envelope path's sweeps off
 # B-spline spans for the envelope's start (24 converge to curves that miss the clearance), then twice as many
