@@ -7,11 +7,12 @@ PYTHON ?= python3
 
 .PHONY: demo test test-all test-min lint bench install clean
 
-# uv resolves and installs in parallel: 23 s against pip's 79 s on a fresh machine with no download cache
+# uv installs in parallel: 33 s against pip's 79 s on a fresh machine with no download cache. The bytecode is
+# compiled at install (10 s), else the first test processes all compile the same modules at once (+80 s of tests)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet uv
-	$(VENV)/bin/uv pip install --quiet --python $(PY) -e '.[dev]'
+	$(VENV)/bin/uv pip install --quiet --compile-bytecode --python $(PY) -e '.[dev]'
 	touch $(STAMP)
 
 install: $(STAMP)
