@@ -58,12 +58,12 @@ class Sensing:
         object.__setattr__(self, "seed", integer("seed", self.seed, low=0))
 
     @property
-    def active(self) -> bool:
-        return self.noise_q > 0 or self.noise_qd > 0 or self.delay > 0
-
-    @property
     def noisy(self) -> bool:
         return self.noise_q > 0 or self.noise_qd > 0
+
+    @property
+    def active(self) -> bool:
+        return self.noisy or self.delay > 0
 
     def lag(self, timestep: float) -> int:
         """Physics steps between a reading and the motor's use of the torque computed from it."""
@@ -72,11 +72,10 @@ class Sensing:
     def reading_errors(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """The next n steps' reading errors (q1, q2, qd1, qd2), drawn step after step from rng: the Python and
         the native sampled controllers read the same stream whatever batches they draw it in."""
-        stds = [s for s in (self.noise_q, self.noise_qd) if s > 0]
-        z = rng.standard_normal((n, 2 * len(stds)))
+        std = np.array([self.noise_q, self.noise_q, self.noise_qd, self.noise_qd])
+        on = std > 0
         out = np.zeros((n, 4))
-        for j, (k, std) in enumerate((k, s) for k, s in enumerate((self.noise_q, self.noise_qd)) if s > 0):
-            out[:, 2 * k:2 * k + 2] = std * z[:, 2 * j:2 * j + 2]
+        out[:, on] = std[on] * rng.standard_normal((n, int(on.sum())))
         return out
 
 
