@@ -58,11 +58,15 @@ void walkover_configure(const double* phase_tail, const double* tau_tail, double
   arg_phase[0] = in_phase; res_phase[0] = out_phase; arg_tau[0] = in_tau; res_tau[0] = out_tau;
 }
 
-/* tau* at the joint readings (q1, q2, v1, v2): the latest output in walkover_last, the torque within the limit */
-static double control_at(double q1, double q2, double v1, double v2) {
+static double phase_at(double q1, double q2) {
   in_phase[0] = q1; in_phase[1] = q2;
   phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
-  double th = out_phase[0];
+  return out_phase[0];
+}
+
+/* tau* at the joint readings (q1, q2, v1, v2): the latest output in walkover_last, the torque within the limit */
+static double control_at(double q1, double q2, double v1, double v2) {
+  double th = phase_at(q1, q2);
   double S0, S1, S2;
   const double* cc;
   double dx, beyond = 0.0;             /* beyond an end: controller.continuation from that end */
@@ -96,12 +100,6 @@ static double control_at(double q1, double q2, double v1, double v2) {
   walkover_last[0] = tau; walkover_last[1] = out_tau[1]; walkover_last[2] = out_tau[2];
   walkover_last[3] = th; walkover_last[4] = out_tau[3];
   return tau;
-}
-
-static double phase_at(double q1, double q2) {
-  in_phase[0] = q1; in_phase[1] = q2;
-  phase_flat(arg_phase, res_phase, iw_buf, w_buf, 0);
-  return out_phase[0];
 }
 
 void walkover_control(const mjModel* m, mjData* d) {

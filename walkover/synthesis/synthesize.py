@@ -706,10 +706,11 @@ ENVELOPE_SMOOTHING = 0.0075  # of theta_b: the Gaussian's width that rounds the 
 ENVELOPE_SPANS = (36, 72, 144)
 
 
+@functools.lru_cache(maxsize=64)
 def _envelope(params, beta_deg, margins, relabel) -> tuple[float | None, str]:
     """The energy envelope's largest epsilon of (34) here for the margins' clearance and hip floor (theory.envelope,
     coarse grid), or None and why there is none. Kept in the cache folder (nlp_cache), as every synth asks."""
-    key = ("envelope", repr(params), float(beta_deg), margins.clearance, relabel, margins.hip_floor, ENVELOPE_GRID)
+    key = (repr(params), float(beta_deg), margins.clearance, relabel, margins.hip_floor, ENVELOPE_GRID)
     path = nlp_cache.entry_path(key, "envelope", ".json")
     saved = nlp_cache.load_json(path)
     if isinstance(saved, list) and len(saved) == 2:
