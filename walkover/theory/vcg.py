@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from walkover.common.compiled import Batched
 from walkover.theory.model import control_field, symbolic, velocity_relabel
 from walkover.theory.params import Params
 
@@ -92,6 +93,14 @@ def coordinate_functions() -> dict[str, ca.Function]:
     }
 
 
+@functools.cache
+def _coordinate_grid() -> Batched:
+    """F, F', F'', G, G', G'' at a whole array of q2 in one call (a gait's samples, Newton's iterates)."""
+    q2, p = ca.SX.sym("q2"), ca.SX.sym("p", 6)
+    f = coordinate_functions()
+    return Batched(ca.Function("coordinates", [q2, p], [ca.vertcat(*f["F"](q2, p), *f["G"](q2, p))]))
+
+
 @dataclass(frozen=True)
 class Coordinates:
     """Commuting coordinates (t, s) for one robot; f_sign orients f as in step 3 of Section IX."""
@@ -105,13 +114,14 @@ class Coordinates:
 
     def F(self, q2):
         """F(q2) with F' = -D12/D11, and its first two derivatives."""
-        r = coordinate_functions()["F"](np.atleast_1d(np.asarray(q2, float)).reshape(1, -1), self._p)
-        return tuple(np.array(x).reshape(-1) for x in r)
+        return tuple(self._grid(q2)[:3])
 
     def G(self, q2):
         """G(q2) with G' = det D / D11 > 0, and its first two derivatives."""
-        r = coordinate_functions()["G"](np.atleast_1d(np.asarray(q2, float)).reshape(1, -1), self._p)
-        return tuple(np.array(x).reshape(-1) for x in r)
+        return tuple(self._grid(q2)[3:])
+
+    def _grid(self, q2) -> np.ndarray:
+        return _coordinate_grid()(np.atleast_1d(np.asarray(q2, float)).reshape(-1), np.reshape(self._p, (-1, 1)))
 
     def t(self, q) -> np.ndarray:
         """t(q) = f_sign (F(q2) - q1): the VCG's clock, dt/dtheta = 1 for every control."""
