@@ -1,10 +1,9 @@
 """The basin of attraction: MuJoCo against the reduced model (18), the classes, and the command."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.theory.reduced import push_terms, simulate_reduced, simulate_reduced_batch, terms
 from walkover.workflows.basin import _push, basin_point, classify, default_grid, reduced_prediction
@@ -99,8 +98,7 @@ def test_the_reduced_start_grid_ignores_the_hip_offset(gait_j1):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return walkover(*args, cwd=cwd, timeout=300)
 
 
 @pytest.mark.long

@@ -2,12 +2,11 @@
 the literature's coefficient relations of hybrid invariance, pass the same checks and walk in MuJoCo;
 and the VCG's gaits need not be a graph over that phase (the paper's point)."""
 import math
-import subprocess
-import sys
 from math import comb
 
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.gait.checks import check_gait
 from walkover.synthesis.problem import PHASES, REGULARITY
@@ -139,8 +138,7 @@ def test_a_biped_bezier_gait_is_a_polynomial_of_its_virtual_leg_and_walks():
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=600)
+    return walkover(*args, cwd=cwd, timeout=600)
 
 
 def test_synth_method_bezier_writes_the_same_gait_file(tmp_path):

@@ -2,12 +2,11 @@
 swap and impact, the n-DOF VCG's reduced dynamics, and gaits synthesized and walked in MuJoCo."""
 import json
 import math
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.gait.biped import BipedGait
 from walkover.gait.biped_checks import check_biped, cycle_profile
@@ -80,8 +79,7 @@ def test_the_plastic_impact_agrees_with_mujocos(name):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=600)
+    return walkover(*args, cwd=cwd, timeout=600)
 
 
 @pytest.fixture(scope="module")

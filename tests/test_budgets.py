@@ -1,11 +1,10 @@
 """Buildable gaits: budgets on the limit cycle, GRF-aware synthesis, a walkover that needs no pin."""
 import json
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.gait.checks import check_gait
 from walkover.physics.runner import run
@@ -82,8 +81,7 @@ def test_infeasible_budget_exits_4_naming_the_binding_constraint(tmp_path):
     # the tangent searched as synth does by default: which row ends a failed solve most violated depends on IPOPT's
     # path, and from a fixed tangent of 160 deg it ends with the budgets met and the dynamics not
     out = tmp_path / "g.json"
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--max-torque", "0.5", "-o", str(out),
-                        "--json"], capture_output=True, text=True, timeout=300)
+    r = walkover("synth", "--beta", "45", "--max-torque", "0.5", "-o", str(out), "--json", timeout=300)
     assert r.returncode == 4 and "binding constraint: torque budget" in r.stderr and not out.exists()
     assert re.search(r"torque budget \(violated by [0-9.e+-]+ N m\)", r.stderr)  # the amount, with its unit
     assert json.loads(r.stdout.strip().splitlines()[-1])["binding"] == "torque budget"
@@ -162,8 +160,7 @@ def test_gait_that_needs_the_pin_loses_its_footing_on_frictional_contact(gait_j1
 def test_synth_defaults_to_budgets_an_order_of_magnitude_below_plain_j1(tmp_path):
     def synth(*extra):
         out = tmp_path / f"g{len(extra)}.json"
-        r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", *extra, "-o", str(out), "--json"],
-                           capture_output=True, text=True, timeout=300)
+        r = walkover("synth", "--beta", "45", *extra, "-o", str(out), "--json", timeout=300)
         assert r.returncode == 0, r.stderr
         return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -175,6 +172,5 @@ def test_synth_defaults_to_budgets_an_order_of_magnitude_below_plain_j1(tmp_path
 
 
 def test_no_budgets_with_a_budget_is_refused(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--no-budgets", "--max-torque", "9",
-                        "-o", str(tmp_path / "g.json")], capture_output=True, text=True, timeout=300)
+    r = walkover("synth", "--beta", "45", "--no-budgets", "--max-torque", "9", "-o", str(tmp_path / "g.json"), timeout=300)
     assert r.returncode == 2 and "contradicts" in r.stderr and not (tmp_path / "g.json").exists()

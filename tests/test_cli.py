@@ -6,13 +6,30 @@ import sys
 import tempfile
 
 import pytest
+from command_line import walkover
 
 WORKDIR = tempfile.mkdtemp(prefix="walkover-cli-")  # default recordings/ land here, not in the checkout
 
 
 def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=WORKDIR)
+    return walkover(*args, timeout=timeout, cwd=WORKDIR)
+
+
+def test_a_forked_command_is_what_a_new_interpreter_runs(tmp_path, gait_j1):
+    """The tests' `walkover(...)` (forked from a process that imported the package) gives the exit code, stdout
+    and stderr that `python -m walkover` gives: successes, usage errors and refused inputs."""
+    gait = tmp_path / "g.json"
+    gait_j1.save(gait)
+    cases = [["--version"], ["synth", "--bogus"], ["synth", "--beta", "nan", "-o", str(tmp_path / "x.json")],
+             ["check", str(gait), "--json"], ["check", str(tmp_path / "missing.json")]]
+    codes = set()
+    for args in cases:
+        forked = walkover(*args, cwd=tmp_path)
+        codes.add(forked.returncode)
+        new = subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, cwd=tmp_path,
+                             timeout=120)
+        assert (forked.returncode, forked.stdout, forked.stderr) == (new.returncode, new.stdout, new.stderr), args
+    assert codes == {0, 2}
 
 
 def test_synth_writes_file_and_json(tmp_path):
@@ -145,22 +162,17 @@ def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path
     import os
 
     env = {**os.environ, "WALKOVER_CACHE_DIR": "off"}
-    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build"], capture_output=True, text=True, env=env,
-                       cwd=WORKDIR, timeout=60)
+    r = walkover("cache", "build", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 2 and "WALKOVER_CACHE_DIR" in r.stderr and "Traceback" not in r.stderr
     env["WALKOVER_CACHE_DIR"] = str(tmp_path)
-    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build", "--nodes", "3"], capture_output=True,
-                       text=True, env=env, cwd=WORKDIR, timeout=60)
+    r = walkover("cache", "build", "--nodes", "3", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 2 and "nodes" in r.stderr and not list(tmp_path.iterdir())
-    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "build", "--robot", "rabbit", "--transcription",
-                        "spline"], capture_output=True, text=True, env=env, cwd=WORKDIR, timeout=60)
+    r = walkover("cache", "build", "--robot", "rabbit", "--transcription", "spline", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 2 and "acrobot's" in r.stderr and not list(tmp_path.iterdir())
     for name in ("nlp-a.casadi", "nlp-a.so", "nlp-b.casadi", "notes.txt"):
         (tmp_path / name).write_bytes(b"x" * 1000)
-    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "show", "--json"], capture_output=True, text=True,
-                       env=env, cwd=WORKDIR, timeout=60)
+    r = walkover("cache", "show", "--json", env=env, cwd=WORKDIR, timeout=60)
     shown = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 0 and [e["compiled"] for e in shown["entries"]] == [True, False]
-    r = subprocess.run([sys.executable, "-m", "walkover", "cache", "clear"], capture_output=True, text=True, env=env,
-                       cwd=WORKDIR, timeout=60)
+    r = walkover("cache", "clear", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]

@@ -2,10 +2,9 @@
 import json
 import math
 import re
-import subprocess
-import sys
 
 import pytest
+from command_line import walkover
 
 from walkover.gait.checks import check_gait
 from walkover.gait.gait import Gait
@@ -33,8 +32,7 @@ def test_an_epsilon_given_is_kept():
 @pytest.mark.slow
 def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_ones_stay_hard(tmp_path):
     out = tmp_path / "g.json"
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "55", "-o", str(out), "--json"],
-                       capture_output=True, text=True, timeout=600)
+    r = walkover("synth", "--beta", "55", "-o", str(out), "--json", timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads(r.stdout.strip().splitlines()[-1])
     assert s["budgets_met"] is False and "nearest" in s["file_name"]
@@ -44,8 +42,7 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     assert "budget not met: max_torque asked 20 N m" in r.stdout
     assert check_gait(Gait.load(str(out))).passed
     hard = tmp_path / "h.json"
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "55", "--max-torque", "20", "--min-normal",
-                        "-3", "-o", str(hard)], capture_output=True, text=True, timeout=600)
+    r = walkover("synth", "--beta", "55", "--max-torque", "20", "--min-normal", "-3", "-o", str(hard), timeout=600)
     assert r.returncode == 4 and "binding constraint" in r.stderr and not hard.exists()
 
 
@@ -114,13 +111,12 @@ def test_proposition_2s_sliver_has_gaits_on_the_b_splines_that_walk_in_mujoco():
 @pytest.mark.slow
 def test_synth_falls_back_to_the_b_splines_only_when_no_transcription_is_named(tmp_path):
     out = tmp_path / "g.json"
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "140", "--no-budgets", "-o", str(out)],
-                       capture_output=True, text=True, timeout=600)
+    r = walkover("synth", "--beta", "140", "--no-budgets", "-o", str(out), timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "note: legendre collocation found no gait" in r.stdout
     assert Gait.load(out).solver["scheme"] == "spline"
-    r = subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "140", "--no-budgets", "--transcription",
-                        "legendre", "-o", str(tmp_path / "h.json")], capture_output=True, text=True, timeout=600)
+    r = walkover("synth", "--beta", "140", "--no-budgets", "--transcription", "legendre", "-o", str(tmp_path / "h.json"),
+                 timeout=600)
     assert r.returncode == 4 and not (tmp_path / "h.json").exists()
 
 

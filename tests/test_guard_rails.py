@@ -3,6 +3,7 @@
 Every command runs in-process through `walkover.cli.main.main`, so an exception escaping it is a
 traceback and fails the case. Inputs are hashed before and after each case.
 """
+import fcntl
 import hashlib
 import json
 import math
@@ -10,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -425,6 +427,14 @@ def _listening_ports() -> dict[int, set[str]]:
     return out
 
 
+@pytest.fixture
+def serve_turn():
+    """The rerun server's ports are one resource: the tests that serve take turns, whichever worker runs them."""
+    with open(os.path.join(tempfile.gettempdir(), "walkover-tests-serve.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
 def _serve(corpus, sigint_ignored=False):
     """`walkover replay run.mcap --serve` once it serves (SIGINT ignored from the start, as in a shell's
     background job, if asked)."""
@@ -459,7 +469,7 @@ def _stopped(proc, ports, sig):
     assert not any(p in _listening_ports() for p in ports)  # the server went away with walkover
 
 
-def test_serve_binds_to_loopback_only(corpus):
+def test_serve_binds_to_loopback_only(corpus, serve_turn):
     proc, ports = _serve(corpus)
     try:
         listening = _listening_ports()
@@ -470,7 +480,7 @@ def test_serve_binds_to_loopback_only(corpus):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_a_served_review_stops_on_ctrl_c_or_sigterm_even_started_in_the_background(corpus, sig):
+def test_a_served_review_stops_on_ctrl_c_or_sigterm_even_started_in_the_background(corpus, serve_turn, sig):
     """Started with SIGINT ignored (a shell's `&`), walkover still stops on Ctrl-C as it says, and SIGTERM
     (`kill`) does not leave the server, which runs in a session of its own, behind."""
     proc, ports = _serve(corpus, sigint_ignored=True)

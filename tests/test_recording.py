@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 import rerun.chunk as rc
+from command_line import walkover
 
 from walkover.physics.runner import run
 from walkover.recording.mcap import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
@@ -84,7 +85,7 @@ def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
     path, live_rrd, res, _, _ = recorded
     if which == "replay":
         rrd = str(tmp_path / "replay.rrd")
-        r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--save", rrd], capture_output=True, text=True)
+        r = walkover("replay", path, "--save", rrd)
         assert r.returncode == 0, r.stderr
     else:
         rrd = live_rrd
@@ -119,8 +120,7 @@ def test_rrd_files_read_back_with_rerun(recorded, tmp_path, which):
 
 def _start_writer(tmp_path, steps=60):
     gait = tmp_path / "g.json"
-    subprocess.run([sys.executable, "-m", "walkover", "synth", "--beta", "45", "--cost", "J2", "-o", str(gait)],
-                   check=True, capture_output=True)
+    assert walkover("synth", "--beta", "45", "--cost", "J2", "-o", str(gait)).returncode == 0
     out = tmp_path / "killed.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "walkover", "validate", str(gait), "--steps", str(steps),
                              "--record", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -151,8 +151,7 @@ def test_sigkill_loses_only_the_open_chunk_and_recover_salvages_the_rest(tmp_pat
             except Exception:
                 pass  # the torn tail
     fixed = tmp_path / "fixed.mcap"
-    r = subprocess.run([sys.executable, "-m", "walkover", "recover", str(out), "-o", str(fixed)],
-                       capture_output=True, text=True)
+    r = walkover("recover", str(out), "-o", str(fixed))
     assert r.returncode == 0, r.stderr
     rec = read_recording(str(fixed))
     assert sum(rec.counts.values()) == on_disk  # every message of every complete chunk is salvaged
@@ -179,7 +178,7 @@ def test_bad_files_get_clear_errors(tmp_path, content, match, cmd):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(content)
     extra = {"replay": ["--save", str(tmp_path / "o.rrd")], "recover": ["-o", str(tmp_path / "o.mcap")], "info": []}[cmd]
-    r = subprocess.run([sys.executable, "-m", "walkover", cmd, str(bad), *extra], capture_output=True, text=True)
+    r = walkover(cmd, str(bad), *extra)
     assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "o.rrd").exists() and not (tmp_path / "o.mcap").exists()
 
@@ -190,7 +189,7 @@ def test_truncated_file_points_to_recover(recorded, tmp_path, cmd):
     bad = tmp_path / "cut.mcap"
     bad.write_bytes(data[: len(data) // 2])
     extra = ["--save", str(tmp_path / "o.rrd")] if cmd == "replay" else []
-    r = subprocess.run([sys.executable, "-m", "walkover", cmd, str(bad), *extra], capture_output=True, text=True)
+    r = walkover(cmd, str(bad), *extra)
     assert r.returncode == 2 and "walkover recover" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -207,7 +206,7 @@ def test_events_sit_on_the_step_they_happened_in(recorded, tmp_path, which):
     rrd = live_rrd
     if which == "replay":
         rrd = str(tmp_path / "replay.rrd")
-        r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--save", rrd], capture_output=True, text=True)
+        r = walkover("replay", path, "--save", rrd)
         assert r.returncode == 0, r.stderr
     rows = []
     for ch in _rrd_entities(rrd)["/events"]:
@@ -228,8 +227,7 @@ def test_foxglove_layout_names_only_what_recordings_hold(recorded, tmp_path):
     from mcap_protobuf.decoder import DecoderFactory
 
     out = tmp_path / "layout.json"
-    r = subprocess.run([sys.executable, "-m", "walkover", "foxglove-layout", "-o", str(out)], capture_output=True,
-                       text=True)
+    r = walkover("foxglove-layout", "-o", str(out))
     assert r.returncode == 0, r.stderr
     layout = json.loads(out.read_text())
     wanted = {}  # topic -> fields
@@ -280,8 +278,7 @@ def test_two_runs_replay_side_by_side_each_under_its_own_root(recorded, tmp_path
     with Recorder(other, gait_j2, gait_j2.params, {"contact": "friction", "mu": 0.6}) as rec:
         res2 = run(gait_j2, steps=3, observers=[rec])
     rrd = str(tmp_path / "cmp.rrd")
-    r = subprocess.run([sys.executable, "-m", "walkover", "replay", path, other, "--labels", "J1,J2", "--save", rrd],
-                       capture_output=True, text=True)
+    r = walkover("replay", path, other, "--labels", "J1,J2", "--save", rrd)
     assert r.returncode == 0, r.stderr
     ents = _rrd_entities(rrd)
     assert np.allclose(_scalars(ents["/runs/1/plots/theta_dot/theta_dot"]), res.theta_dot, rtol=0, atol=1e-12)
@@ -291,7 +288,6 @@ def test_two_runs_replay_side_by_side_each_under_its_own_root(recorded, tmp_path
     # the friction limit is drawn for the run on frictional settings only, at its mu
     assert "/runs/1/plots/friction_ratio/mu" not in ents
     assert set(_scalars(ents["/runs/2/plots/friction_ratio/mu"])) == {0.6}
-    bad = subprocess.run([sys.executable, "-m", "walkover", "replay", path, "--labels", "a,b", "--save",
-                          str(tmp_path / "x.rrd")], capture_output=True, text=True)
+    bad = walkover("replay", path, "--labels", "a,b", "--save", str(tmp_path / "x.rrd"))
     assert bad.returncode == 2 and "one non-empty label per recording" in bad.stderr
     assert not (tmp_path / "x.rrd").exists()

@@ -1,11 +1,10 @@
 """Robustness runs: sensing (noise, delay), model mismatch, the servo hip of Section X, and the command."""
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.common.values import BadValue
 from walkover.physics.controller import BLEND, VHCController, _Curve
@@ -128,9 +127,8 @@ def test_robustness_command_sweeps_maps_and_reports(gait_j1, tmp_path):
     gait = tmp_path / "j1.json"
     gait_j1.save(gait)
     out = tmp_path / "rob"
-    r = subprocess.run([sys.executable, "-m", "walkover", "robustness", str(gait), "--vary", "m=0.95,1.05",
-                        "--vary", "delay=0,0.5", "--map", "m,delay", "--steps", "8", "--workers", "1", "-o", str(out),
-                        "--json"], capture_output=True, text=True, timeout=600)
+    r = walkover("robustness", str(gait), "--vary", "m=0.95,1.05", "--vary", "delay=0,0.5", "--map", "m,delay",
+                 "--steps", "8", "--workers", "1", "-o", str(out), "--json", timeout=600)
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert len([p for p in res["points"] if "m,delay" in p["groups"]]) == 4
@@ -140,6 +138,5 @@ def test_robustness_command_sweeps_maps_and_reports(gait_j1, tmp_path):
     assert abs(nominal["eigenvalue"] - gait_j1.eigenvalue) < 0.02
     heavy = [p for p in res["points"] if p["setting"] == {"m": 1.05}][0]
     assert heavy["walks"] and abs(heavy["fixed_point_error"]) > 1e-3  # the mismatch moves the cycle
-    r = subprocess.run([sys.executable, "-m", "walkover", "robustness", str(gait), "-o", str(tmp_path / "x")],
-                       capture_output=True, text=True, timeout=120)
+    r = walkover("robustness", str(gait), "-o", str(tmp_path / "x"), timeout=120)
     assert r.returncode == 2 and "--vary" in r.stderr and not (tmp_path / "x").exists()

@@ -3,11 +3,10 @@ import json
 import math
 import os
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from command_line import walkover
 
 from walkover.physics.runner import run
 from walkover.theory.params import Params
@@ -17,8 +16,7 @@ from walkover.workflows.sweep import points, run_sweep, sweep_point, write_table
 
 
 def cli(*args, env=None, timeout=600):
-    return subprocess.run([sys.executable, "-m", "walkover", *args], capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, **(env or {})})
+    return walkover(*args, timeout=timeout, env={**os.environ, **(env or {})})
 
 
 @pytest.mark.long
