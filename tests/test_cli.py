@@ -48,8 +48,9 @@ def test_synth_writes_file_and_json(tmp_path):
 @pytest.mark.parametrize("args,code,match", [
     (["--beta", "90"], 3, "Proposition 2"),
     (["--beta", "45", "--tangent", "250"], 3, "Proposition 2 condition"),
-    # the same infeasible clearance as test_synthesis's library test; slow, so only in make test-all
-    pytest.param(["--beta", "45", "--clearance", "3"], 4, "did not converge", marks=pytest.mark.slow),
+    # the same infeasible clearance as test_synthesis's library test, where IPOPT fails: the energy envelope,
+    # asked before any solve, finds no configuration 3 m above the ground
+    (["--beta", "45", "--clearance", "3"], 3, "no VHC exists"),
     (["--beta", "nan"], 2, "not a finite number"),
     (["--beta", "200"], 2, "must lie in [5, 170]"),
     (["--beta", "45", "--params", "m=-1"], 2, "m=-1"),
