@@ -357,8 +357,9 @@ def test_native_code_is_kept_in_the_one_cache_folder_or_nowhere_when_it_is_off(t
 
 @pytest.mark.parametrize("compiler", [True, False])
 def test_a_batch_of_points_is_evaluated_as_casadis_map_evaluates_it(monkeypatch, compiler):
-    """common.compiled.Batched (the energy envelope's grid rows): the C loop over points, and without a C compiler
-    CasADi's own map, give f.map(n) to the bit, with (k, 1) columns and scalars holding for every point."""
+    """common.compiled.Batched (the energy envelope's grid rows, a gait's samples): the C loop over points, and
+    without a C compiler CasADi's own map, give f.map(n) to the bit, with (k, 1) columns and scalars holding for
+    every point, whole or split into f's outputs."""
     import shutil
 
     from walkover.common.compiled import Batched
@@ -376,3 +377,5 @@ def test_a_batch_of_points_is_evaluated_as_casadis_map_evaluates_it(monkeypatch,
     got = b(q, q_plus, -1.0, p)
     want = np.vstack([np.array(x) for x in f.map(257)(q, np.tile(q_plus, 257), -1.0, np.tile(p, 257))])
     assert got.shape == (2, 257) and np.array_equal(got, want)
+    M, dV = b.outputs(q, q_plus, -1.0, p)  # split as f's outputs, each (k, n)
+    assert np.array_equal(M, want[:1]) and np.array_equal(dV, want[1:])

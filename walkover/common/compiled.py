@@ -130,6 +130,7 @@ class Batched:
     def __init__(self, f: ca.Function):
         self.f = _flat(f)
         self.n_in, self.n_out = self.f.nnz_in(0), self.f.nnz_out(0)
+        self._rows = np.cumsum([f.numel_out(k) for k in range(f.n_out())])[:-1]  # where each output's rows end
         name = self.f.name()
         sizes = {"n_arg": max(self.f.sz_arg(), 1), "n_res": max(self.f.sz_res(), 1), "n_iw": max(self.f.sz_iw(), 1),
                  "n_w": max(self.f.sz_w(), 1)}
@@ -157,3 +158,7 @@ class Batched:
         if self._fn(xt.ctypes.data, y.ctypes.data, n):
             raise ArithmeticError(f"{self.f.name()} failed at one of {n} points")
         return y.T
+
+    def outputs(self, *inputs) -> list[np.ndarray]:
+        """As calling it, split into f's outputs: each a (k, n) array of its k numbers at the n points."""
+        return np.split(self(*inputs), self._rows)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from walkover.common.compiled import Batched
 from walkover.theory.model import symbolic
 from walkover.theory.reduced import reduced_terms, virtual_mass, virtual_potential
 
@@ -63,9 +64,11 @@ def demands_function() -> ca.Function:
 
 
 @functools.cache
-def _swing_height() -> ca.Function:
-    q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 6)
-    return ca.Function("swing_height", [q, p], [symbolic()["swing_foot"](q, p)[1]])
+def _cycle_grid() -> Batched:
+    """`demands_function` and the swing foot's height at a cycle's samples in one call."""
+    q, dq, ddq, w2, p = ca.SX.sym("q", 2), ca.SX.sym("dq", 2), ca.SX.sym("ddq", 2), ca.SX.sym("w2"), ca.SX.sym("p", 6)
+    return Batched(ca.Function("cycle_profile", [q, dq, ddq, w2, p],
+                               [*demands_function()(q, dq, ddq, w2, p), symbolic()["swing_foot"](q, p)[1]]))
 
 
 def cycle_profile(gait, n: int = 2001) -> CycleProfile:
@@ -78,12 +81,12 @@ def cycle_profile(gait, n: int = 2001) -> CycleProfile:
     M = virtual_mass(p, q[:, 1], q[0, 1])
     V = virtual_potential(p, th, q, gait.f_sign)
     w = np.sqrt(np.maximum((gait.delta**2 * gait.theta_dot_b**2 - 2 * V) / M, 0.0))
-    tau, force, resid, qdd = (np.array(x) for x in demands_function()(q.T, dq.T, ddq.T, (w**2)[None, :], p.vector()))
-    height = np.array(_swing_height()(q.T, p.vector())).reshape(-1)
+    tau, force, resid, qdd, height = _cycle_grid().outputs(q.T, dq.T, ddq.T, w**2,
+                                                           np.reshape(p.vector(), (-1, 1)))
     from scipy.integrate import cumulative_trapezoid
 
     time = cumulative_trapezoid(1.0 / np.maximum(w, 1e-9), th, initial=0.0)
-    return CycleProfile(th, time, q, dq * w[:, None], qdd.T, w, tau.reshape(-1), force.T, height,
+    return CycleProfile(th, time, q, dq * w[:, None], qdd.T, w, tau.reshape(-1), force.T, height.reshape(-1),
                         float(np.abs(resid).max()))
 
 

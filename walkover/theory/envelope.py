@@ -21,7 +21,7 @@ import numpy as np
 from walkover.common.compiled import Batched
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
-from walkover.theory.reduced import virtual_functions, virtual_mass
+from walkover.theory.reduced import virtual_grid, virtual_mass
 from walkover.theory.vcg import Coordinates, admissible_tangents, clearance_floor, endpoints, proposition1, safe_set
 
 Q2_PAD = 0.5  # rad beyond [-pi, pi]: the curve's q2 may leave the principal range near the ends
@@ -104,7 +104,7 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
 @functools.cache
 def _grid_functions() -> tuple[Batched, Batched, Batched]:
     """The swing foot, the hip and (M, dV/dtheta) (16) at a whole row of the grid per call."""
-    return Batched(symbolic()["swing_foot"]), Batched(symbolic()["hip"]), Batched(virtual_functions())
+    return Batched(symbolic()["swing_foot"]), Batched(symbolic()["hip"]), virtual_grid()
 
 
 def _sweep(V: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
