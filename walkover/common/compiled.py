@@ -123,6 +123,11 @@ int {name}_batch(const double* x, double* y, long n) {{
 """
 
 
+def column(values) -> np.ndarray:
+    """One input of a Batched call that holds for every point: a (k, 1) column."""
+    return np.reshape(np.asarray(values, float), (-1, 1))
+
+
 class Batched:
     """`f` at many points in one call: inputs as the columns of a (n_in, n) array (CasADi's own layout for
     f.map(n)), outputs likewise (n_out, n). Native when a C compiler is present, else f.map(n): same numbers."""

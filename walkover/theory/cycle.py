@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from walkover.common.compiled import Batched
+from walkover.common.compiled import Batched, column
 from walkover.theory.model import symbolic
 from walkover.theory.reduced import reduced_terms, virtual_mass, virtual_potential
 
@@ -81,8 +81,7 @@ def cycle_profile(gait, n: int = 2001) -> CycleProfile:
     M = virtual_mass(p, q[:, 1], q[0, 1])
     V = virtual_potential(p, th, q, gait.f_sign)
     w = np.sqrt(np.maximum((gait.delta**2 * gait.theta_dot_b**2 - 2 * V) / M, 0.0))
-    tau, force, resid, qdd, height = _cycle_grid().outputs(q.T, dq.T, ddq.T, w**2,
-                                                           np.reshape(p.vector(), (-1, 1)))
+    tau, force, resid, qdd, height = _cycle_grid().outputs(q.T, dq.T, ddq.T, w**2, column(p.vector()))
     from scipy.integrate import cumulative_trapezoid
 
     time = cumulative_trapezoid(1.0 / np.maximum(w, 1e-9), th, initial=0.0)

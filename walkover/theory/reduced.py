@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-from walkover.common.compiled import Batched
+from walkover.common.compiled import Batched, column
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
 
@@ -82,11 +82,6 @@ def virtual_functions() -> ca.Function:
     return ca.Function("virtual", [q, q_plus, fs, p], [M, dV], ["q", "q_plus", "f_sign", "p"], ["M", "dV"])
 
 
-def _column(values) -> np.ndarray:
-    """One input that holds for every point of a Batched call."""
-    return np.reshape(np.asarray(values, float), (-1, 1))
-
-
 @functools.cache
 def virtual_grid() -> Batched:
     """`virtual_functions` at many configurations in one call (a curve's samples, a grid of the envelope)."""
@@ -97,13 +92,13 @@ def virtual_mass(params: Params, q2, q2_plus: float) -> np.ndarray:
     """M(theta) (16a) at the hip angles q2 along a curve with q2(theta_a) = q2_plus."""
     q2 = np.atleast_1d(np.asarray(q2, float))
     q = np.vstack([np.zeros_like(q2), q2])
-    return virtual_grid().outputs(q, _column([0.0, float(q2_plus)]), 1.0, _column(params.vector()))[0][0]
+    return virtual_grid().outputs(q, column([0.0, float(q2_plus)]), 1.0, column(params.vector()))[0][0]
 
 
 def virtual_potential(params: Params, theta, q, f_sign: float = 1.0) -> np.ndarray:
     """V(theta) (16b): the closed-form rate integrated along the samples q(theta) (V(theta_a) = 0)."""
     q = np.atleast_2d(np.asarray(q, float))
-    rate = virtual_grid().outputs(q.T, _column(q[0]), float(f_sign), _column(params.vector()))[1][0]
+    rate = virtual_grid().outputs(q.T, column(q[0]), float(f_sign), column(params.vector()))[1][0]
     from scipy.integrate import cumulative_simpson
 
     return cumulative_simpson(rate, x=theta, initial=0.0)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from walkover.common.compiled import Batched
+from walkover.common.compiled import Batched, column
 from walkover.theory.model import control_field, symbolic, velocity_relabel
 from walkover.theory.params import Params
 
@@ -121,7 +121,8 @@ class Coordinates:
         return tuple(self._grid(q2)[3:])
 
     def _grid(self, q2) -> np.ndarray:
-        return _coordinate_grid()(np.atleast_1d(np.asarray(q2, float)).reshape(-1), np.reshape(self._p, (-1, 1)))
+        """Rows F, F', F'', G, G', G'' at the q2 given."""
+        return _coordinate_grid()(np.atleast_1d(np.asarray(q2, float)).reshape(-1), column(self._p))
 
     def t(self, q) -> np.ndarray:
         """t(q) = f_sign (F(q2) - q1): the VCG's clock, dt/dtheta = 1 for every control."""
