@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from walkover.common.compiled import Batched
+from walkover.common.compiled import Batched, column
 from walkover.theory.model import symbolic
 from walkover.theory.params import Params
 from walkover.theory.reduced import virtual_grid, virtual_mass
@@ -56,9 +56,9 @@ def energy_envelope(params: Params, beta: float, clearance: float = 0.05, relabe
     theta = np.linspace(0.0, pr.theta_b, n_theta)
     q2 = np.linspace(-math.pi - Q2_PAD, math.pi + Q2_PAD, n_q2)
     F = c.F(q2)[0]
-    p = np.asarray(params.vector(), float).reshape(-1, 1)
+    p = column(params.vector())
     foot, hip, rates = _grid_functions()
-    q_plus = qp.reshape(-1, 1)
+    q_plus = column(qp)
     dtheta = theta[1] - theta[0]
     ends = (int(np.argmin(np.abs(q2 - qp[1]))), int(np.argmin(np.abs(q2 - qm[1]))))
     V, least, came = np.full(n_q2, np.inf), np.empty(n_theta), np.empty((n_theta, n_q2), dtype=np.int64)
