@@ -46,6 +46,22 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     assert r.returncode == 4 and "binding constraint" in r.stderr and not hard.exists()
 
 
+@pytest.mark.slow
+def test_an_elastic_solve_stopped_with_every_constraint_met_is_the_nearest_gait(tmp_path):
+    """beta = 60 deg (Table I): the elastic solve meets every constraint but not IPOPT's optimality tolerance
+    by its iteration limit. That iterate is a gait (the excess is a variable of the problem), far nearer the
+    budgets than the unbudgeted gait; its torque stays within the budget plus the excess it claims."""
+    out = tmp_path / "g.json"
+    r = walkover("synth", "--beta", "60", "-o", str(out), "--json", timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads(r.stdout.strip().splitlines()[-1])
+    assert s["budgets_met"] is False and s["tau_peak"] < 0.5 * s["unbudgeted_tau_peak"]
+    gait = Gait.load(str(out))
+    assert check_gait(gait).passed
+    excess = gait.solver["excess"]
+    assert s["tau_peak"] <= (20.0 + excess["tau_excess"]) * (1 + 1e-2)  # the smoothed curve, between nodes
+
+
 def test_the_free_aperture_is_no_worse_than_any_fixed_one():
     """--beta auto: the aperture as a decision variable. Its J1 objective is at most that of every fixed
     aperture tried (each solved with the same problem), the choice does not depend on the range around

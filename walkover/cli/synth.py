@@ -110,7 +110,7 @@ def _write_gait(a, gait) -> int:
     for text in describe_unmet(summary.get("unmet_budgets", {})):
         print(f"  budget not met: {text} (the nearest gait: the least excess the solver could reach; pass looser "
               "budgets to meet them)")
-    for key in ("eased", "fallback"):
+    for key in ("eased", "fallback", "elastic_stop"):
         if key in gait.solver:
             print(f"  note: {gait.solver[key]}")
     if a.json:

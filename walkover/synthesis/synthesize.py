@@ -346,9 +346,22 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
         sol = nlp.solve(values, start, x_g, v_g, bounds, progress)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
-        if sol.success:
+        if _usable(sol, elastic):
             break
     return sol, attempts
+
+
+# an elastic solve's last iterate with every constraint met to this (in each constraint's unit) is a gait
+ELASTIC_FEASIBLE = 1e-6
+
+
+def _usable(sol, elastic) -> bool:
+    """A converged solution, or an elastic one IPOPT stopped at its iteration limit with every constraint
+    met: every such iterate is a gait (the budgets' excess is a variable), only maybe not the least excess
+    (at 60 deg, Table I: 60.3 N m against the unbudgeted gaits' 282 N m and more, where the cost still moved
+    by 1e-4 at the 150th iteration)."""
+    return sol.success or bool(elastic) and sol.status == "Maximum_Iterations_Exceeded" and max(
+        sol.violations.values(), default=np.inf) <= ELASTIC_FEASIBLE
 
 
 def synthesize(
@@ -416,7 +429,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme, beta_bounds is not None)
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
                            warm, warm_only, beta_bounds, elastic, guess, phase)
-    if not sol.success:
+    if not _usable(sol, elastic):
         worst, amount = _binding(sol.violations, budgets, params, nlp.ocp)
         hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
                 if worst in BUDGET_CONSTRAINTS
@@ -471,6 +484,10 @@ def _finished_on(samples, params, beta_deg, cost, phi_opt, relabel, pr, sol, mar
     gait.name += _method_tag(gait)
     if elastic:  # a nearest gait claims no budget (its file names none); `unmet_budgets` says how far it is
         gait.solver["excess"] = {k: sol.z[k] for k in ELASTIC_VARIABLES}
+        if not sol.success:
+            gait.solver["elastic_stop"] = (f"the elastic solve stopped at IPOPT's iteration limit ({sol.iterations} "
+                                           f"iterations) with every constraint met to {ELASTIC_FEASIBLE:g}: the least "
+                                           "excess reached by then, not proven the least")
         return _rechecked(gait, NO_BUDGETS), sol
     return _rechecked(gait, budgets), sol
 
@@ -873,9 +890,10 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                              first.details)
     best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme,
                     degree, phase)
-    if best is plain and ease:
-        best = _nearer(best, _slowest(params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol,
-                                      progress, scheme, degree, phase), params, budgets)
+    if ease and (best is plain or "elastic_stop" in best.solver):  # not proven least: the nearest of those found
+        best = _nearer(_nearer(best, plain, params, budgets), _slowest(
+            params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol, progress, scheme, degree,
+            phase), params, budgets)
     best.solver.update(unbudgeted=needed, budgets_met=False, unmet_budgets=unmet_budgets(best.budgets, budgets),
                        **_fallback_note(plain))
     # never a plain name
