@@ -45,6 +45,19 @@ def test_budgeted_gait_honours_budgets_in_mujoco(budgeted, gait_j1):
     assert tau < gait_j1.budgets["tau_peak"] / 5  # far below the plain J1 gait
 
 
+def test_the_budgets_hold_at_the_ends_of_the_cycle_too():
+    """At 20 deg (Table I) the budgeted gait's torque peaks at theta_b, the collocation's last node, where no
+    collocation point lies: the budget's rows there keep the smoothed gait within 20 N m on the default 40
+    intervals, as MuJoCo measures it up to the impact."""
+    from walkover.theory.cycle import cycle_profile
+
+    g = synthesize(Params(), 20.0, "J1", budgets=Budgets(max_torque=20.0, min_normal=-3.0))
+    tau = np.abs(cycle_profile(g).tau)
+    assert g.solver["nodes"] == 40 and tau.max() <= 20.0 and tau.argmax() == len(tau) - 1
+    measured, fn_min, _ = converged_extremes(run(g, steps=10))
+    assert measured <= 20.0 * 1.01 and fn_min >= -3.0 - 0.01 * g.model.weight
+
+
 def test_budgeted_and_plain_gaits_get_distinct_names(budgeted):
     plain = synthesize(Params(), 40.0, "J1")
     assert plain.name == "beta40-J1" and budgeted.name == "beta40-J1-tau20-fn-3"

@@ -237,6 +237,13 @@ def test_every_row_group_of_the_nlp_has_the_unit_a_failed_solve_names_it_in(sche
             assert {k: len(v) for k, v in nlp._g_groups.items() if k.startswith("dynamics")} == {
                 "dynamics of q": 2 * N * (d + 1), "dynamics of u": N * (d + 1), "dynamics of V": N * (d + 1)}
             assert nlp.ocp.unit("dynamics of u") == "kg m^2" and nlp.ocp.unit("dynamics of q") == "rad"
+            # a path row at every collocation point and inner node; a budget's rows at both ends as well
+            inner = N * d + N - 1
+            assert len(nlp._g_groups["hip floor"]) == inner
+            if grf:
+                assert len(nlp._g_groups["torque budget"]) == 2 * (inner + 2)
+                assert len(nlp._g_groups["normal-force budget"]) == inner + 2
+                assert len(nlp._g_groups["friction cone"]) == 2 * inner  # held at the ends by the re-check
 
 
 def test_every_row_group_of_the_biped_nlps_has_a_unit():

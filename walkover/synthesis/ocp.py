@@ -37,6 +37,7 @@ class Constraint:
     expr: ca.SX
     lb: float | np.ndarray
     ub: float | np.ndarray
+    ends: bool = False  # a path constraint that holds at tau = 0 and 1 too
 
 
 @dataclass
@@ -92,11 +93,20 @@ class Ocp:
         every `Solution` reports it at its phases, so no consumer derives it again."""
         self.outputs[name] = expr
 
-    def subject_to(self, where: str, name: str, expr, lb, ub, unit: str = "") -> None:
-        """where: 'terminal' (x means x(1)), 'path' (every point) or 'scalar' (variables and parameters only); `unit`
-        is that of expr, in which a failed solve reports the violation."""
-        getattr(self, choice("where", where, ("terminal", "path", "scalar"))).append(Constraint(name, expr, lb, ub))
+    def subject_to(self, where: str, name: str, expr, lb, ub, unit: str = "", ends: bool = False) -> None:
+        """where: 'terminal' (x means x(1)), 'path' (every point inside the horizon; with `ends`, at tau = 0 and 1
+        as well) or 'scalar' (variables and parameters only); `unit` is that of expr, in which a failed solve
+        reports the violation. A path row is left off the ends by default because the boundary conditions fix the
+        configuration there, often on a geometric row's edge (the swing foot's clearance is 0 at both ends)."""
+        where = choice("where", where, ("terminal", "path", "scalar"))
+        if ends and where != "path":
+            raise ValueError("only a path constraint can hold at the ends as well")
+        getattr(self, where).append(Constraint(name, expr, lb, ub, ends))
         self._units[name] = unit
+
+    def at_ends(self) -> list[Constraint]:
+        """The path constraints that hold at tau = 0 and 1 as well."""
+        return [c for c in self.path if c.ends]
 
     # --- layout ---
     def unit(self, row: str) -> str:
@@ -280,6 +290,16 @@ class _Builder:
             n = c.expr.numel()
             self.add(c.name, values[o:o + n], c.lb, c.ub)
             o += n
+
+
+def _add_at_ends(ocp: Ocp, build: _Builder, Z, par, first: tuple, last: tuple) -> None:
+    """The path constraints that hold at the ends too, at tau = 0 and 1 (state and control there)."""
+    rows = ocp.at_ends()
+    if not rows:
+        return
+    f_ends = ca.Function("path_at_ends", [ocp.x, ocp.v, ocp.z, ocp.par, ocp.tau], [ca.vertcat(*[c.expr for c in rows])])
+    for (x, v), tau in ((first, 0.0), (last, 1.0)):
+        build.add_all(rows, f_ends(x, v, Z, par, tau))
 
 
 class _IterationReport(ca.Callback):
@@ -540,6 +560,7 @@ class CollocationNlp(TranscribedNlp):
             w.append(Xk)
             Xs.append(Xk)
             build.add_per_state(ocp, "dynamics", Xend - Xk)
+        _add_at_ends(ocp, build, Z, par, (Xs[0], Vs[0]), (Xk, Vs[-1]))
         self._T = T
         return w, J, Xk, Vs, Xs
 
@@ -687,6 +708,8 @@ class SplineNlp(TranscribedNlp):
         Xp, Vp = states(path_tau)
         for i in range(len(path_tau)):
             build.add_all(ocp.path, f_path(Xp[i, :].T, Vp[i, :].T, Z, par, path_tau[i]))
+        Xe, Ve = states(np.array([0.0, 1.0]))
+        _add_at_ends(ocp, build, Z, par, (Xe[0, :].T, Ve[0, :].T), (Xe[1, :].T, Ve[1, :].T))
         J = J + _boundary(ocp, Z, par, build, X[-1, :].T)
         # the smoothing integrand on the Gauss points: exact where the control's rate is a polynomial of degree
         # below d on each span

@@ -51,12 +51,15 @@ def _budgets(ocp: Ocp, D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p, qm, ep) -
     # a cone without a budget is switched off by an offset: a huge mu instead would still force Fn >= 0
     cone_off, impact_off = ocp.parameter("cone_off"), ocp.parameter("impact_cone_off")
     hip_torque, force = _limit_cycle_demands(D, d11_plus, q, dq, ddq, V, V_b, delta, M_b, p)
+    # the torque and normal-force budgets hold at the cycle's ends too: at 20 deg (Table I) the torque peaks at
+    # theta_b. The cone does not: with its rows there the pin-free search's first try (30 deg, epsilon 0.1) fails
+    # and the gait it finds next slips in MuJoCo; the smoothed gait's re-check holds the cone at the ends
     ocp.subject_to("path", "normal-force budget", force[1] - f_min - s_margin + fn_excess, 0.0, np.inf,
-                   "N")
+                   "N", ends=True)
     ocp.subject_to("path", "friction cone", ca.vertcat(mu * force[1] - force[0], mu * force[1] + force[0]) + cone_off,
                    0.0, np.inf, "N")
     ocp.subject_to("path", "torque budget", ca.vertcat(tau_max + tau_excess - hip_torque, tau_max + tau_excess + hip_torque),
-                   0.0, np.inf, "N m")
+                   0.0, np.inf, "N m", ends=True)
     _, impulse = symbolic()["impact"](qm, ep["dsigma_b"], p)  # the cone is homogeneous in theta_dot_b > 0
     ocp.subject_to("scalar", "impact friction cone", ca.vertcat(impulse[1], mu_imp * impulse[1] - impulse[0] + impact_off,
                                                                  mu_imp * impulse[1] + impulse[0] + impact_off), 0.0, np.inf,
