@@ -96,7 +96,9 @@ def test_infeasible_budget_exits_4_naming_the_binding_constraint(tmp_path):
     out = tmp_path / "g.json"
     r = walkover("synth", "--beta", "45", "--max-torque", "0.5", "-o", str(out), "--json", timeout=300)
     assert r.returncode == 4 and "binding constraint: torque budget" in r.stderr and not out.exists()
-    assert re.search(r"torque budget \(violated by [0-9.e+-]+ N m\)", r.stderr)  # the amount, with its unit
+    # the amount, with its unit: at the failed solve's end, or, where IPOPT's infeasibility heuristics stopped it
+    # with every budget row met, on the unbudgeted gait
+    assert re.search(r"torque budget \(violated by [0-9.e+-]+ N m( on the gait without budgets)?\)", r.stderr)
     assert json.loads(r.stdout.strip().splitlines()[-1])["binding"] == "torque budget"
 
 

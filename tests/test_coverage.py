@@ -8,8 +8,8 @@ from command_line import walkover
 
 from walkover.gait.checks import check_gait
 from walkover.gait.gait import Gait
-from walkover.gait.specs import Margins
-from walkover.synthesis.synthesize import SynthesisError, synthesize_robust
+from walkover.gait.specs import Budgets, Margins
+from walkover.synthesis.synthesize import SynthesisError, synthesize_robust, synthesize_within_budgets
 from walkover.theory.params import Params
 
 
@@ -20,6 +20,24 @@ def test_the_default_epsilon_is_eased_where_it_cannot_be_met():
     assert check_gait(gait).passed
     assert gait.margins["epsilon"] < 1.0 and "could not be met" in gait.solver["eased"]
     assert 0 < gait.eigenvalue < 1 - Margins().epsilon2
+
+
+def test_default_budgets_met_by_the_elastic_solve_give_the_hard_retrys_gait():
+    """beta = 50 deg (Table I): the budgets cannot be met at epsilon 1 and can at the eased 0.3. With the default
+    budgets that retry is the elastic solve (each budget's excess a variable); its least excess is zero, and its gait
+    is the hard retry's (the budgets as constraints, as when given on the command line): an exact penalty."""
+    budgets = Budgets(max_torque=20.0, min_normal=-3.0)
+    soft = synthesize_within_budgets(Params(), 50.0, budgets=budgets, hard=False, ease=True)
+    hard = synthesize_within_budgets(Params(), 50.0, budgets=budgets, hard=True, ease=True)
+    assert soft.solver["budgets_met"] and hard.solver["budgets_met"]
+    assert "excess" in soft.solver and "excess" not in hard.solver  # the two solves are different NLPs
+    assert max(abs(v) for v in soft.solver["excess"].values()) < 1e-6
+    assert soft.margins["epsilon"] == hard.margins["epsilon"] == 0.3
+    assert soft.limits == hard.limits == budgets.to_dict() and soft.name == hard.name  # it claims its budgets
+    for key in ("theta_dot_b", "eigenvalue", "period", "delta"):
+        assert getattr(soft, key) == pytest.approx(getattr(hard, key), rel=1e-7), key
+    assert soft.budgets["tau_peak"] <= 20.0 and soft.budgets["grf_min_normal"] >= -3.0
+    assert check_gait(soft).passed
 
 
 @pytest.mark.slow

@@ -343,9 +343,13 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
     # in the collocation's many variables, second derivatives of the force and torque expressions cost more
     # than they save: quasi-Newton there; the spline's few variables converge better on the exact Hessian.
     # The quasi-Newton update as extra rows of the factorized system, not as Sherman-Morrison backsolves: about
-    # the same iteration counts, 30-50 % less time per solve (one-off, J1 from 20 to 65 deg, the same gaits)
+    # the same iteration counts, 30-50 % less time per solve (one-off, J1 from 20 to 65 deg, the same gaits).
+    # Budgets that cannot be met are told by IPOPT's infeasibility heuristics: at 50 deg the budgeted solve at
+    # epsilon 1 stopped "infeasible" after 97 iterations in 1.6 s instead of running 150 in 10.4 s, Table I and
+    # lc = 0.4 alike, and every gait from 20 to 65 deg came out the same (a one-off script logging every solve)
     ipopt = (("ipopt.hessian_approximation", "limited-memory"), ("ipopt.max_iter", 150),
-             ("ipopt.limited_memory_aug_solver", "extended")) if grf and scheme in ("legendre", "radau") else ()
+             ("ipopt.limited_memory_aug_solver", "extended"),
+             ("ipopt.expect_infeasible_problem", "yes")) if grf and scheme in ("legendre", "radau") else ()
     if scheme in ("legendre", "radau") and not grf:
         # the paper's problem converged within 123 iterations wherever it converged (J1, 20-70 deg, Table I and
         # lc = 0.4, every retry of synthesize_robust); a solve that has not by 200 is failing, at up to 20 ms an

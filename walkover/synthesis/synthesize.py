@@ -280,6 +280,30 @@ def _binding(violations: dict, budgets: Budgets, params, ocp) -> tuple[str, str]
     return worst, f"{violations[worst]:.3g}" + (f" {unit}" if unit else "")
 
 
+def _not_converged(status: str, beta_deg: float, worst: str, amount: str, details: dict) -> SynthesisError:
+    """A failed solve's error: IPOPT's status, the binding constraint with its violation, and what to try."""
+    hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)" if worst in BUDGET_CONSTRAINTS
+            else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
+    return SynthesisError(4, f"IPOPT did not converge ({status}) for beta={beta_deg:g}; binding constraint: {worst} "
+                             f"(violated by {amount}); {hint}.", {**details, "binding": worst})
+
+
+def _binding_budget(first: SynthesisError, plain: Gait, params, budgets: Budgets, beta_deg: float) -> SynthesisError:
+    """A failed budgeted solve that ended with every budget row met (IPOPT's infeasibility heuristics stop in its
+    restoration phase, where other rows give) as the budgets binding: the problem without them has a gait. The
+    budget named is the one that gait misses by most, each in its own scale (the torque budget, the weight)."""
+    unmet = unmet_budgets(plain.budgets, budgets)
+    if first.details.get("binding") in BUDGET_CONSTRAINTS or first.details.get("after_smoothing") or not unmet:
+        return first
+    scale = {"max_torque": abs(budgets.max_torque or 1.0) or 1.0}
+    key = max(unmet, key=lambda k: abs(unmet[k]["achieved"] - unmet[k]["asked"]) / scale.get(k, _nlp_weight(params)))
+    miss = unmet[key]
+    worst = next(name for name, field in BUDGET_CONSTRAINTS.items() if field == key)
+    amount = f"{abs(miss['achieved'] - miss['asked']):.3g}" + (f" {miss['unit']}" if miss["unit"] else "")
+    return _not_converged(first.details["attempts"][-1]["status"], beta_deg, worst,
+                          f"{amount} on the gait without budgets", first.details)
+
+
 def _nlp_weight(params) -> float:
     """The weight the NLP's normal-force cushion and elastic scale are measured in (2 m g)."""
     return 2 * params.m * params.g
@@ -430,13 +454,8 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
                            warm, warm_only, beta_bounds, elastic, guess, phase)
     if not _usable(sol, elastic):
-        worst, amount = _binding(sol.violations, budgets, params, nlp.ocp)
-        hint = ("relax the budgets (--max-torque, --min-normal, --friction, --impact-cone)"
-                if worst in BUDGET_CONSTRAINTS
-                else "try --tangent auto or another tangent, a smaller --clearance, more --nodes, or a smaller epsilon")
-        raise SynthesisError(4, f"IPOPT did not converge ({sol.status}) for beta={beta_deg:g}; binding constraint: "
-                                f"{worst} (violated by {amount}); {hint}.",
-                             {"attempts": attempts, "binding": worst})
+        raise _not_converged(sol.status, beta_deg, *_binding(sol.violations, budgets, params, nlp.ocp),
+                             {"attempts": attempts})
     if beta_bounds is not None:
         beta_deg = round(math.degrees(sol.z["beta_free"]), 9)
         pr, _ = _feasibility(params, beta_deg, relabel)
@@ -873,8 +892,10 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     finer = max(nodes, RETRY_NODES[scheme][1])
     needed = {key: plain.budgets[key] for key in ("tau_peak", "grf_min_normal")}
     eased = replace(margins, epsilon=min(plain.margins["epsilon"], 0.3))
-    tries = [(m, [nodes, finer]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"]),
-                                                                   eased])]
+    # budgets that may be missed are retried at the eased epsilon by the elastic solve alone: its least excess is
+    # zero where the hard retry would succeed, and where that retry fails (150 iterations) it is the nearest gait
+    tries = [(m, [nodes, finer]) for m in dict.fromkeys([replace(margins, epsilon=plain.margins["epsilon"])]
+                                                         + ([eased] if hard else []))]
     try:
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
         gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
@@ -882,7 +903,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
         gait.solver.update(unbudgeted=needed, budgets_met=True, **_fallback_note(plain))
         return gait
     except SynthesisError as e:
-        first = e
+        first = _binding_budget(e, plain, params, budgets, beta_deg)
     if hard:
         raise SynthesisError(4, f"{first} No retry (epsilon 0.3; {finer} {_unit(scheme)}) met the budgets "
                                 f"{_budgets_text(budgets)} "
@@ -890,6 +911,12 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                              first.details)
     best = _nearest(params, beta_deg, cost, tangent, nodes, relabel, eased, budgets, plain, plain_sol, progress, scheme,
                     degree, phase)
+    met = _met_by_elastic(best, plain, budgets)
+    if met is not None:
+        met.solver.update(unbudgeted=needed, budgets_met=True, **_fallback_note(plain))
+        if progress:
+            progress(f"  the elastic solve met every budget at epsilon {eased.epsilon:g}")
+        return met
     if ease and (best is plain or "elastic_stop" in best.solver):  # not proven least: the nearest of those found
         best = _nearer(_nearer(best, plain, params, budgets), _slowest(
             params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol, progress, scheme, degree,
@@ -908,6 +935,21 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 # needs; IPOPT's path from there is fragile (beta = 55: no convergence from 1 %, the same nearest gait, 25.6 N m
 # against 318, from 2 % and from 5 %), so a second start follows a failed first
 ELASTIC_SLACKS = (0.01, 0.05)
+
+
+def _met_by_elastic(gait: Gait, plain: Gait, budgets: Budgets) -> Gait | None:
+    """The elastic solve's gait as one that meets `budgets` (it claims them, and is re-checked against them)
+    where its smoothed curve misses none; None where it misses one, or is the unbudgeted gait."""
+    if gait is plain or unmet_budgets(gait.budgets, budgets):
+        return None
+    name, limits, stop = gait.name, gait.limits, gait.solver.pop("elastic_stop", None)  # no excess: the least
+    try:
+        return _rechecked(gait, budgets)
+    except SynthesisError:
+        gait.name, gait.limits = name, limits
+        if stop is not None:
+            gait.solver["elastic_stop"] = stop
+        return None
 
 
 def _slowest(params, beta_deg, cost, tangent, nodes, relabel, margins, plain, plain_sol, progress, scheme, degree,
