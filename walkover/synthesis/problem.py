@@ -353,8 +353,11 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
     if scheme in ("legendre", "radau") and not grf:
         # the paper's problem converged within 123 iterations wherever it converged (J1, 20-70 deg, Table I and
         # lc = 0.4, every retry of synthesize_robust); a solve that has not by 200 is failing, at up to 20 ms an
-        # iteration, and the retries' other starts and margins are where the time is better spent
-        ipopt = (("ipopt.max_iter", 200),)
+        # iteration, and the retries' other starts and margins are where the time is better spent. The
+        # infeasibility heuristics end some of those failing solves sooner (65 deg, Table I: the first start's
+        # epsilon 1 solve stops after 138 iterations; 7.9 s to 5.0 s for synth --no-budgets, 160 deg 16.1 s to
+        # 8.1 s), and every gait at 20-65 deg (Table I and lc = 0.4) and 145-160 deg came out the same (one-off)
+        ipopt = (("ipopt.max_iter", 200), ("ipopt.expect_infeasible_problem", "yes"))
     if scheme == "spline" and not grf:
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
