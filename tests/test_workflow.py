@@ -128,6 +128,25 @@ def _same(rows_a, rows_b):
                 assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12), k
 
 
+def test_sweep_hands_out_the_narrowest_admissible_band_first(tmp_path):
+    """The points start in the order of Proposition 2's band width (the solves near a set's edge retry and are
+    slow), and the tables keep the order asked for."""
+    from walkover.workflows.campaign import run_points
+    from walkover.workflows.sweep import band_width
+
+    specs = points([20.0, 65.0, 45.0, 80.0], [0.0], ["auto"], "J1", False, 1)
+    widths = [band_width(s) for s in specs]
+    for s, w in zip(specs, widths):
+        adm = admissible_tangents(Params(), math.radians(s["beta_deg"]))
+        assert w == (0.0 if adm.empty else sum(hi - lo for lo, hi in adm.degrees()))
+    assert widths[3] == 0.0 and widths[1] < widths[2] < widths[0]  # 80 deg admits none; the band narrows with beta
+    started = []
+    rows = run_points(specs, str(tmp_path), lambda s: started.append(s["beta_deg"]) or {"key": s["key"]},
+                      progress=False, first=band_width)
+    assert started == [80.0, 65.0, 45.0, 20.0]
+    assert [r["key"] for r in rows] == [s["key"] for s in specs]
+
+
 @pytest.fixture(scope="module")
 def serial_rows(tmp_path_factory):
     return run_sweep(SPECS, str(tmp_path_factory.mktemp("serial")), workers=1, progress=False)

@@ -96,10 +96,23 @@ def sweep_point(spec: dict) -> dict:
     return row
 
 
+def band_width(spec: dict) -> float:
+    """The width of Proposition 2's admissible tangent set at a point (degrees; 0 where it is empty)."""
+    from walkover.theory.params import Params
+    from walkover.theory.vcg import admissible_tangents
+
+    pb = spec.get("problem", {})
+    params = Params(slope_deg=spec["slope_deg"]).with_overrides(pb.get("params"))
+    adm = admissible_tangents(params, math.radians(spec["beta_deg"]), pb.get("relabel", "physical"))
+    return 0.0 if adm.empty else sum(hi - lo for lo, hi in adm.degrees())
+
+
 def run_sweep(specs: list[dict], out_dir: str, workers: int = 1, executor: str = "local", progress: bool = True) -> list:
-    """Run the points not yet on disk; return all rows (finished earlier or now) in spec order."""
+    """Run the points not yet on disk; return all rows (finished earlier or now) in spec order. The points are
+    handed out narrowest admissible band first: near the edges of Proposition 2's sets the solves retry (65 deg
+    took 14 s of a 28 s sweep over 20-70 deg, and started last)."""
     return run_points(specs, out_dir, sweep_point, workers, executor, progress, "points",
-                      lambda row: row["status"] != "ok", "without gait or failed")
+                      lambda row: row["status"] != "ok", "without gait or failed", first=band_width)
 
 
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
@@ -194,4 +207,4 @@ def sweep_figure(rows: list[dict], out_dir: str, params=None, relabel: str = "ph
     return F.save(fig, out_dir, "sweep_map.png")
 
 
-__all__ = ["frange", "points", "run_sweep", "sweep_point", "write_tables", "sweep_figure", "map_classes"]
+__all__ = ["frange", "points", "band_width", "run_sweep", "sweep_point", "write_tables", "sweep_figure", "map_classes"]
