@@ -140,9 +140,11 @@ def test_sweep_hands_out_the_narrowest_admissible_band_first(tmp_path):
         adm = admissible_tangents(Params(), math.radians(s["beta_deg"]))
         assert w == (0.0 if adm.empty else sum(hi - lo for lo, hi in adm.degrees()))
     assert widths[3] == 0.0 and widths[1] < widths[2] < widths[0]  # 80 deg admits none; the band narrows with beta
+    bad = points([45.0], [0.0], ["auto"], "J1", False, 1, {"params": "lc=-1"})[0]
+    assert band_width(bad) == 0.0  # the point itself reports the bad robot (sweep_point: bad_input)
     started = []
     rows = run_points(specs, str(tmp_path), lambda s: started.append(s["beta_deg"]) or {"key": s["key"]},
-                      progress=False, first=band_width)
+                      progress=False, order=band_width)
     assert started == [80.0, 65.0, 45.0, 20.0]
     assert [r["key"] for r in rows] == [s["key"] for s in specs]
 

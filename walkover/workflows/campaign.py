@@ -24,18 +24,18 @@ def _bar(label: str, done: int, total: int, failed: int, failed_as: str, t0: flo
 
 def run_points(specs: list[dict], out_dir: str, work, workers: int = 1, executor: str = "local",
                progress: bool = True, label: str = "points", failed=lambda row: False,
-               failed_as: str = "failed", first=None) -> list[dict]:
+               failed_as: str = "failed", order=None) -> list[dict]:
     """`work(spec) -> row` for every spec not yet on disk; returns all rows (earlier or now) in spec order.
 
     `work` must be a module-level function (it is sent to worker processes) that never raises for a
-    point that merely fails; `failed(row)` counts such points in the progress line. `first(spec)`, if given,
+    point that merely fails; `failed(row)` counts such points in the progress line. `order(spec)`, if given,
     is a sort key: the points are handed out in its order, so the slow ones do not start last.
     """
     pdir = os.path.join(out_dir, "points")
     os.makedirs(pdir, exist_ok=True)
     todo = [s for s in specs if not os.path.exists(os.path.join(pdir, s["key"] + ".json"))]
-    if first is not None:
-        todo.sort(key=first)
+    if order is not None:
+        todo.sort(key=order)
     if progress and len(todo) < len(specs):
         print(f"resuming: {len(specs) - len(todo)} of {len(specs)} {label} already done", file=sys.stderr)
     t0, done, bad = time.perf_counter(), len(specs) - len(todo), 0

@@ -102,8 +102,11 @@ def band_width(spec: dict) -> float:
     from walkover.theory.vcg import admissible_tangents
 
     pb = spec.get("problem", {})
-    params = Params(slope_deg=spec["slope_deg"]).with_overrides(pb.get("params"))
-    adm = admissible_tangents(params, math.radians(spec["beta_deg"]), pb.get("relabel", "physical"))
+    try:
+        params = Params(slope_deg=spec["slope_deg"]).with_overrides(pb.get("params"))
+        adm = admissible_tangents(params, math.radians(spec["beta_deg"]), pb.get("relabel", "physical"))
+    except ValueError:  # bad input: the point itself reports it (sweep_point), wherever it runs
+        return 0.0
     return 0.0 if adm.empty else sum(hi - lo for lo, hi in adm.degrees())
 
 
@@ -112,7 +115,7 @@ def run_sweep(specs: list[dict], out_dir: str, workers: int = 1, executor: str =
     handed out narrowest admissible band first: near the edges of Proposition 2's sets the solves retry (65 deg
     took 14 s of a 28 s sweep over 20-70 deg, and started last)."""
     return run_points(specs, out_dir, sweep_point, workers, executor, progress, "points",
-                      lambda row: row["status"] != "ok", "without gait or failed", first=band_width)
+                      lambda row: row["status"] != "ok", "without gait or failed", order=band_width)
 
 
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
