@@ -291,12 +291,11 @@ def _not_converged(status: str, beta_deg: float, worst: str, amount: str, detail
 def _binding_budget(first: SynthesisError, plain: Gait, params, budgets: Budgets, beta_deg: float) -> SynthesisError:
     """A failed budgeted solve that ended with every budget row met (IPOPT's infeasibility heuristics stop in its
     restoration phase, where other rows give) as the budgets binding: the problem without them has a gait. The
-    budget named is the one that gait misses by most, each in its own scale (the torque budget, the weight)."""
-    unmet = unmet_budgets(plain.budgets, budgets)
+    budget named is the one that gait misses by most (`_misses`)."""
+    unmet, scaled = unmet_budgets(plain.budgets, budgets), _misses(plain, params, budgets)
     if first.details.get("binding") in BUDGET_CONSTRAINTS or first.details.get("after_smoothing") or not unmet:
         return first
-    scale = {"max_torque": abs(budgets.max_torque or 1.0) or 1.0}
-    key = max(unmet, key=lambda k: abs(unmet[k]["achieved"] - unmet[k]["asked"]) / scale.get(k, _nlp_weight(params)))
+    key = max(scaled, key=scaled.get)
     miss = unmet[key]
     worst = next(name for name, field in BUDGET_CONSTRAINTS.items() if field == key)
     amount = f"{abs(miss['achieved'] - miss['asked']):.3g}" + (f" {miss['unit']}" if miss["unit"] else "")
@@ -976,12 +975,14 @@ def _nearer(best: Gait, other: Gait | None, params, budgets: Budgets) -> Gait:
     torque budget, the weight, a friction ratio): the elastic solve's measure."""
     if other is None:
         return best
+    return other if sum(_misses(other, params, budgets).values()) < sum(_misses(best, params, budgets).values()) else best
+
+
+def _misses(gait: Gait, params, budgets: Budgets) -> dict:
+    """Per budget a gait misses, by how much in the budget's own scale (the torque budget, the weight, a friction
+    ratio's 1): the elastic solve's measure."""
     scale = {"max_torque": budgets.max_torque or 1.0, "min_normal": _nlp_weight(params)}
-
-    def miss(g):
-        return sum(abs(v["achieved"] - v["asked"]) / scale.get(k, 1.0) for k, v in unmet_budgets(g.budgets, budgets).items())
-
-    return other if miss(other) < miss(best) else best
+    return {k: abs(v["achieved"] - v["asked"]) / scale.get(k, 1.0) for k, v in unmet_budgets(gait.budgets, budgets).items()}
 
 
 def _fallback_note(plain: Gait) -> dict:
