@@ -58,6 +58,10 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     assert unmet["asked"] == 20.0 and unmet["achieved"] == s["tau_peak"] > 20.0 and unmet["unit"] == "N m"
     assert s["tau_peak"] < 0.5 * s["unbudgeted_tau_peak"]  # the elastic solve is far nearer than the plain gait
     assert "budget not met: max_torque asked 20 N m" in r.stdout
+    # the try at epsilon 1 that cannot meet them says so, not which other row its restoration phase gave
+    assert re.search(r"epsilon 1, 40 intervals: IPOPT found no gait within the budgets \(\w+ after \d+ iterations\)",
+                     r.stderr), r.stderr[-2000:]
+    assert "initial state of q" not in r.stderr
     assert check_gait(Gait.load(str(out))).passed
     hard = tmp_path / "h.json"
     r = walkover("synth", "--beta", "55", "--max-torque", "20", "--min-normal", "-3", "-o", str(hard), timeout=600)
@@ -291,3 +295,19 @@ def test_the_sliver_at_120_deg_needs_72_spans_from_the_envelopes_path_and_walks(
     res = run(gait, steps=12, initial_theta_dot=start_speed(gait, 0.05))
     assert not res.fell and res.steps_completed == 12
     assert evaluate(gait, res)["measured"]["theta_dot_b"] == pytest.approx(gait.theta_dot_b, rel=1e-4)
+
+
+def test_the_free_tangents_starts_lie_in_proposition_2s_band_and_are_never_repeated():
+    """Three starts inside the band where it is wide; where Proposition 2 admits a single tangent (Table I at 110
+    deg, the sliver's first aperture) one start, since three solves from the same point fail alike."""
+    from walkover.synthesis.synthesize import free_tangent_starts
+    from walkover.theory.vcg import admissible_tangents, endpoint_data
+
+    for beta_deg, count in ((45.0, 3), (110.0, 1)):
+        beta = math.radians(beta_deg)
+        adm = admissible_tangents(Params(), beta)
+        starts = free_tangent_starts(adm)
+        assert len(starts) == count, (beta_deg, starts)
+        lo, hi = max(adm.intervals, key=lambda ab: ab[1] - ab[0])
+        assert all(lo <= phi <= hi for phi in starts)
+        assert all(endpoint_data(Params(), beta, phi).admissible for phi in starts)  # (23)-(24) hold at each

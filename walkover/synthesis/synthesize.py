@@ -214,6 +214,13 @@ def tangent_band(adm, pad_deg: float = 2.0) -> tuple[float, float]:
     return (lo + pad, hi - pad) if hi - lo > 1e-9 else (lo, hi)
 
 
+def free_tangent_starts(adm) -> list[float]:
+    """The free tangent's starts (rad): the middle of `tangent_band`, then its quarter points; one where the band
+    is a single tangent (Table I at 110 deg), since IPOPT from one start three times fails three times alike."""
+    inner = tangent_band(adm)
+    return list(dict.fromkeys(inner[0] + f * (inner[1] - inner[0]) for f in (0.5, 0.25, 0.75)))
+
+
 def _fixed_tangent(params, beta, tangent, relabel, adm, margins):
     """A given tangent must satisfy Proposition 2, the transversality margin and (35) before any solve."""
     phi = math.radians(float(tangent))
@@ -435,8 +442,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
     both = np.minimum(adm.conditions[2], adm.conditions[3])[adm.admissible]
     margins = replace(margins, transversality=min(margins.transversality, 0.5 * float(both.max())))
     if tangent_free:
-        inner, bounds_phi = tangent_band(adm), tangent_band(adm, BOUND_PAD_DEG)
-        starts = [inner[0] + f * (inner[1] - inner[0]) for f in (0.5, 0.25, 0.75)]
+        starts, bounds_phi = free_tangent_starts(adm), tangent_band(adm, BOUND_PAD_DEG)
         if guess.tangent_deg is not None:
             starts = [min(max(math.radians(guess.tangent_deg), bounds_phi[0]), bounds_phi[1])]
     else:
@@ -855,12 +861,24 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
                     raise
                 first = first or e
                 if progress:
-                    progress(f"  epsilon {m.epsilon:g}, {k} {_unit(scheme)}: {e}")
+                    progress(f"  epsilon {m.epsilon:g}, {k} {_unit(scheme)}: {_try_failed(e, budgets)}")
                 if not e.details.get("after_smoothing"):
                     break  # more intervals only help a smoothed curve that missed a check or a budget
                 continue
             return gait, sol, m
     raise first
+
+
+def _try_failed(e: SynthesisError, budgets: Budgets) -> str:
+    """A failed try as its progress line says it. Where budgets are asked for and a solve ends unconverged with
+    no budget row violated, the row it names is not what binds (IPOPT's restoration phase holds the budgets and
+    gives elsewhere, as `_binding_budget` says), so the line gives IPOPT's status instead of that row's advice."""
+    attempts = e.details.get("attempts")
+    if (not budgets.active or e.details.get("after_smoothing") or not attempts
+            or e.details.get("binding") in BUDGET_CONSTRAINTS):
+        return str(e)
+    last = attempts[-1]
+    return f"IPOPT found no gait within the budgets ({last['status']} after {last['iterations']} iterations)"
 
 
 def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
@@ -931,9 +949,9 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 
 
 # the elastic solve's start: each excess this fraction (of the torque, of 2 m g) beyond what the unbudgeted gait
-# needs; IPOPT's path from there is fragile (beta = 55: no convergence from 1 %, the same nearest gait, 25.6 N m
-# against 318, from 2 % and from 5 %), so a second start follows a failed first
-ELASTIC_SLACKS = (0.01, 0.05)
+# needs. One start: a second from 5 % changed no row of the coverage benchmark (J1, 20-70 and 110-170 deg, Table
+# I and lc = 0.4, the default budgets) and cost a 150-iteration solve wherever the first failed (65 deg: 1.4 s)
+ELASTIC_SLACK = 0.01
 
 
 def _met_by_elastic(gait: Gait, plain: Gait, budgets: Budgets) -> Gait | None:
@@ -996,20 +1014,20 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
     where every excess is exactly what that gait needs; the unbudgeted gait if even this fails."""
     tau_max, f_min = _nlp_limits(params, budgets)
     need_tau, need_fn = plain.budgets["tau_peak"], plain.budgets["grf_min_normal"]
-    for slack in ELASTIC_SLACKS:
-        excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, (1 + slack) * need_tau - tau_max),
-                  "fn_excess": 0.0 if budgets.min_normal is None else
-                  max(0.0, f_min - need_fn + slack * _nlp_weight(params))}
+    excess = {"tau_excess": 0.0 if budgets.max_torque is None else max(0.0, (1 + ELASTIC_SLACK) * need_tau - tau_max),
+              "fn_excess": 0.0 if budgets.min_normal is None else
+              max(0.0, f_min - need_fn + ELASTIC_SLACK * _nlp_weight(params))}
+    if progress:
+        progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess "
+                 f"{excess['tau_excess']:.4g} N m, {excess['fn_excess']:.4g} N)")
+    try:
+        gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree,
+                              progress=progress, warm=plain_sol, warm_only=True, elastic=excess, phase=phase)
+        return gait
+    except SynthesisError as e:
         if progress:
-            progress(f"  nearest gait: the budgets made elastic, from the unbudgeted gait (excess "
-                     f"{excess['tau_excess']:.4g} N m, {excess['fn_excess']:.4g} N)")
-        try:
-            gait, _ = _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme, degree,
-                                  progress=progress, warm=plain_sol, warm_only=True, elastic=excess, phase=phase)
-            return gait
-        except SynthesisError as e:
-            if progress:
-                progress(f"  the elastic solve did not converge ({str(e).split(';')[0]})")
+            what = "solve's gait missed a re-check" if e.details.get("after_smoothing") else "solve did not converge"
+            progress(f"  the elastic {what} ({str(e).split(';')[0]})")
     if progress:
         progress("  the nearest gait is the unbudgeted one")
     return plain
