@@ -362,6 +362,12 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
         ipopt = (("ipopt.mumps_permuting_scaling", 0), ("ipopt.mu_oracle", "probing"))
+    if scheme == "spline" and grf:
+        # where the default budgets fall back to the B-splines (the sliver from 110 deg, lc = 0.4 at 70 deg) no
+        # hard budgeted solve converged, the elastic ones took at most 132 iterations, and every row of the
+        # coverage benchmark came out as without this cap (benchmarks/coverage.py --trace); the 45 deg budgeted
+        # solve takes 33 and the pin-free search's 28
+        ipopt = (("ipopt.max_iter", 200),)
     if scheme == "spline":
         ocp, method = graph_problem(relabel, tangent_free, grf, beta_free), Spline(nodes, degree, 3, SPLINE_EXTRA, ipopt)
     elif scheme == "bezier":  # one span of `degree`: quadratures and path constraints on `nodes` Gauss points
