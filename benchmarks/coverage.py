@@ -1,9 +1,10 @@
 """Coverage of `walkover synth` over the apertures: the paper's problem and the default budgets.
 
-Run: .venv/bin/python benchmarks/coverage.py [--beta 20:70:5] [--params lc=0.4]
+Run: .venv/bin/python benchmarks/coverage.py [--beta 20:70:5] [--params lc=0.4] [--trace]
 Each aperture is solved as the command line does it (`--no-budgets`, then the defaults; the collocation, and
 the B-splines where it finds no gait), and every returned gait is re-checked with `check_gait`. One process:
-the first row includes the NLP builds.
+the first row includes the NLP builds. `--trace` lists every IPOPT solve behind the table (transcription,
+budgeted or elastic, status, iterations, wall) and ends with the largest iteration counts per kind of solve.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import math
 import time
 
 from walkover.gait.checks import check_gait
-from walkover.synthesis import FALLBACK_SCHEME
+from walkover.synthesis import FALLBACK_SCHEME, ocp
 from walkover.synthesis.synthesize import DEFAULT_BUDGETS, SynthesisError, synthesize_robust, synthesize_within_budgets
 from walkover.theory.params import Params
 from walkover.theory.vcg import admissible_tangents
@@ -27,12 +28,44 @@ def _timed(f):
         return None, e, time.perf_counter() - t0
 
 
+def _traced(rows: list, where: dict):
+    """Wrap `TranscribedNlp.solve` so each IPOPT solve is listed as it ends, with the aperture it served."""
+    solve = ocp.TranscribedNlp.solve
+
+    def traced(nlp, parameters, variables, *args, **kw):
+        sol = solve(nlp, parameters, variables, *args, **kw)
+        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ("tau_excess", "fn_excess"))
+                else "budgeted" if "tau_excess" in variables else "plain")
+        row = {**where, "nlp": type(nlp).__name__, "kind": kind, "status": sol.status,
+               "converged": sol.success, "iterations": sol.iterations, "seconds": sol.solve_seconds}
+        rows.append(row)
+        print("  trace: " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()),
+              flush=True)
+        return sol
+
+    ocp.TranscribedNlp.solve = traced
+
+
+def _trace_summary(rows: list) -> None:
+    print("\n| solves | transcription | kind | converged | most iterations | total wall (s) |")
+    print("|---|---|---|---|---|---|")
+    keys = sorted({(r["nlp"], r["kind"], r["converged"]) for r in rows})
+    for nlp, kind, ok in keys:
+        sel = [r for r in rows if (r["nlp"], r["kind"], r["converged"]) == (nlp, kind, ok)]
+        print(f"| {len(sel)} | {nlp} | {kind} | {'yes' if ok else 'no'} | {max(r['iterations'] for r in sel)} | "
+              f"{sum(r['seconds'] for r in sel):.1f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--beta", default="20:70:5", help="start:stop:step in degrees (stop included), or several, "
                     "comma-separated (e.g. 20:70:5,110:170:5)")
     ap.add_argument("--params", default="", help="robot overrides, e.g. lc=0.4")
+    ap.add_argument("--trace", action="store_true", help="list every IPOPT solve, then a summary by kind")
     a = ap.parse_args()
+    trace, where = [], {}
+    if a.trace:
+        _traced(trace, where)
     params = Params().with_overrides(a.params or None)
     print(f"robot: {params.to_dict()}")
     print("| beta (deg) | Prop. 2 tangents (deg) | --no-budgets | transcription | epsilon | check | wall (s) | "
@@ -43,9 +76,11 @@ def main() -> None:
         adm = admissible_tangents(params, math.radians(beta), "physical")
         band = "none" if adm.empty else ", ".join(f"[{x:.1f}, {y:.1f}]" for x, y in adm.degrees())
         row = [f"{beta:g}", band]
+        where.update(beta=beta, budgets="none")
         g, e, t = _timed(lambda b=beta: synthesize_robust(params, b, fallback=FALLBACK_SCHEME)[0])
         row += (["ok", g.solver["scheme"], f"{g.margins['epsilon']:g}", "pass" if check_gait(g).passed else "FAIL"]
                 if g else [f"exit {e.code}", "", "", ""]) + [f"{t:.1f}"]
+        where["budgets"] = "default"
         b, e, t = _timed(lambda b=beta: synthesize_within_budgets(params, b, budgets=DEFAULT_BUDGETS, hard=False,
                                                                  ease=True, fallback=FALLBACK_SCHEME))
         if b is not None:
@@ -56,6 +91,8 @@ def main() -> None:
             row += [f"exit {e.code}", "", "", ""]
         row.append(f"{t:.1f}")
         print("| " + " | ".join(row) + " |", flush=True)
+    if a.trace:
+        _trace_summary(trace)
 
 
 if __name__ == "__main__":

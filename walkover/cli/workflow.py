@@ -58,11 +58,7 @@ def cmd_sweep(a) -> int:
                          "use coarser steps")
     pb = problem_from_arguments(a)
     usable_folder("--output", a.output)
-    problem = {"params": a.params, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
-               "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
-    if pb["scheme"] != SCHEME:  # only then, so the keys of sweeps on the default transcription stay as they were
-        problem["scheme"] = pb["scheme"]
-    problem.update({k: pb[k] for k in ("degree", "phase", "fallback") if pb[k] is not None})
+    problem = sweep_problem(a, pb)
     specs = points(betas, slopes, tangents, a.cost, a.validate, a.steps, problem)
     progress(f"sweep: {len(specs)} points, {a.workers} worker(s), executor {a.executor} -> {a.output}/")
     rows = run_sweep(specs, a.output, a.workers, a.executor)
@@ -71,6 +67,16 @@ def cmd_sweep(a) -> int:
     ok = sum(r["status"] == "ok" for r in rows)
     print(f"{ok}/{len(rows)} points have a gait; tables {csv_path}, {json_path}; figure {fig}")
     return EXIT_OK
+
+
+def sweep_problem(a, pb: dict) -> dict:
+    """What every point of a sweep shares with `synth`, as plain values (`pb` from `problem_from_arguments`)."""
+    problem = {"params": a.params, "margins": pb["margins"].to_dict(), "budgets": pb["budgets"].to_dict(),
+               "defaults": pb["defaults"], "ease": pb["ease"], "nodes": a.nodes, "relabel": a.relabel}
+    if pb["scheme"] != SCHEME:  # only then, so the keys of sweeps on the default transcription stay as they were
+        problem["scheme"] = pb["scheme"]
+    problem.update({k: pb[k] for k in ("degree", "phase", "fallback") if pb[k] is not None})
+    return problem
 
 
 def cmd_render(a) -> int:

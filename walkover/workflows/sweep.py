@@ -57,11 +57,9 @@ def points(betas, slopes, tangents, cost: str, validate: bool, steps: int, probl
 def sweep_point(spec: dict) -> dict:
     """One point: synthesize, measure budgets, optionally validate. Never raises for a failed point."""
     from walkover.gait.specs import NO_BUDGETS, Budgets, Margins
-    from walkover.physics.runner import run
     from walkover.synthesis.synthesize import SynthesisError, synthesize_as_asked
     from walkover.theory.cycle import demands
     from walkover.theory.params import Params
-    from walkover.validation.evaluate import evaluate
 
     row = {c: None for c in COLUMNS}
     row.update({k: spec[k] for k in ("key", "beta_deg", "slope_deg", "tangent", "cost")})
@@ -88,7 +86,10 @@ def sweep_point(spec: dict) -> dict:
                tau_peak=bud["tau_peak"], grf_min_normal=bud["grf_min_normal"],
                grf_max_friction_ratio=bud["grf_max_friction_ratio"], trailing_foot_lifts=bud["trailing_foot_lifts"],
                message="")
-    if spec.get("validate"):
+    if spec.get("validate"):  # MuJoCo is imported only by the workers that walk their gaits
+        from walkover.physics.runner import run
+        from walkover.validation.evaluate import evaluate
+
         res = run(g, steps=spec["steps"], initial_theta_dot=1.15 * g.delta * g.theta_dot_b)
         ev = evaluate(g, res)
         row.update(validated=bool(ev["passed"]), measured_theta_dot_b=ev["measured"]["theta_dot_b"],
