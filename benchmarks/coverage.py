@@ -14,6 +14,7 @@ import time
 
 from walkover.gait.checks import check_gait
 from walkover.synthesis import FALLBACK_SCHEME, ocp
+from walkover.synthesis.problem import ELASTIC_VARIABLES
 from walkover.synthesis.synthesize import DEFAULT_BUDGETS, SynthesisError, synthesize_robust, synthesize_within_budgets
 from walkover.theory.params import Params
 from walkover.theory.vcg import admissible_tangents
@@ -34,8 +35,8 @@ def _traced(rows: list, where: dict):
 
     def traced(nlp, parameters, variables, *args, **kw):
         sol = solve(nlp, parameters, variables, *args, **kw)
-        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ("tau_excess", "fn_excess"))
-                else "budgeted" if "tau_excess" in variables else "plain")
+        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ELASTIC_VARIABLES)
+                else "budgeted" if ELASTIC_VARIABLES[0] in variables else "plain")
         row = {**where, "nlp": type(nlp).__name__, "kind": kind, "status": sol.status,
                "converged": sol.success, "iterations": sol.iterations, "seconds": sol.solve_seconds}
         rows.append(row)
