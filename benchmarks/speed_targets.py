@@ -2,10 +2,11 @@
 
 Run: .venv/bin/python benchmarks/speed_targets.py [--repeats 3] [--skip-sweep] [--transcriptions legendre,spline]
 Each case is timed for each transcription (the default, Legendre collocation of (38), and B-splines of
-the graph formulation). Command-line rows are whole processes (start, imports, NLPs from the disk cache,
-solves, re-checks, file writing), after one unmeasured run that fills a fresh cache folder: once with
-IPOPT's derivatives derived from the cached NLP in each process, once with them compiled beforehand by
-`walkover cache build` (not timed; about 40 s). The others time the solve inside one warm process.
+the graph formulation), in a fresh cache folder of its own: once with IPOPT's derivatives derived from the
+cached NLP, once with them compiled beforehand by `walkover cache build` (not timed; about 40 s), so no row
+depends on what the user's cache holds. Command-line rows are whole processes (start, imports, NLPs from the
+disk cache, solves, re-checks, file writing), after one unmeasured run that fills the folder. The solve rows
+time IPOPT inside one warm process, after one unmeasured solve.
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import sys
 import tempfile
 import time
 
+from walkover.synthesis.problem import forget_builds
 from walkover.synthesis.synthesize import synthesize, synthesize_pin_free
 from walkover.theory.params import Params
 
@@ -42,19 +44,20 @@ def main() -> None:
     a = ap.parse_args()
     rows = []
     for scheme in a.transcriptions.split(","):
-        synthesize(Params(), 45, "J1", scheme=scheme)  # build once
-        rows.append(("paper's problem, beta = 45 J1: IPOPT solve", scheme, 0.05, statistics.median(
-            synthesize(Params(), 45, "J1", scheme=scheme).solver["solve_seconds"] for _ in range(a.repeats))))
-        synthesize_pin_free(Params(), scheme=scheme)
-        rows.append(("pin-free search: IPOPT solves", scheme, 0.5, statistics.median(
-            synthesize_pin_free(Params(), scheme=scheme).solver["solve_seconds"] for _ in range(a.repeats))))
         for compiled in (False, True):
             with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as cache:
-                os.environ["WALKOVER_CACHE_DIR"] = cache  # the processes' own NLP cache, filled by an unmeasured run
+                os.environ["WALKOVER_CACHE_DIR"] = cache  # this case's own NLP cache, for the processes and this one
+                forget_builds()
                 out, tr = os.path.join(tmp, "g.json"), ["--transcription", scheme]
                 how = "NLPs compiled (`walkover cache build`)" if compiled else "NLPs from the cache, derivatives derived"
                 if compiled:
                     subprocess.run([*WALKOVER, "cache", "build", *tr], check=True, capture_output=True)
+                synthesize(Params(), 45, "J1", scheme=scheme)  # builds (or restores) the NLP once
+                rows.append((f"paper's problem, beta = 45 J1: IPOPT solve, {how}", scheme, 0.05, statistics.median(
+                    synthesize(Params(), 45, "J1", scheme=scheme).solver["solve_seconds"] for _ in range(a.repeats))))
+                synthesize_pin_free(Params(), scheme=scheme)
+                rows.append((f"pin-free search: IPOPT solves, {how}", scheme, 0.5, statistics.median(
+                    synthesize_pin_free(Params(), scheme=scheme).solver["solve_seconds"] for _ in range(a.repeats))))
                 rows.append((f"`walkover synth --beta 45` (default budgets), whole process, {how}", scheme, 2.0,
                              _median_wall([*WALKOVER, "synth", "--beta", "45", *tr, "-o", out, "--force"], a.repeats)))
                 rows.append((f"`walkover synth --beta 45 --no-budgets`, whole process, {how}", scheme, None,
