@@ -295,12 +295,18 @@ def _not_converged(status: str, beta_deg: float, worst: str, amount: str, detail
                              f"(violated by {amount}); {hint}.", {**details, "binding": worst})
 
 
+def _names_its_cause(e: SynthesisError) -> bool:
+    """A failed budgeted solve whose named row is what failed: a budget row, or a smoothed curve's re-check. Else
+    it ended in IPOPT's restoration phase, where the budget rows hold and others give."""
+    return e.details.get("binding") in BUDGET_CONSTRAINTS or bool(e.details.get("after_smoothing"))
+
+
 def _binding_budget(first: SynthesisError, plain: Gait, params, budgets: Budgets, beta_deg: float) -> SynthesisError:
     """A failed budgeted solve that ended with every budget row met (IPOPT's infeasibility heuristics stop in its
     restoration phase, where other rows give) as the budgets binding: the problem without them has a gait. The
     budget named is the one that gait misses by most (`_misses`)."""
     unmet, scaled = unmet_budgets(plain.budgets, budgets), _misses(plain, params, budgets)
-    if first.details.get("binding") in BUDGET_CONSTRAINTS or first.details.get("after_smoothing") or not unmet:
+    if _names_its_cause(first) or not unmet:
         return first
     key = max(scaled, key=scaled.get)
     miss = unmet[key]
@@ -874,8 +880,7 @@ def _try_failed(e: SynthesisError, budgets: Budgets) -> str:
     no budget row violated, the row it names is not what binds (IPOPT's restoration phase holds the budgets and
     gives elsewhere, as `_binding_budget` says), so the line gives IPOPT's status instead of that row's advice."""
     attempts = e.details.get("attempts")
-    if (not budgets.active or e.details.get("after_smoothing") or not attempts
-            or e.details.get("binding") in BUDGET_CONSTRAINTS):
+    if not budgets.active or not attempts or _names_its_cause(e):
         return str(e)
     last = attempts[-1]
     return f"IPOPT found no gait within the budgets ({last['status']} after {last['iterations']} iterations)"
