@@ -29,7 +29,7 @@ def _timed(f):
         return None, e, time.perf_counter() - t0
 
 
-def _traced(rows: list, where: dict):
+def traced_solves(rows: list, where: dict):
     """Wrap `TranscribedNlp.solve` so each IPOPT solve is listed as it ends, with the aperture it served."""
     solve = ocp.TranscribedNlp.solve
 
@@ -47,7 +47,7 @@ def _traced(rows: list, where: dict):
     ocp.TranscribedNlp.solve = traced
 
 
-def _trace_summary(rows: list) -> None:
+def trace_summary(rows: list) -> None:
     print("\n| solves | transcription | kind | converged | most iterations | total wall (s) |")
     print("|---|---|---|---|---|---|")
     keys = sorted({(r["nlp"], r["kind"], r["converged"]) for r in rows})
@@ -66,7 +66,7 @@ def main() -> None:
     a = ap.parse_args()
     trace, where = [], {}
     if a.trace:
-        _traced(trace, where)
+        traced_solves(trace, where)
     params = Params().with_overrides(a.params or None)
     print(f"robot: {params.to_dict()}")
     print("| beta (deg) | Prop. 2 tangents (deg) | --no-budgets | transcription | epsilon | check | wall (s) | "
@@ -93,7 +93,7 @@ def main() -> None:
         row.append(f"{t:.1f}")
         print("| " + " | ".join(row) + " |", flush=True)
     if a.trace:
-        _trace_summary(trace)
+        trace_summary(trace)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 import time
 
-from coverage import _trace_summary, _traced
+from coverage import trace_summary, traced_solves
 
 from walkover.cli.main import build_parser
 from walkover.cli.synth import problem_from_arguments
@@ -26,7 +26,7 @@ def main() -> None:
                    a.validate, a.steps, sweep_problem(a, problem_from_arguments(a)))
     rows, where = [], {}
     if trace:
-        _traced(rows, where)
+        traced_solves(rows, where)
     print("| beta (deg) | slope (deg) | status | epsilon | IPOPT solves (s) | point (s) |")
     print("|---|---|---|---|---|---|")
     total = 0.0
@@ -43,7 +43,7 @@ def main() -> None:
     print(f"\nall points: {total:.1f} s, {total / max(1, a.workers):.1f} s per worker with {a.workers} worker(s) "
           "if split perfectly")
     if trace:
-        _trace_summary(rows)
+        trace_summary(rows)
 
 
 if __name__ == "__main__":
