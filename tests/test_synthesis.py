@@ -9,7 +9,7 @@ import pytest
 from walkover.gait.checks import check_gait
 from walkover.synthesis.synthesize import SynthesisError, synthesize
 from walkover.theory.params import Params
-from walkover.theory.vcg import endpoint_data, proposition1
+from walkover.theory.vcg import admissible_tangents, endpoint_data, proposition1
 
 GAITS = ["gait_j1", "gait_j2", "gait_uphill", "gait_lc", "gait_paper"]
 
@@ -185,6 +185,36 @@ def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch)
              "True), Collocation(10), ('test',)); print(nlp.solver.get_function('nlp_jac_g').class_name())")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)  # a new process:
     assert out.stdout.split()[-1] == "SXFunction"  # this one keeps the library it loaded under that name
+
+
+def test_one_solves_iteration_limit_stops_ipopt_where_its_own_limit_would(tmp_path, monkeypatch):
+    """`TranscribedNlp.solve(max_iterations=k)` (the callback stops IPOPT) ends at the iterate IPOPT's own
+    `ipopt.max_iter` = k ends at, bit for bit, and reports it alike; without it the same NLP converges."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis import nlp_cache
+    from walkover.synthesis.ocp import Collocation
+    from walkover.synthesis.problem import gait_problem
+
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    ocp = gait_problem("physical", True)
+    nlp = nlp_cache.build(ocp, Collocation(10), ("test",))
+    limited = nlp_cache.build(ocp, Collocation(10, ipopt=(("ipopt.max_iter", 7),)), ("test", 7))
+
+    beta = math.radians(45.0)
+    adm = admissible_tangents(Params(), beta, "physical")
+
+    def solve(nlp, max_iterations=None):
+        return S._solve(nlp, Params(), beta, proposition1(Params(), beta), S.Margins(), "J1", S.NO_BUDGETS, "physical",
+                        S.free_tangent_starts(adm)[:1], S.tangent_band(adm, S.BOUND_PAD_DEG), False,
+                        max_iterations=max_iterations)[0]
+
+    free = solve(nlp)
+    assert free.success and free.iterations > 7
+    capped, own = solve(nlp, 7), solve(limited)
+    assert (capped.status, capped.iterations, capped.success) == (own.status, own.iterations, own.success) == (
+        "Maximum_Iterations_Exceeded", 7, False)
+    assert np.array_equal(capped.x, own.x) and capped.z == own.z and capped.violations == own.violations
+    assert solve(nlp).iterations == free.iterations  # the limit is one solve's, not the NLP's
 
 
 def test_a_smoothed_gait_without_a_limit_cycle_is_a_synthesis_failure_not_a_traceback(gait_j1):

@@ -303,16 +303,17 @@ def _add_at_ends(ocp: Ocp, build: _Builder, Z, par, first: tuple, last: tuple) -
 
 
 class _IterationReport(ca.Callback):
-    """IPOPT's iteration callback: every `every` iterations, the objective and the worst constraint violation."""
+    """IPOPT's iteration callback: every `every` iterations, the objective and the worst constraint violation; it
+    also stops IPOPT at one solve's own iteration limit (`start`), below the NLP's `ipopt.max_iter`."""
 
     def __init__(self, nx: int, ng: int, np_: int, lbg, ubg, every: int = 25):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_, self.lbg, self.ubg, self.every = nx, ng, np_, lbg, ubg, every
-        self.report, self.k, self.interrupted = None, 0, False
+        self.report, self.k, self.interrupted, self.limit, self.capped = None, 0, False, None, False
         self.construct("iteration_report", {})
 
-    def start(self, report) -> None:
-        self.report, self.k, self.interrupted = report, 0, False
+    def start(self, report, limit: int | None = None) -> None:
+        self.report, self.k, self.interrupted, self.limit, self.capped = report, 0, False, limit, False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -334,6 +335,9 @@ class _IterationReport(ca.Callback):
         if self.interrupted:
             return [1]  # IPOPT stops: User_Requested_Stop
         self.k += 1
+        if self.limit is not None and self.k > self.limit:  # IPOPT calls back at iteration 0 too
+            self.capped = True
+            return [1]
         if self.report is not None and self.k % self.every == 0:
             g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
             worst = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
@@ -473,10 +477,11 @@ class TranscribedNlp:
         raise NotImplementedError
 
     def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
-              progress=None) -> Solution:
+              progress=None, max_iterations: int | None = None) -> Solution:
         """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
 
-        `progress(text)`, if given, hears from IPOPT every 25 iterations.
+        `progress(text)`, if given, hears from IPOPT every 25 iterations. `max_iterations`: this solve's iteration
+        limit, if below the NLP's; a solve stopped there ends as IPOPT's own limit does, Maximum_Iterations_Exceeded.
         """
         ocp = self.ocp
         par = ocp.pack("parameter", parameters)
@@ -486,11 +491,12 @@ class TranscribedNlp:
         lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
         t0 = time.perf_counter()
-        self._progress.start(progress)
+        self._progress.start(progress, max_iterations)
         try:
             with _stopped_by_interrupt(self._progress):
                 r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
         finally:
+            capped = self._progress.capped
             self._progress.start(None)
         wall = time.perf_counter() - t0
         st = self.solver.stats()
@@ -499,7 +505,8 @@ class TranscribedNlp:
         x, v = self._trajectory(wv, par)
         z = wv[self._zi]
         return Solution(
-            success=bool(st["success"]), status=str(st["return_status"]), iterations=int(st["iter_count"]),
+            success=bool(st["success"]) and not capped,
+            status="Maximum_Iterations_Exceeded" if capped else str(st["return_status"]), iterations=int(st["iter_count"]),
             solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", z),
             cost=float(r["f"]),
             violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},
