@@ -217,6 +217,44 @@ def test_one_solves_iteration_limit_stops_ipopt_where_its_own_limit_would(tmp_pa
     assert solve(nlp).iterations == free.iterations  # the limit is one solve's, not the NLP's
 
 
+def test_a_stopped_solve_asked_for_its_best_feasible_iterate_returns_the_cheapest_feasible_one(tmp_path, monkeypatch):
+    """`solve(feasible=tol)`, as the elastic solve asks: a solve stopped before converging returns, of the iterates
+    met to tol, the one of least cost, checked against every iterate reproduced by itself (`max_iterations=j`
+    stops at iterate j exactly). J2 started from the J1 optimum: iterate 0 is feasible, the next ones are not."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis import nlp_cache
+    from walkover.synthesis.ocp import Collocation
+    from walkover.synthesis.problem import gait_problem
+
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    nlp = nlp_cache.build(gait_problem("physical", True), Collocation(10), ("test",))
+    beta = math.radians(45.0)
+    adm = admissible_tangents(Params(), beta, "physical")
+
+    def solve(cost, warm=None, k=None):
+        return S._solve(nlp, Params(), beta, proposition1(Params(), beta), S.Margins(), cost, S.NO_BUDGETS, "physical",
+                        S.free_tangent_starts(adm)[:1], S.tangent_band(adm, S.BOUND_PAD_DEG), False, warm=warm,
+                        warm_only=warm is not None, max_iterations=k)[0]
+
+    j1 = solve("J1")
+    assert j1.success
+    iterates = []
+    while not iterates or not iterates[-1].success:
+        iterates.append(solve("J2", j1, len(iterates)))
+    feasible = [i for i, s in enumerate(iterates) if max(s.violations.values()) <= S.ELASTIC_FEASIBLE]
+    assert feasible[0] == 0 and feasible[1] > 3  # the J1 optimum, then infeasible iterates for a while
+    plain_solve = nlp.solve
+    monkeypatch.setattr(nlp, "solve", lambda *a, feasible=None, **kw: plain_solve(*a, feasible=S.ELASTIC_FEASIBLE, **kw))
+    for k in (3, feasible[1] + 1):
+        kept = solve("J2", j1, k)
+        best = min((i for i in feasible if i <= k), key=lambda i: iterates[i].cost)
+        assert not kept.success and max(kept.violations.values()) <= S.ELASTIC_FEASIBLE
+        assert kept.best_iteration in (best, None) and kept.cost == pytest.approx(iterates[best].cost, rel=1e-12)
+        assert np.array_equal(kept.x, iterates[kept.best_iteration if kept.best_iteration is not None else k].x)
+    assert solve("J2", j1, 3).best_iteration == 0  # the last iterate, infeasible, is passed over
+    assert solve("J2", j1).success  # a converged solve returns its own solution
+
+
 def test_a_smoothed_gait_without_a_limit_cycle_is_a_synthesis_failure_not_a_traceback(gait_j1):
     """At beta = 120 deg (Proposition 2's sliver) IPOPT can converge to a curve whose smoothed form fails (19): the
     re-check reports it as exit 4, so the retries go on, where computing the cycle's budgets raised ValueError."""

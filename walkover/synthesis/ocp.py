@@ -253,6 +253,8 @@ class Solution:
     violations: dict  # constraint name -> largest violation at the returned point
     multipliers: dict  # constraint name -> largest |multiplier| (which constraint binds)
     outputs: dict = field(default_factory=dict)  # the Ocp's outputs at tau (rows)
+    # where an unconverged solve returns its best feasible iterate (`solve(feasible=...)`): the iteration it is
+    best_iteration: int | None = None
 
 
 def _bounds(b, n: int) -> np.ndarray:
@@ -304,16 +306,18 @@ def _add_at_ends(ocp: Ocp, build: _Builder, Z, par, first: tuple, last: tuple) -
 
 class _IterationReport(ca.Callback):
     """IPOPT's iteration callback: every `every` iterations, the objective and the worst constraint violation; it
-    also stops IPOPT at one solve's own iteration limit (`start`), below the NLP's `ipopt.max_iter`."""
+    also stops IPOPT at one solve's own iteration limit, below the NLP's `ipopt.max_iter`, and keeps the iterate
+    of least objective among those feasible to a tolerance (`start`)."""
 
     def __init__(self, nx: int, ng: int, np_: int, lbg, ubg, every: int = 25):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_, self.lbg, self.ubg, self.every = nx, ng, np_, lbg, ubg, every
-        self.report, self.k, self.interrupted, self.limit, self.capped = None, 0, False, None, False
+        self.start(None)
         self.construct("iteration_report", {})
 
-    def start(self, report, limit: int | None = None) -> None:
+    def start(self, report, limit: int | None = None, feasible: float | None = None) -> None:
         self.report, self.k, self.interrupted, self.limit, self.capped = report, 0, False, limit, False
+        self.feasible, self.best = feasible, None  # best: (objective, iteration, x, lam_g)
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -338,11 +342,16 @@ class _IterationReport(ca.Callback):
         if self.limit is not None and self.k > self.limit:  # IPOPT calls back at iteration 0 too
             self.capped = True
             return [1]
-        if self.report is not None and self.k % self.every == 0:
-            g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
+        reporting = self.report is not None and self.k % self.every == 0
+        if reporting or self.feasible is not None:
+            out = ca.nlpsol_out()
+            g, f = np.array(arg[out.index("g")]).reshape(-1), float(arg[out.index("f")])
             worst = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
-            self.report(f"    IPOPT iteration {self.k}: objective {float(arg[ca.nlpsol_out().index('f')]):.6g}, "
-                        f"largest constraint violation {worst:.3g}")
+            if self.feasible is not None and worst <= self.feasible and (self.best is None or f < self.best[0]):
+                self.best = (f, self.k - 1, np.array(arg[out.index("x")]).reshape(-1),
+                             np.array(arg[out.index("lam_g")]).reshape(-1))
+            if reporting:
+                self.report(f"    IPOPT iteration {self.k}: objective {f:.6g}, largest constraint violation {worst:.3g}")
         return [0]
 
 
@@ -477,11 +486,14 @@ class TranscribedNlp:
         raise NotImplementedError
 
     def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
-              progress=None, max_iterations: int | None = None) -> Solution:
+              progress=None, max_iterations: int | None = None, feasible: float | None = None) -> Solution:
         """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
 
         `progress(text)`, if given, hears from IPOPT every 25 iterations. `max_iterations`: this solve's iteration
         limit, if below the NLP's; a solve stopped there ends as IPOPT's own limit does, Maximum_Iterations_Exceeded.
+        `feasible`: a solve that does not converge returns, instead of its last iterate, the iterate of least
+        objective among those with every constraint met to this (in each row's unit), if there is one and the last
+        is not better (`Solution.best_iteration` says which).
         """
         ocp = self.ocp
         par = ocp.pack("parameter", parameters)
@@ -491,27 +503,34 @@ class TranscribedNlp:
         lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
         t0 = time.perf_counter()
-        self._progress.start(progress, max_iterations)
+        self._progress.start(progress, max_iterations, feasible)
         try:
             with _stopped_by_interrupt(self._progress):
                 r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
         finally:
-            capped = self._progress.capped
+            capped, best = self._progress.capped, self._progress.best
             self._progress.start(None)
         wall = time.perf_counter() - t0
         st = self.solver.stats()
+        success = bool(st["success"]) and not capped
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
         viol = np.maximum(self.lbg - gv, 0.0) + np.maximum(gv - self.ubg, 0.0)
+        f, best_iteration = float(r["f"]), None
+        if not success and best is not None and (viol.max(initial=0.0) > feasible or best[0] < f):
+            f_best, g_best = (np.array(v).reshape(-1) for v in self._nlp(best[2], par))  # evaluated again
+            v_best = np.maximum(self.lbg - g_best, 0.0) + np.maximum(g_best - self.ubg, 0.0)
+            if v_best.max(initial=0.0) <= feasible:
+                wv, gv, lam, viol, f, best_iteration = best[2], g_best, best[3], v_best, float(f_best[0]), best[1]
         x, v = self._trajectory(wv, par)
         z = wv[self._zi]
         return Solution(
-            success=bool(st["success"]) and not capped,
+            success=success,
             status="Maximum_Iterations_Exceeded" if capped else str(st["return_status"]), iterations=int(st["iter_count"]),
             solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", z),
-            cost=float(r["f"]),
+            cost=f,
             violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},
             multipliers={n: float(np.abs(lam[i]).max()) for n, i in self._g_groups.items()},
-            outputs=_outputs(ocp, x, z, par, self.tau),
+            outputs=_outputs(ocp, x, z, par, self.tau), best_iteration=best_iteration,
         )
 
 

@@ -381,7 +381,8 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
                              from_path=bool(guess.path))
         if bezier:
             values["phase_k"] = PHASES[phase]
-        sol = nlp.solve(values, start, x_g, v_g, bounds, progress, max_iterations)
+        sol = nlp.solve(values, start, x_g, v_g, bounds, progress, max_iterations,
+                        feasible=ELASTIC_FEASIBLE if elastic else None)
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
         if _usable(sol, elastic):
@@ -397,7 +398,9 @@ def _usable(sol, elastic) -> bool:
     """A converged solution, or an elastic one IPOPT stopped at its iteration limit with every constraint
     met: every such iterate is a gait (the budgets' excess is a variable), only maybe not the least excess
     (at 60 deg, Table I: 60.3 N m against the unbudgeted gaits' 282 N m and more, where the cost still moved
-    by 1e-4 at the 150th iteration)."""
+    by 1e-4 at the 150th iteration). The elastic solve returns its feasible iterate of least cost (`_solve`),
+    not its last: whether the last was feasible depended on round-off (the 150th at 60 deg was feasible on
+    one MUMPS ordering and not on another, which then gave the 282 N m gait)."""
     return sol.success or bool(elastic) and sol.status == "Maximum_Iterations_Exceeded" and max(
         sol.violations.values(), default=np.inf) <= ELASTIC_FEASIBLE
 
@@ -517,9 +520,10 @@ def _finished_on(samples, params, beta_deg, cost, phi_opt, relabel, pr, sol, mar
     if elastic:  # a nearest gait claims no budget (its file names none); `unmet_budgets` says how far it is
         gait.solver["excess"] = {k: sol.z[k] for k in ELASTIC_VARIABLES}
         if not sol.success:
+            kept = "" if sol.best_iteration is None else f", its feasible iterate of least cost (iteration {sol.best_iteration})"
             gait.solver["elastic_stop"] = (f"the elastic solve stopped at IPOPT's iteration limit ({sol.iterations} "
-                                           f"iterations) with every constraint met to {ELASTIC_FEASIBLE:g}: the least "
-                                           "excess reached by then, not proven the least")
+                                           f"iterations){kept} with every constraint met to {ELASTIC_FEASIBLE:g}: the "
+                                           "least excess reached by then, not proven the least")
         return _rechecked(gait, NO_BUDGETS), sol
     return _rechecked(gait, budgets), sol
 
