@@ -19,10 +19,12 @@ from walkover.theory.params import Params
 # sensitive period) at 2.5e-4 s and by -0.1 % (+0.6 %) at 1e-4 s.
 DEFAULT_STEPPING = {"pin": (5e-4, "rk4"), "hinge": (5e-4, "rk4"), "friction": (1e-4, "euler")}
 # rad: the most a joint may move in one pinned step under the limit cycle's own acceleration, max |q''| dt^2.
-# At 0.5 ms Table I's J1 gaits at 20-65 deg reach 0.14-0.64 of it and the sliver's at 140 deg 0.93; the
-# nearly sweeping gait at 70 deg for lc = 0.4 reaches 4.8 times it: it fell at 0.5 ms, and walks to its cycle
-# within 1.1e-5 at 0.25 ms and 4e-6 at 0.2 ms
-STEP_ACCELERATION = 1.5e-3
+# The nearly sweeping gait at 70 deg for lc = 0.4 reaches 7.2e-3 at 0.5 ms: it fell there, and walks to its
+# cycle within 1.1e-5 at 0.25 ms and 4e-6 at 0.2 ms. The steepest J1 gait at 45 deg (16.8 deg uphill, 17,870
+# rad/s^2) walks with theta_dot at impact spread by 6.5e-3 (relative, its last 10 of 20 steps) at 0.25 ms, where
+# it reaches 1.1e-3, and by 3.0e-4 at 0.167 ms (5.0e-4). At 0.5 ms Table I's J1 gaits at 20-60 deg reach
+# 2.1e-4-9.6e-4, the J2 gait at 45 deg 3.5e-4 and the pin-free gait 7.5e-6, so they keep 0.5 ms
+STEP_ACCELERATION = 1e-3
 MAX_STEPS = 10_000  # about 4 hours of walking at the paper's gait; more is a typo
 TIMESTEP_RANGE = (1e-5, 5e-3)  # s: below, a step takes minutes; above, RK4 misses touchdowns
 MAX_SAMPLES = 2_000_000  # recorded samples per run (about 150 MB of MCAP)
