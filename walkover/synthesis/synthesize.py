@@ -964,9 +964,10 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 # the hard budgeted solve's own iteration limit where the elastic solve follows it (the default budgets): the
 # elastic solve shares the NLP and its limit (150 on the collocation, 200 on the B-splines). Converged hard solves
 # took at most 73 and 90 iterations on the collocation (benchmarks/coverage.py --trace, 20-70 and 110-170 deg,
-# Table I and lc = 0.4) and 33 and 47 on the B-splines (benchmarks/sweep_points.py --transcription spline --trace,
-# 20-70 deg, both robots); a solve that has not converged by then ran on to the limit, and past the cap the
-# elastic solve, whose least excess is zero wherever the hard one succeeds, finds the gait
+# Table I and lc = 0.4; 80 and 92 under MUMPS's minimum-degree ordering) and 33 and 47 on the B-splines
+# (benchmarks/sweep_points.py --transcription spline --trace, 20-70 deg, both robots); a solve that has not
+# converged by then ran on to the limit, and past the cap the elastic solve, whose least excess is zero wherever
+# the hard one succeeds, finds the gait
 HARD_BEFORE_ELASTIC = {"legendre": 100, "spline": 60}
 
 # the elastic solve's start: each excess this fraction (of the torque, of 2 m g) beyond what the unbudgeted gait
