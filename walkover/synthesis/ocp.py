@@ -257,6 +257,11 @@ class Solution:
     best_iteration: int | None = None
 
 
+def _violation(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> np.ndarray:
+    """How far each constraint row lies outside its bounds (0 where it holds), in the row's own unit."""
+    return np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
+
+
 def _bounds(b, n: int) -> np.ndarray:
     arr = np.asarray(b, dtype=float).reshape(-1)
     return np.full(n, arr[0]) if arr.size == 1 else arr
@@ -346,7 +351,7 @@ class _IterationReport(ca.Callback):
         if reporting or self.feasible is not None:
             out = ca.nlpsol_out()
             g, f = np.array(arg[out.index("g")]).reshape(-1), float(arg[out.index("f")])
-            worst = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
+            worst = float(_violation(g, self.lbg, self.ubg).max(initial=0.0))
             if self.feasible is not None and worst <= self.feasible and (self.best is None or f < self.best[0]):
                 self.best = (f, self.k - 1, np.array(arg[out.index("x")]).reshape(-1),
                              np.array(arg[out.index("lam_g")]).reshape(-1))
@@ -514,11 +519,11 @@ class TranscribedNlp:
         st = self.solver.stats()
         success = bool(st["success"]) and not capped
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
-        viol = np.maximum(self.lbg - gv, 0.0) + np.maximum(gv - self.ubg, 0.0)
+        viol = _violation(gv, self.lbg, self.ubg)
         f, best_iteration = float(r["f"]), None
         if not success and best is not None and (viol.max(initial=0.0) > feasible or best[0] < f):
             f_best, g_best = (np.array(v).reshape(-1) for v in self._nlp(best[2], par))  # evaluated again
-            v_best = np.maximum(self.lbg - g_best, 0.0) + np.maximum(g_best - self.ubg, 0.0)
+            v_best = _violation(g_best, self.lbg, self.ubg)
             if v_best.max(initial=0.0) <= feasible:
                 wv, gv, lam, viol, f, best_iteration = best[2], g_best, best[3], v_best, float(f_best[0]), best[1]
         x, v = self._trajectory(wv, par)

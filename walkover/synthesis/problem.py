@@ -369,13 +369,13 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
         # solve takes 33 and the pin-free search's 28
         ipopt = (("ipopt.max_iter", 200),)
     if scheme in ("legendre", "radau"):
-        # MUMPS orders the collocation's KKT systems by approximate minimum degree instead of its automatic choice.
-        # The same solves to round-off in less time: every row of benchmarks/coverage.py --trace (20-70 and
-        # 110-170 deg, Table I and lc = 0.4) as before except lc = 0.4 at 65 deg, whose elastic solve stops at its
-        # limit either way (nearest gait 427.3 N m, as before the elastic solve kept its best iterate, against
-        # 147.1); the plain collocation's solves there took 139.5 s instead of 218.2 s (Table I), the pin-free
-        # search 0.36-0.45 s instead of 0.59-0.68 s, and walkover sweep --beta 20:70:5 11.4-12.6 s instead of
-        # 14.8-15.1 s (three runs each, interleaved)
+        # MUMPS orders the collocation's KKT systems by approximate minimum degree instead of its automatic choice:
+        # the same solves to round-off in about 0.7 of the time. Against the automatic ordering, every row of
+        # benchmarks/coverage.py --trace (20-70 and 110-170 deg, Table I and lc = 0.4) is the same except lc = 0.4
+        # at 65 deg, whose elastic solve stops at its limit either way (nearest gait 427.3 N m against 147.1); the
+        # plain collocation's solves took 139.5 s instead of 218.2 s (Table I), the pin-free search 0.36-0.45 s
+        # instead of 0.59-0.68 s, and walkover sweep --beta 20:70:5 11.4-12.6 s instead of 14.8-15.1 s (three
+        # interleaved runs each)
         ipopt += (("ipopt.mumps_pivot_order", 0),)
     if scheme == "spline":
         ocp, method = graph_problem(relabel, tangent_free, grf, beta_free), Spline(nodes, degree, 3, SPLINE_EXTRA, ipopt)

@@ -399,8 +399,8 @@ def _usable(sol, elastic) -> bool:
     met: every such iterate is a gait (the budgets' excess is a variable), only maybe not the least excess
     (at 60 deg, Table I: 60.3 N m against the unbudgeted gaits' 282 N m and more, where the cost still moved
     by 1e-4 at the 150th iteration). The elastic solve returns its feasible iterate of least cost (`_solve`),
-    not its last: whether the last was feasible depended on round-off (the 150th at 60 deg was feasible on
-    one MUMPS ordering and not on another, which then gave the 282 N m gait)."""
+    not its last, since whether the last is feasible is round-off's choice: at 60 deg the 150th iterate is
+    feasible under one MUMPS ordering and not under another, where the nearest gait would be the 282 N m one."""
     return sol.success or bool(elastic) and sol.status == "Maximum_Iterations_Exceeded" and max(
         sol.violations.values(), default=np.inf) <= ELASTIC_FEASIBLE
 
