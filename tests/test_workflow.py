@@ -149,6 +149,26 @@ def test_sweep_hands_out_the_narrowest_admissible_band_first(tmp_path):
     assert [r["key"] for r in rows] == [s["key"] for s in specs]
 
 
+def test_a_campaign_runs_its_meanwhile_once_when_a_worker_has_no_point_left(tmp_path):
+    """`meanwhile` (the sweep imports its figure's tools there) runs once, in a thread of the calling process,
+    after the last point was handed out: here after two of three points on two workers, not before."""
+    import threading
+
+    from walkover.workflows.campaign import run_points
+
+    specs = points([75.0, 80.0, 85.0], [0.0], ["auto"], "J1", False, 1)  # no gait: each point ends at once
+    calls, ran = [], threading.Event()
+
+    def meanwhile():
+        calls.append((threading.current_thread() is not threading.main_thread(),
+                      len(os.listdir(tmp_path / "points"))))
+        ran.set()
+
+    rows = run_points(specs, str(tmp_path), sweep_point, workers=2, progress=False, meanwhile=meanwhile)
+    assert ran.wait(30) and [r["status"] for r in rows] == ["no_gait"] * 3
+    assert len(calls) == 1 and calls[0][0] and calls[0][1] >= 2
+
+
 @pytest.fixture(scope="module")
 def serial_rows(tmp_path_factory):
     return run_sweep(SPECS, str(tmp_path_factory.mktemp("serial")), workers=1, progress=False)

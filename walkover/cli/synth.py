@@ -225,6 +225,7 @@ def _prefetch(a, params) -> None:
         return
     degree = DEFAULT_DEGREE[a.transcription] if a.degree is None else a.degree
     prefetch(*structures(a.relabel, a.tangent, a.nodes, degree, a.transcription, a.cost, not a.no_budgets))
+    import scipy.interpolate  # noqa: F401  (synthesis imports it where it is used; here it overlaps the builds)
 
 
 def resolve_nodes(a) -> None:

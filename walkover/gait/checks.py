@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from walkover.gait.specs import BUDGET_NAMES, Budgets, budget_violations
 from walkover.theory.cycle import demands
@@ -67,6 +66,8 @@ class Report:
 
 def sample_tangents(gait) -> tuple[np.ndarray, np.ndarray]:
     """sigma' at the samples from a quintic interpolating spline through q (independent of S)."""
+    from scipy.interpolate import make_interp_spline
+
     sp = make_interp_spline(gait.theta, gait.q, k=5, axis=0)
     return sp(gait.theta, 1), sp(gait.theta, 2)
 

@@ -13,10 +13,10 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicSpline, PPoly, make_interp_spline
 
 from walkover.common.files import regular_file, write_atomic
 from walkover.common.values import BadValue, instance, json_safe
@@ -24,6 +24,11 @@ from walkover.gait.checks import check_gait
 from walkover.theory.model import RELABELS, Acrobot
 from walkover.theory.params import Params, ParamsError
 from walkover.theory.vcg import Coordinates, coordinate_functions, endpoints
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
+
+# scipy (0.7 s to import) is imported where it is used: a sweep starts its workers before its points need it
 
 SCHEMA = "walkover.gait/1"
 MIN_SAMPLES = 200
@@ -113,6 +118,8 @@ def clamped_spline(theta, s, u, degree: int = CURVE_DEGREE) -> PPoly:
     """S of `degree` through (theta, s) with S' = u at both ends (footnote 8), as a piecewise polynomial with one
     interval per pair of samples. The quintic also has S'' = u' (from the samples of u) at both ends; its
     coefficients are the Taylor coefficients at each interval's left end."""
+    from scipy.interpolate import CubicSpline, PPoly, make_interp_spline
+
     if degree == 3:
         return CubicSpline(theta, s, bc_type=((1, u[0]), (1, u[-1])))
     du = CubicSpline(theta, u)([theta[0], theta[-1]], 1)

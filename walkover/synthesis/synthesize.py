@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from walkover.common.values import BadValue, choice, instance, integer, real
 from walkover.gait.checks import check_gait
@@ -52,6 +51,7 @@ from walkover.theory.params import Params
 from walkover.theory.reduced import limit_cycle, virtual_mass, virtual_potential
 from walkover.theory.vcg import Coordinates, admissible_tangents, endpoint_data, proposition1, violated_conditions
 
+# scipy (0.7 s to import) is imported where it is used: the command line builds NLPs meanwhile (problem.prefetch)
 COSTS = ("J1", "J2", "margin", "effort")
 # the NLP's budget constraints and the Budgets field each one enforces (an unset budget is never "binding")
 BUDGET_CONSTRAINTS = {"normal-force budget": "min_normal", "friction cone": "friction", "torque budget": "max_torque",
@@ -110,6 +110,8 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
     states (q, u, V) of (38) and control u', or with `graph` as the states (q2, w = q2', V) that the
     B-splines are fitted to (their controls follow from the splines, so the control guess is u' either way).
     The guess's shape enters s in q2's units (scaled by G' at q+)."""
+    from scipy.interpolate import CubicSpline
+
     c = Coordinates(params, f_sign)
     t0, s0, s1 = c.t(qp)[0], c.s(qp)[0], c.s(qm)[0]
     if guess.path:
@@ -138,6 +140,8 @@ def _hermite_guess(params: Params, f_sign: float, theta_b: float, qp, qm, u_a: f
 def _bezier_guess(params: Params, pr, ep, k: float, guess: InitialGuess = DEFAULT_GUESS):
     """The Bezier design's start: a cubic Hermite q2(xi) in the phase xi = q1 + k q2 with the end slopes that
     hybrid invariance fixes, plus the guess's shape; states (q2, dq2/dxi, V), control d2q2/dxi2."""
+    from scipy.interpolate import CubicSpline
+
     c = Coordinates(params, pr.f_sign)
     qp, qm = pr.q_plus, pr.q_minus
     xi_p, xi_m = qp[0] + k * qp[1], qm[0] + k * qm[1]
@@ -633,6 +637,8 @@ def _smoothed_gait(params, beta_deg, cost, phi, relabel, pr, sol, margins, sampl
         raise SynthesisError(4, f"the optimizer's curve for beta={beta_deg:g} runs backwards in the VCG clock t between "
                                 "solution points, so it cannot be smoothed; try more --nodes or a larger --epsilon",
                              {"after_smoothing": True})
+    from scipy.interpolate import CubicSpline
+
     S = CubicSpline(t, s, bc_type=((1, ep.u_a), (1, ep.u_b)))
     theta = np.linspace(0.0, pr.theta_b, samples or N_SAMPLES)
     qs = c.q_of_ts(c.t(pr.q_plus)[0] + theta, S(theta))

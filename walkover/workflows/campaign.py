@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -24,12 +25,14 @@ def _bar(label: str, done: int, total: int, failed: int, failed_as: str, t0: flo
 
 def run_points(specs: list[dict], out_dir: str, work, workers: int = 1, executor: str = "local",
                progress: bool = True, label: str = "points", failed=lambda row: False,
-               failed_as: str = "failed", order=None) -> list[dict]:
+               failed_as: str = "failed", order=None, meanwhile=None) -> list[dict]:
     """`work(spec) -> row` for every spec not yet on disk; returns all rows (earlier or now) in spec order.
 
     `work` must be a module-level function (it is sent to worker processes) that never raises for a
     point that merely fails; `failed(row)` counts such points in the progress line. `order(spec)`, if given,
-    is a sort key: the points are handed out in its order, so the slow ones do not start last.
+    is a sort key: the points are handed out in its order, so the slow ones do not start last. `meanwhile()`, if
+    given, runs in a thread of this process once a worker has no point left to take (such as importing what the
+    caller draws its figure with), so it costs the points nothing and the figure waits less.
     """
     pdir = os.path.join(out_dir, "points")
     os.makedirs(pdir, exist_ok=True)
@@ -71,9 +74,14 @@ def run_points(specs: list[dict], out_dir: str, work, workers: int = 1, executor
     else:
         import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn")) as pool:
-            for fut in as_completed([pool.submit(work, s) for s in todo]):
+        n = min(workers, len(todo))
+        with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+            futures = [pool.submit(work, s) for s in todo]
+            for k, fut in enumerate(as_completed(futures), start=1):
                 finish(fut.result())
+                if meanwhile is not None and len(todo) - k < n:  # a worker has no point left to take
+                    threading.Thread(target=meanwhile, daemon=True).start()
+                    meanwhile = None
     if progress and todo:
         print(file=sys.stderr)
     rows = []

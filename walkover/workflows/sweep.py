@@ -116,7 +116,13 @@ def run_sweep(specs: list[dict], out_dir: str, workers: int = 1, executor: str =
     handed out narrowest admissible band first: near the edges of Proposition 2's sets the solves retry (65 deg
     took 14 s of a 28 s sweep over 20-70 deg, and started last)."""
     return run_points(specs, out_dir, sweep_point, workers, executor, progress, "points",
-                      lambda row: row["status"] != "ok", "without gait or failed", order=band_width)
+                      lambda row: row["status"] != "ok", "without gait or failed", order=band_width,
+                      meanwhile=_figure_tools)
+
+
+def _figure_tools() -> None:
+    """What sweep_figure draws with (matplotlib: 0.6 s to import)."""
+    import walkover.workflows.figures  # noqa: F401
 
 
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
