@@ -58,9 +58,10 @@ def test_default_budgets_that_cannot_be_met_give_the_nearest_gait_and_explicit_o
     assert unmet["asked"] == 20.0 and unmet["achieved"] == s["tau_peak"] > 20.0 and unmet["unit"] == "N m"
     assert s["tau_peak"] < 0.5 * s["unbudgeted_tau_peak"]  # the elastic solve is far nearer than the plain gait
     assert "budget not met: max_torque asked 20 N m" in r.stdout
-    # the try at epsilon 1 that cannot meet them says so, not which other row its restoration phase gave
-    assert re.search(r"epsilon 1, 40 intervals: IPOPT found no gait within the budgets \(\w+ after \d+ iterations\)",
-                     r.stderr), r.stderr[-2000:]
+    # the try at epsilon 1 that cannot meet them stops where IPOPT would enter its restoration phase and names the
+    # budget its last iterate violates, not the row restoration would have given on
+    assert re.search(r"epsilon 1, 40 intervals: IPOPT did not converge \(Stopped_At_Restoration_Phase\) for beta=55; "
+                     r"binding constraint: torque budget \(violated by [0-9.]+ N m\)", r.stderr), r.stderr[-2000:]
     assert "initial state of q" not in r.stderr
     assert check_gait(Gait.load(str(out))).passed
     hard = tmp_path / "h.json"

@@ -168,6 +168,7 @@ def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch)
     compiled = nlp_cache.build(ocp, method, ("test",))
     assert compiled.solver.get_function("nlp_jac_g").class_name() == "External"
     assert derived.solver.get_function("nlp_jac_g").class_name() == "SXFunction"
+    assert compiled._solver_without_restoration().get_function("nlp_jac_g").class_name() == "External"
     sols = []
     for nlp in (derived, compiled):
         monkeypatch.setattr(S, "transcription", lambda *a, nlp=nlp: nlp)
@@ -206,7 +207,7 @@ def test_one_solves_iteration_limit_stops_ipopt_where_its_own_limit_would(tmp_pa
     def solve(nlp, max_iterations=None):
         return S._solve(nlp, Params(), beta, proposition1(Params(), beta), S.Margins(), "J1", S.NO_BUDGETS, "physical",
                         S.free_tangent_starts(adm)[:1], S.tangent_band(adm, S.BOUND_PAD_DEG), False,
-                        max_iterations=max_iterations)[0]
+                        limits={"max_iterations": max_iterations})[0]
 
     free = solve(nlp)
     assert free.success and free.iterations > 7
@@ -215,6 +216,40 @@ def test_one_solves_iteration_limit_stops_ipopt_where_its_own_limit_would(tmp_pa
         "Maximum_Iterations_Exceeded", 7, False)
     assert np.array_equal(capped.x, own.x) and capped.z == own.z and capped.violations == own.violations
     assert solve(nlp).iterations == free.iterations  # the limit is one solve's, not the NLP's
+
+
+def test_a_solve_without_restoration_ends_where_ipopt_would_enter_it_as_ipopts_own_option_does(tmp_path,
+                                                                                               monkeypatch):
+    """`TranscribedNlp.solve(restoration=False)` (a second IPOPT on the same derivative functions) ends bit for bit
+    where an NLP built with `ipopt.max_resto_iter` 0 ends. At 65 deg with epsilon 1 on 10 intervals IPOPT enters
+    its restoration phase early and, left to it, declares the problem infeasible much later; at 45 deg it never
+    enters it, and the solve is the unrestricted one."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis import nlp_cache
+    from walkover.synthesis.ocp import Collocation
+    from walkover.synthesis.problem import gait_problem
+
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    ocp = gait_problem("physical", True)
+    nlp = nlp_cache.build(ocp, Collocation(10), ("test",))
+    own = nlp_cache.build(ocp, Collocation(10, ipopt=(("ipopt.max_resto_iter", 0),)), ("test", "no restoration"))
+
+    def solve(nlp, beta_deg, restoration=True):
+        beta = math.radians(beta_deg)
+        adm = admissible_tangents(Params(), beta, "physical")
+        return S._solve(nlp, Params(), beta, proposition1(Params(), beta), S.Margins(), "J1", S.NO_BUDGETS, "physical",
+                        S.free_tangent_starts(adm)[:1], S.tangent_band(adm, S.BOUND_PAD_DEG), False,
+                        limits={"restoration": restoration})[0]
+
+    free, stopped, ref = solve(nlp, 65.0), solve(nlp, 65.0, False), solve(own, 65.0)
+    assert free.status == "Infeasible_Problem_Detected" and not stopped.success
+    assert (stopped.status, ref.status) == ("Stopped_At_Restoration_Phase", "Maximum_Iterations_Exceeded")
+    assert stopped.iterations == ref.iterations and 3 * stopped.iterations < free.iterations
+    assert np.array_equal(stopped.x, ref.x) and stopped.z == ref.z and stopped.violations == ref.violations
+    converged, unrestricted = solve(nlp, 45.0, False), solve(nlp, 45.0)
+    assert converged.success and converged.iterations == unrestricted.iterations
+    assert np.array_equal(converged.x, unrestricted.x)
+    assert solve(nlp, 65.0).iterations == free.iterations  # one solve's choice, not the NLP's
 
 
 def test_a_stopped_solve_asked_for_its_best_feasible_iterate_returns_the_cheapest_feasible_one(tmp_path, monkeypatch):
@@ -234,7 +269,7 @@ def test_a_stopped_solve_asked_for_its_best_feasible_iterate_returns_the_cheapes
     def solve(cost, warm=None, k=None):
         return S._solve(nlp, Params(), beta, proposition1(Params(), beta), S.Margins(), cost, S.NO_BUDGETS, "physical",
                         S.free_tangent_starts(adm)[:1], S.tangent_band(adm, S.BOUND_PAD_DEG), False, warm=warm,
-                        warm_only=warm is not None, max_iterations=k)[0]
+                        warm_only=warm is not None, limits={"max_iterations": k})[0]
 
     j1 = solve("J1")
     assert j1.success

@@ -436,7 +436,9 @@ class TranscribedNlp:
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
                 "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
                 **dict(self.method.ipopt)}
+        self._without_restoration = None
         if library is None:
+            self._nlpsol = (self._nlp, opts)
             self.solver = ca.nlpsol("gait", "ipopt", self._nlp, opts)
             return
         nlp = ca.external("nlp", library)
@@ -444,7 +446,17 @@ class TranscribedNlp:
         # without derivatives of `nlp` CasADi cannot form the Lagrangian's gradient it would recompute f, g and
         # the bound multipliers with; IPOPT's own final f, g and multipliers are returned instead
         opts.update(no_nlp_grad=True, calc_f=False, calc_g=False, calc_lam_x=False, calc_lam_p=False)
+        self._nlpsol = (nlp, opts)
         self.solver = ca.nlpsol("gait", "ipopt", nlp, opts)
+
+    def _solver_without_restoration(self):
+        """This IPOPT, but ending where it would enter its restoration phase (`ipopt.max_resto_iter` 0), made on
+        first use from the derivative functions `solver` already has, so nothing is derived again."""
+        if self._without_restoration is None:
+            nlp, opts = self._nlpsol
+            derived = {option: self.solver.get_function(name) for name, option in self._derivatives().items()}
+            self._without_restoration = ca.nlpsol("gait", "ipopt", nlp, {**opts, **derived, "ipopt.max_resto_iter": 0})
+        return self._without_restoration
 
     def _derivatives(self) -> dict:
         """IPOPT's derivative functions as CasADi names them, and the nlpsol option that supplies each."""
@@ -491,14 +503,16 @@ class TranscribedNlp:
         raise NotImplementedError
 
     def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
-              progress=None, max_iterations: int | None = None, feasible: float | None = None) -> Solution:
+              progress=None, max_iterations: int | None = None, feasible: float | None = None,
+              restoration: bool = True) -> Solution:
         """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
 
         `progress(text)`, if given, hears from IPOPT every 25 iterations. `max_iterations`: this solve's iteration
         limit, if below the NLP's; a solve stopped there ends as IPOPT's own limit does, Maximum_Iterations_Exceeded.
         `feasible`: a solve that does not converge returns, instead of its last iterate, the iterate of least
         objective among those with every constraint met to this (in each row's unit), if there is one and the last
-        is not better (`Solution.best_iteration` says which).
+        is not better (`Solution.best_iteration` says which). `restoration=False`: the solve ends where IPOPT would
+        enter its restoration phase, with the status Stopped_At_Restoration_Phase.
         """
         ocp = self.ocp
         par = ocp.pack("parameter", parameters)
@@ -507,17 +521,22 @@ class TranscribedNlp:
         self._initial(w0, w0[self._zi], par, x_guess, v_guess)
         lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
+        solver = self.solver if restoration else self._solver_without_restoration()
         t0 = time.perf_counter()
         self._progress.start(progress, max_iterations, feasible)
         try:
             with _stopped_by_interrupt(self._progress):
-                r = self.solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
+                r = solver(x0=w0, p=par, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx)
         finally:
             capped, best = self._progress.capped, self._progress.best
             self._progress.start(None)
         wall = time.perf_counter() - t0
-        st = self.solver.stats()
+        st = solver.stats()
         success = bool(st["success"]) and not capped
+        status = "Maximum_Iterations_Exceeded" if capped else str(st["return_status"])
+        if not restoration and status == "Maximum_Iterations_Exceeded" and st["iter_count"] < self._nlpsol[1][
+                "ipopt.max_iter"]:  # IPOPT reports its restoration limit as its iteration limit
+            status = "Stopped_At_Restoration_Phase"
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
         viol = _violation(gv, self.lbg, self.ubg)
         f, best_iteration = float(r["f"]), None
@@ -530,7 +549,7 @@ class TranscribedNlp:
         z = wv[self._zi]
         return Solution(
             success=success,
-            status="Maximum_Iterations_Exceeded" if capped else str(st["return_status"]), iterations=int(st["iter_count"]),
+            status=status, iterations=int(st["iter_count"]),
             solve_seconds=wall, tau=self.tau, x=x, v=v, z=ocp.unpack("variable", z),
             cost=f,
             violations={n: float(viol[i].max()) for n, i in self._g_groups.items()},

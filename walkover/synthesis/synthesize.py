@@ -347,10 +347,10 @@ def _warm_guess(sol):
 
 def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress=None, warm=None,
            warm_only=False, beta_bounds=None, elastic=None, guess: InitialGuess = DEFAULT_GUESS, phase=None,
-           max_iterations=None):
+           limits=None):
     """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
-    solution, first if given); returns (solution, attempts). `phase`: a Bezier design's; `max_iterations`: each
-    solve's own iteration limit, below the NLP's."""
+    solution, first if given); returns (solution, attempts). `phase`: a Bezier design's; `limits`: what ends each
+    solve early, as keywords of `TranscribedNlp.solve` (`max_iterations`, `restoration`)."""
     bezier = "phase_k" in nlp.ocp.names("parameter")
     attempts, sol = [], None
     for phi0 in ([None] if warm is not None else []) + ([] if warm_only else list(starts)):
@@ -385,8 +385,8 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
                              from_path=bool(guess.path))
         if bezier:
             values["phase_k"] = PHASES[phase]
-        sol = nlp.solve(values, start, x_g, v_g, bounds, progress, max_iterations,
-                        feasible=ELASTIC_FEASIBLE if elastic else None)
+        sol = nlp.solve(values, start, x_g, v_g, bounds, progress, feasible=ELASTIC_FEASIBLE if elastic else None,
+                        **(limits or {}))
         attempts.append({"start_deg": _angle_deg(phi0), "status": sol.status, "iterations": sol.iterations,
                          "solve_seconds": sol.solve_seconds})
         if _usable(sol, elastic):
@@ -445,7 +445,7 @@ def _resolution(scheme: str, nodes: int | None) -> int:
 
 def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, scheme=SCHEME, degree=None,
                 progress=None, warm=None, warm_only=False, beta_range=None, elastic=None, guess=DEFAULT_GUESS,
-                phase=None, max_iterations=None):
+                phase=None, limits=None):
     """synthesize(), also returning the optimizer's solution; `warm` starts IPOPT from a neighbouring solution.
     `beta_range` (degrees): the aperture is a decision variable there, started from `beta_deg`."""
     degree, phase = _degree(scheme, degree), _phase(scheme, phase)
@@ -472,7 +472,7 @@ def _synthesize(params, beta_deg, cost, tangent, nodes, relabel, margins, budget
         bounds_phi = (math.radians(90.0), math.radians(270.0)) if bounds_phi is not None else None
     nlp = transcription(relabel, tangent_free, nodes, degree, grf, scheme, beta_bounds is not None)
     sol, attempts = _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bounds_phi, grf, progress,
-                           warm, warm_only, beta_bounds, elastic, guess, phase, max_iterations)
+                           warm, warm_only, beta_bounds, elastic, guess, phase, limits)
     if not _usable(sol, elastic):
         raise _not_converged(sol.status, beta_deg, *_binding(sol.violations, budgets, params, nlp.ocp),
                              {"attempts": attempts})
@@ -862,10 +862,10 @@ def _unit(scheme: str) -> str:
 
 
 def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=None, scheme=SCHEME,
-                   degree=None, phase=None, max_iterations=None):
+                   degree=None, phase=None, limits=None):
     """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
     or raises the first failure. More intervals are tried only where a smoothed curve missed a check.
-    `warm`: start every solve from this neighbouring solution alone; `max_iterations`: each solve's own limit."""
+    `warm`: start every solve from this neighbouring solution alone; `limits`: what ends each solve early (`_solve`)."""
     first = None
     for m, counts in tries:
         for k in dict.fromkeys(counts):
@@ -874,7 +874,7 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
             try:
                 gait, sol = _synthesize(params, beta_deg, cost, tangent, k, relabel, m, budgets, scheme, degree,
                                         progress=progress, warm=warm, warm_only=warm is not None, phase=phase,
-                                        max_iterations=max_iterations)
+                                        limits=limits)
             except SynthesisError as e:
                 if e.code != 4:
                     raise
@@ -935,7 +935,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
         gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
                                     scheme=scheme, degree=degree, phase=phase,
-                                    max_iterations=None if hard else HARD_BEFORE_ELASTIC.get(scheme))
+                                    limits=None if hard else HARD_BEFORE_ELASTIC.get(scheme))
         gait.solver.update(unbudgeted=needed, budgets_met=True, **_fallback_note(plain))
         return gait
     except SynthesisError as e:
@@ -967,14 +967,17 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     return best
 
 
-# the hard budgeted solve's own iteration limit where the elastic solve follows it (the default budgets): the
-# elastic solve shares the NLP and its limit (150 on the collocation, 200 on the B-splines). Converged hard solves
-# took at most 73 and 90 iterations on the collocation (benchmarks/coverage.py --trace, 20-70 and 110-170 deg,
-# Table I and lc = 0.4; 80 and 92 under MUMPS's minimum-degree ordering) and 33 and 47 on the B-splines
-# (benchmarks/sweep_points.py --transcription spline --trace, 20-70 deg, both robots); a solve that has not
-# converged by then ran on to the limit, and past the cap the elastic solve, whose least excess is zero wherever
-# the hard one succeeds, finds the gait
-HARD_BEFORE_ELASTIC = {"legendre": 100, "spline": 60}
+# what ends the hard budgeted solve early where the elastic solve follows it (the default budgets); the elastic
+# solve starts from the unbudgeted solution, not from this one, and its least excess is zero wherever the hard
+# solve succeeds, so past these it finds the gait.
+# - Its own iteration limit, below the NLP's that the elastic solve shares (150 on the collocation, 200 on the
+#   B-splines). Converged hard solves took at most 73 and 90 iterations on the collocation (benchmarks/coverage.py
+#   --trace, 20-70 and 110-170 deg, Table I and lc = 0.4; 80 and 92 under MUMPS's minimum-degree ordering) and 33
+#   and 47 on the B-splines (benchmarks/sweep_points.py --transcription spline --trace, 20-70 deg, both robots).
+# - On the collocation, IPOPT's restoration phase: of the sweep's hard solves at 20-65 deg (Table I and lc = 0.4,
+#   IPOPT's own log), none that converged entered it, and every one that failed entered it after 18-42 iterations
+#   and stayed until stopped (59-83 iterations, 0.5-0.6 s a solve)
+HARD_BEFORE_ELASTIC = {"legendre": {"max_iterations": 100, "restoration": False}, "spline": {"max_iterations": 60}}
 
 # the elastic solve's start: each excess this fraction (of the torque, of 2 m g) beyond what the unbudgeted gait
 # needs. One start: a second from 5 % changed no row of the coverage benchmark (J1, 20-70 and 110-170 deg, Table
