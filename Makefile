@@ -13,6 +13,10 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet uv
 	$(VENV)/bin/uv pip install --quiet --compile-bytecode --python $(PY) -e '.[dev]'
+	# IPOPT's derivatives of synth's two default NLPs compiled once (about 40 s), so that every synth loads them in
+	# milliseconds instead of deriving them (README: "Built NLPs are kept on disk"); where that cannot be done (no C
+	# compiler, cache off) synth derives them in each run, as without this step
+	$(VENV)/bin/walkover cache build || echo "walkover cache build did not compile (above): synth derives IPOPT's derivatives in each run"
 	touch $(STAMP)
 
 install: $(STAMP)
