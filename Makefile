@@ -9,13 +9,13 @@ PYTHON ?= python3
 
 # uv installs in parallel: 33 s against pip's 79 s on a fresh machine with no download cache. The bytecode is
 # compiled at install (10 s), else the first test processes all compile the same modules at once (+80 s of tests)
+# Then IPOPT's derivatives of synth's two default NLPs are compiled once (about 40 s), so that every synth loads
+# them in milliseconds instead of deriving them (README: "Built NLPs are kept on disk"); where that cannot be done
+# (no C compiler, cache off) synth derives them in each run, as without this step
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet uv
 	$(VENV)/bin/uv pip install --quiet --compile-bytecode --python $(PY) -e '.[dev]'
-	# IPOPT's derivatives of synth's two default NLPs compiled once (about 40 s), so that every synth loads them in
-	# milliseconds instead of deriving them (README: "Built NLPs are kept on disk"); where that cannot be done (no C
-	# compiler, cache off) synth derives them in each run, as without this step
 	$(VENV)/bin/walkover cache build || echo "walkover cache build did not compile (above): synth derives IPOPT's derivatives in each run"
 	touch $(STAMP)
 
