@@ -974,9 +974,10 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
 #   B-splines). Converged hard solves took at most 73 and 90 iterations on the collocation (benchmarks/coverage.py
 #   --trace, 20-70 and 110-170 deg, Table I and lc = 0.4; 80 and 92 under MUMPS's minimum-degree ordering) and 33
 #   and 47 on the B-splines (benchmarks/sweep_points.py --transcription spline --trace, 20-70 deg, both robots).
-# - On the collocation, IPOPT's restoration phase: of the sweep's hard solves at 20-65 deg (Table I and lc = 0.4,
-#   IPOPT's own log), none that converged entered it, and every one that failed entered it after 18-42 iterations
-#   and stayed until stopped (59-83 iterations, 0.5-0.6 s a solve)
+# - On the collocation, IPOPT's restoration phase: of the sweep's hard solves at 20-65 deg, Table I and lc = 0.4
+#   (benchmarks/restoration.py, from IPOPT's own log), none of the 12 that converged entered it, and each of the 8
+#   that failed entered it after 18-42 iterations and stayed until stopped (59-83 iterations). The paper's problem
+#   keeps the phase: some of its converged solves pass through it (--plain, 120-140 deg)
 HARD_BEFORE_ELASTIC = {"legendre": {"max_iterations": 100, "restoration": False}, "spline": {"max_iterations": 60}}
 
 # the elastic solve's start: each excess this fraction (of the torque, of 2 m g) beyond what the unbudgeted gait

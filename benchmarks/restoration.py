@@ -1,0 +1,95 @@
+"""Which of `walkover sweep`'s IPOPT solves pass through IPOPT's restoration phase, from IPOPT's own log.
+
+Run: .venv/bin/python benchmarks/restoration.py [sweep options, e.g. --beta 20:70:5 --params lc=0.4] [--plain]
+The sweep's points (`sweep_problem`, `sweep_point`) one after another, every budgeted solve (hard and elastic;
+with --plain, the paper's problem's too) run with IPOPT's log on (print_level 5), whose iteration lines end
+in "r" inside the restoration phase. The hard solve before the elastic one runs as it did before it stopped
+at that phase (`synthesize.HARD_BEFORE_ELASTIC` without `restoration`), so the table shows what the stop
+rests on: whether a hard solve that converges ever enters the phase, and how long the failing ones stay.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import sys
+
+import casadi as ca
+
+from walkover.cli.main import build_parser
+from walkover.cli.synth import problem_from_arguments
+from walkover.cli.workflow import sweep_problem
+from walkover.synthesis import ocp
+from walkover.synthesis import synthesize as S
+from walkover.synthesis.problem import ELASTIC_VARIABLES
+from walkover.workflows.sweep import band_width, frange, points, sweep_point
+
+ITERATION = re.compile(r"^\s*(\d+)(r?) ", re.M)
+
+
+def _logged(nlpsol):
+    def make(name, solver, nlp, opts):
+        return nlpsol(name, solver, nlp, {**opts, "ipopt.print_level": 5})
+    return make
+
+
+def restoration_runs(log: str) -> list[int]:
+    """The lengths of the runs of successive restoration iterations in one IPOPT log."""
+    runs, current = [], 0
+    for _, resto in ITERATION.findall(log):
+        if resto:
+            current += 1
+        elif current:
+            runs, current = runs + [current], 0
+    return runs + ([current] if current else [])
+
+
+def main() -> None:
+    argv = sys.argv[1:]
+    plain = "--plain" in argv
+    a = build_parser().parse_args(["sweep", "-o", "unused", *[x for x in argv if x != "--plain"]])
+    specs = points(frange(a.beta), frange(a.slope), ["auto"] if a.tangent == "auto" else frange(a.tangent), a.cost,
+                   a.validate, a.steps, sweep_problem(a, problem_from_arguments(a)))
+    ca.nlpsol = _logged(ca.nlpsol)
+    for scheme, limits in S.HARD_BEFORE_ELASTIC.items():
+        S.HARD_BEFORE_ELASTIC[scheme] = {k: v for k, v in limits.items() if k != "restoration"}
+    solve, rows, where = ocp.TranscribedNlp.solve, [], {}
+
+    def traced(nlp, parameters, variables, *args, **kw):
+        budgeted = ELASTIC_VARIABLES[0] in variables
+        if not (budgeted or plain):
+            with contextlib.redirect_stdout(io.StringIO()):  # its log is not asked for
+                return solve(nlp, parameters, variables, *args, **kw)
+        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ELASTIC_VARIABLES) else "hard") if budgeted \
+            else "plain"
+        log = io.StringIO()
+        with contextlib.redirect_stdout(log):
+            sol = solve(nlp, parameters, variables, *args, **kw)
+        runs = restoration_runs(log.getvalue())
+        first = next((int(k) for k, r in ITERATION.findall(log.getvalue()) if r), None)
+        rows.append({**where, "nlp": type(nlp).__name__, "kind": kind, "status": sol.status, "converged": sol.success,
+                     "iterations": sol.iterations, "seconds": sol.solve_seconds, "restoration": sum(runs),
+                     "first": first, "runs": runs})
+        return sol
+
+    ocp.TranscribedNlp.solve = traced
+    for spec in sorted(specs, key=band_width):  # as run_sweep hands them out
+        where.update(beta=spec["beta_deg"])
+        sweep_point(spec)
+    print("| beta (deg) | transcription | solve | status | iterations | wall (s) | in restoration | entered at | runs |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['beta']:g} | {r['nlp']} | {r['kind']} | {r['status']} | {r['iterations']} | {r['seconds']:.2f} | "
+              f"{r['restoration']} | "
+              f"{'' if r['first'] is None else r['first']} | {', '.join(map(str, r['runs']))} |")
+    print()
+    print("| transcription | solve | converged | solves | entered restoration | most restoration iterations |")
+    print("|---|---|---|---|---|---|")
+    for key in sorted({(r["nlp"], r["kind"], r["converged"]) for r in rows}):
+        group = [r for r in rows if (r["nlp"], r["kind"], r["converged"]) == key]
+        print(f"| {key[0]} | {key[1]} | {'yes' if key[2] else 'no'} | {len(group)} | "
+              f"{sum(r['restoration'] > 0 for r in group)} | {max(r['restoration'] for r in group)} |")
+
+
+if __name__ == "__main__":
+    main()
