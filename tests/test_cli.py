@@ -159,8 +159,10 @@ def test_disturb_bad_force(gait_file):
 
 def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path):
     """`walkover cache`: with the cache off, or for fewer intervals than synth accepts, exit 2 saying what to do;
-    `show` lists the built NLPs and which are compiled, `clear` removes them and nothing else."""
+    `show` lists the built NLPs and which are compiled, `clear` removes them and nothing else, and with
+    `--unused-for DAYS` only the entries (with their libraries) no run has loaded for that long."""
     import os
+    import time
 
     env = {**os.environ, "WALKOVER_CACHE_DIR": "off"}
     r = walkover("cache", "build", env=env, cwd=WORKDIR, timeout=60)
@@ -175,5 +177,12 @@ def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path
     r = walkover("cache", "show", "--json", env=env, cwd=WORKDIR, timeout=60)
     shown = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 0 and [e["compiled"] for e in shown["entries"]] == [True, False]
+    r = walkover("cache", "clear", "--unused-for", "-1", env=env, cwd=WORKDIR, timeout=60)
+    assert r.returncode == 2 and "--unused-for" in r.stderr and len(list(tmp_path.iterdir())) == 4
+    old = time.time() - 40 * 86400.0
+    for name in ("nlp-a.casadi", "nlp-a.so"):  # a's entry last loaded 40 days ago, b's today
+        os.utime(tmp_path / name, (old, old))
+    r = walkover("cache", "clear", "--unused-for", "30", env=env, cwd=WORKDIR, timeout=60)
+    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["nlp-b.casadi", "notes.txt"]
     r = walkover("cache", "clear", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]

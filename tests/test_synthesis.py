@@ -1,5 +1,6 @@
 """Synthesis meets G.A-G.C after smoothing, across apertures, slopes and parameter sets."""
 import math
+import os
 import subprocess
 import sys
 
@@ -144,6 +145,10 @@ def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch, sch
         sols.append(S._synthesize(Params(), 45.0, "J1", "auto", 10, "physical", S.Margins(), S.NO_BUDGETS,
                                   scheme)[1])
     assert np.array_equal(sols[0].x, sols[1].x) and sols[0].cost == sols[1].cost
+    long_ago = entry.stat().st_mtime - 40 * 86400.0
+    os.utime(entry, (long_ago, long_ago))
+    nlp_cache.build(ocp, method, ("test",))
+    assert entry.stat().st_mtime > long_ago + 39 * 86400.0  # a load marks the entry used (cache clear --unused-for)
     entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
     again = nlp_cache.build(ocp, method, ("test",))
     assert again.n_w == built.n_w and entry.stat().st_size > 1000

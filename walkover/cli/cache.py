@@ -2,10 +2,11 @@
 runs load IPOPT's derivatives in milliseconds instead of deriving them for a second or more."""
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from walkover.cli.common import EXIT_OK, EXIT_SOLVER, UsageError, emit_json, progress
-from walkover.common.values import integer
+from walkover.common.values import integer, real
 from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MAX_NODES, MIN_NODES, SCHEME
 
 CACHEABLE = ("legendre", "radau", "spline")  # a Bezier design's NLP is small: it builds in a fraction of a second
@@ -92,10 +93,18 @@ def cmd_cache_show(a) -> int:
 
 def cmd_cache_clear(a) -> int:
     folder = _folder()
-    gone = [f for pattern in ("nlp-*.casadi", "nlp-*.so") for f in (folder.glob(pattern) if folder.is_dir() else [])]
+    days = None if a.unused_for is None else real("--unused-for", a.unused_for, low=0.0, strict=False)
+    entries = sorted(folder.glob("nlp-*.casadi")) if folder.is_dir() else []
+    if days is not None:  # each run that loads an entry marks it used (nlp_cache.mark_used)
+        cutoff = time.time() - days * 86400.0
+        entries = [e for e in entries if e.stat().st_mtime < cutoff]
+    else:
+        entries += sorted(folder.glob("nlp-*.so")) if folder.is_dir() else []  # libraries whose entry is gone too
+    gone = [f for e in entries for f in dict.fromkeys((e, e.with_suffix(".so"))) if f.is_file()]
     for f in gone:
         f.unlink(missing_ok=True)
-    print(f"removed {len(gone)} file(s) from {folder}; the NLPs are built afresh when next needed")
+    kept = "" if days is None else f", those unused for {days:g} days; the rest are kept"
+    print(f"removed {len(gone)} file(s) from {folder}{kept}; the NLPs are built afresh when next needed")
     if a.json:
         emit_json({"folder": str(folder), "removed": [str(f) for f in gone]})
     return EXIT_OK
@@ -125,5 +134,8 @@ def add_parser(sub) -> None:
     s.add_argument("--json", action="store_true", help="print the list as JSON on the last line")
     s.set_defaults(func=cmd_cache_show)
     k = cs.add_parser("clear", help="remove the built NLPs and their compiled libraries")
+    k.add_argument("--unused-for", type=float, default=None, metavar="DAYS",
+                   help="only those no run has loaded for DAYS days (each code version builds its own, so they pile "
+                        "up; default: all)")
     k.add_argument("--json", action="store_true", help="print what was removed as JSON on the last line")
     k.set_defaults(func=cmd_cache_clear)

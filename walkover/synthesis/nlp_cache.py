@@ -98,6 +98,14 @@ def save(path: Path | None, objects: list) -> None:
             del writer  # closes the file
 
 
+def mark_used(entry: Path) -> None:
+    """Set the entry's and its library's modification time to now: `walkover cache clear --unused-for` keeps what
+    was used lately, and an entry is written once but read by every run."""
+    for f in (entry, library_path(entry)):
+        with contextlib.suppress(OSError):
+            os.utime(f)
+
+
 def library_path(entry: Path | None) -> Path | None:
     """Where the compiled library of the NLP saved at `entry` is kept."""
     return None if entry is None else entry.with_suffix(".so")
@@ -117,6 +125,8 @@ def build(ocp, method, key: tuple):
                 break
             except Exception:  # a library that does not load, or an entry of another layout: without it, or rebuilt
                 continue
+        if nlp is not None:
+            mark_used(path)
     if nlp is None:
         nlp = ocp.method(method)
         save(path, nlp.to_objects())
