@@ -15,14 +15,12 @@ import re
 import sys
 
 import casadi as ca
+from sweep_points import sweep_specs
 
-from walkover.cli.main import build_parser
-from walkover.cli.synth import problem_from_arguments
-from walkover.cli.workflow import sweep_problem
 from walkover.synthesis import ocp
 from walkover.synthesis import synthesize as S
 from walkover.synthesis.problem import ELASTIC_VARIABLES
-from walkover.workflows.sweep import band_width, frange, points, sweep_point
+from walkover.workflows.sweep import band_width, sweep_point
 
 ITERATION = re.compile(r"^\s*(\d+)(r?) ", re.M)
 
@@ -47,9 +45,7 @@ def restoration_runs(log: str) -> list[int]:
 def main() -> None:
     argv = sys.argv[1:]
     plain = "--plain" in argv
-    a = build_parser().parse_args(["sweep", "-o", "unused", *[x for x in argv if x != "--plain"]])
-    specs = points(frange(a.beta), frange(a.slope), ["auto"] if a.tangent == "auto" else frange(a.tangent), a.cost,
-                   a.validate, a.steps, sweep_problem(a, problem_from_arguments(a)))
+    _, specs = sweep_specs([x for x in argv if x != "--plain"])
     ca.nlpsol = _logged(ca.nlpsol)
     for scheme, limits in S.HARD_BEFORE_ELASTIC.items():
         S.HARD_BEFORE_ELASTIC[scheme] = {k: v for k, v in limits.items() if k != "restoration"}

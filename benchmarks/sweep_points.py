@@ -18,12 +18,17 @@ from walkover.cli.workflow import sweep_problem
 from walkover.workflows.sweep import band_width, frange, points, sweep_point
 
 
+def sweep_specs(argv: list[str]):
+    """`walkover sweep`'s options parsed, and the points it would run with them (its own `sweep_problem`, `points`)."""
+    a = build_parser().parse_args(["sweep", "-o", "unused", *argv])
+    return a, points(frange(a.beta), frange(a.slope), ["auto"] if a.tangent == "auto" else frange(a.tangent), a.cost,
+                     a.validate, a.steps, sweep_problem(a, problem_from_arguments(a)))
+
+
 def main() -> None:
     argv = sys.argv[1:]
     trace = "--trace" in argv
-    a = build_parser().parse_args(["sweep", "-o", "unused", *[x for x in argv if x != "--trace"]])
-    specs = points(frange(a.beta), frange(a.slope), ["auto"] if a.tangent == "auto" else frange(a.tangent), a.cost,
-                   a.validate, a.steps, sweep_problem(a, problem_from_arguments(a)))
+    a, specs = sweep_specs([x for x in argv if x != "--trace"])
     rows, where = [], {}
     if trace:
         traced_solves(rows, where)
