@@ -184,5 +184,8 @@ def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path
         os.utime(tmp_path / name, (old, old))
     r = walkover("cache", "clear", "--unused-for", "30", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["nlp-b.casadi", "notes.txt"]
-    r = walkover("cache", "clear", env=env, cwd=WORKDIR, timeout=60)
+    (tmp_path / "nlp-b.so").write_bytes(b"x" * 1000)
+    r = walkover("cache", "clear", "--json", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    removed = json.loads(r.stdout.strip().splitlines()[-1])["removed"]
+    assert sorted(os.path.basename(f) for f in removed) == ["nlp-b.casadi", "nlp-b.so"]  # each file once

@@ -100,7 +100,7 @@ def cmd_cache_clear(a) -> int:
         entries = [e for e in entries if e.stat().st_mtime < cutoff]
     else:
         entries += sorted(folder.glob("nlp-*.so")) if folder.is_dir() else []  # libraries whose entry is gone too
-    gone = [f for e in entries for f in dict.fromkeys((e, e.with_suffix(".so"))) if f.is_file()]
+    gone = [f for f in dict.fromkeys(f for e in entries for f in (e, e.with_suffix(".so"))) if f.is_file()]
     for f in gone:
         f.unlink(missing_ok=True)
     kept = "" if days is None else f", those unused for {days:g} days; the rest are kept"
