@@ -29,15 +29,21 @@ def _timed(f):
         return None, e, time.perf_counter() - t0
 
 
+def solve_kind(variables: dict) -> str:
+    """What an IPOPT solve of synthesis is, from its starting variables: the paper's problem (plain), a budgeted
+    one with its excess held at 0 (budgeted), or one whose excess starts above 0 (elastic)."""
+    if any(variables.get(k, 0.0) > 0.0 for k in ELASTIC_VARIABLES):
+        return "elastic"
+    return "budgeted" if ELASTIC_VARIABLES[0] in variables else "plain"
+
+
 def traced_solves(rows: list, where: dict):
     """Wrap `TranscribedNlp.solve` so each IPOPT solve is listed as it ends, with the aperture it served."""
     solve = ocp.TranscribedNlp.solve
 
     def traced(nlp, parameters, variables, *args, **kw):
         sol = solve(nlp, parameters, variables, *args, **kw)
-        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ELASTIC_VARIABLES)
-                else "budgeted" if ELASTIC_VARIABLES[0] in variables else "plain")
-        row = {**where, "nlp": type(nlp).__name__, "kind": kind, "status": sol.status,
+        row = {**where, "nlp": type(nlp).__name__, "kind": solve_kind(variables), "status": sol.status,
                "converged": sol.success, "iterations": sol.iterations, "seconds": sol.solve_seconds}
         rows.append(row)
         print("  trace: " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()),

@@ -1,11 +1,12 @@
 """Which of `walkover sweep`'s IPOPT solves pass through IPOPT's restoration phase, from IPOPT's own log.
 
 Run: .venv/bin/python benchmarks/restoration.py [sweep options, e.g. --beta 20:70:5 --params lc=0.4] [--plain]
-The sweep's points (`sweep_problem`, `sweep_point`) one after another, every budgeted solve (hard and elastic;
-with --plain, the paper's problem's too) run with IPOPT's log on (print_level 5), whose iteration lines end
-in "r" inside the restoration phase. The hard solve before the elastic one runs as it did before it stopped
-at that phase (`synthesize.HARD_BEFORE_ELASTIC` without `restoration`), so the table shows what the stop
-rests on: whether a hard solve that converges ever enters the phase, and how long the failing ones stay.
+The sweep's points (`sweep_problem`, `sweep_point`) one after another, every budgeted solve (the hard ones,
+listed as "budgeted" as in coverage.py --trace, and the elastic ones; with --plain, the paper's problem's
+too) run with IPOPT's log on (print_level 5), whose iteration lines end in "r" inside the restoration phase.
+The hard solve before the elastic one runs as it did before it stopped at that phase
+(`synthesize.HARD_BEFORE_ELASTIC` without `restoration`), so the table shows what the stop rests on: whether
+a hard solve that converges ever enters the phase, and how long the failing ones stay.
 """
 from __future__ import annotations
 
@@ -15,11 +16,11 @@ import re
 import sys
 
 import casadi as ca
+from coverage import solve_kind
 from sweep_points import sweep_specs
 
 from walkover.synthesis import ocp
 from walkover.synthesis import synthesize as S
-from walkover.synthesis.problem import ELASTIC_VARIABLES
 from walkover.workflows.sweep import band_width, sweep_point
 
 ITERATION = re.compile(r"^\s*(\d+)(r?) ", re.M)
@@ -31,15 +32,16 @@ def _logged(nlpsol):
     return make
 
 
-def restoration_runs(log: str) -> list[int]:
-    """The lengths of the runs of successive restoration iterations in one IPOPT log."""
-    runs, current = [], 0
-    for _, resto in ITERATION.findall(log):
+def restoration_runs(log: str) -> tuple[list[int], int | None]:
+    """The lengths of the runs of successive restoration iterations in one IPOPT log, and the first such iteration."""
+    runs, current, first = [], 0, None
+    for k, resto in ITERATION.findall(log):
         if resto:
             current += 1
+            first = int(k) if first is None else first
         elif current:
             runs, current = runs + [current], 0
-    return runs + ([current] if current else [])
+    return runs + ([current] if current else []), first
 
 
 def main() -> None:
@@ -52,17 +54,14 @@ def main() -> None:
     solve, rows, where = ocp.TranscribedNlp.solve, [], {}
 
     def traced(nlp, parameters, variables, *args, **kw):
-        budgeted = ELASTIC_VARIABLES[0] in variables
-        if not (budgeted or plain):
+        kind = solve_kind(variables)
+        if kind == "plain" and not plain:
             with contextlib.redirect_stdout(io.StringIO()):  # its log is not asked for
                 return solve(nlp, parameters, variables, *args, **kw)
-        kind = ("elastic" if any(variables.get(k, 0.0) > 0.0 for k in ELASTIC_VARIABLES) else "hard") if budgeted \
-            else "plain"
         log = io.StringIO()
         with contextlib.redirect_stdout(log):
             sol = solve(nlp, parameters, variables, *args, **kw)
-        runs = restoration_runs(log.getvalue())
-        first = next((int(k) for k, r in ITERATION.findall(log.getvalue()) if r), None)
+        runs, first = restoration_runs(log.getvalue())
         rows.append({**where, "nlp": type(nlp).__name__, "kind": kind, "status": sol.status, "converged": sol.success,
                      "iterations": sol.iterations, "seconds": sol.solve_seconds, "restoration": sum(runs),
                      "first": first, "runs": runs})
