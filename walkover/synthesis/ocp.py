@@ -253,7 +253,8 @@ class Solution:
     violations: dict  # constraint name -> largest violation at the returned point
     multipliers: dict  # constraint name -> largest |multiplier| (which constraint binds)
     outputs: dict = field(default_factory=dict)  # the Ocp's outputs at tau (rows)
-    # where an unconverged solve returns its best feasible iterate (`solve(feasible=...)`): the iteration it is
+    # the iteration of the returned iterate, where an unconverged solve returned its best feasible one
+    # (`solve(feasible=...)`); None where it returned its last
     best_iteration: int | None = None
 
 
@@ -436,17 +437,14 @@ class TranscribedNlp:
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
                 "ipopt.max_iter": 400, "ipopt.mu_strategy": "adaptive", "iteration_callback": self._progress,
                 **dict(self.method.ipopt)}
-        self._without_restoration = None
-        if library is None:
-            self._nlpsol = (self._nlp, opts)
-            self.solver = ca.nlpsol("gait", "ipopt", self._nlp, opts)
-            return
-        nlp = ca.external("nlp", library)
-        opts.update({option: ca.external(name, library) for name, option in self._derivatives().items()})
-        # without derivatives of `nlp` CasADi cannot form the Lagrangian's gradient it would recompute f, g and
-        # the bound multipliers with; IPOPT's own final f, g and multipliers are returned instead
-        opts.update(no_nlp_grad=True, calc_f=False, calc_g=False, calc_lam_x=False, calc_lam_p=False)
-        self._nlpsol = (nlp, opts)
+        nlp = self._nlp
+        if library is not None:
+            nlp = ca.external("nlp", library)
+            opts.update({option: ca.external(name, library) for name, option in self._derivatives().items()})
+            # without derivatives of `nlp` CasADi cannot form the Lagrangian's gradient it would recompute f, g and
+            # the bound multipliers with; IPOPT's own final f, g and multipliers are returned instead
+            opts.update(no_nlp_grad=True, calc_f=False, calc_g=False, calc_lam_x=False, calc_lam_p=False)
+        self._nlpsol, self._without_restoration = (nlp, opts), None
         self.solver = ca.nlpsol("gait", "ipopt", nlp, opts)
 
     def _solver_without_restoration(self):
