@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from walkover.physics.runner import run
-from walkover.recording.background import BATCH, Background
+from walkover.physics.values import SAMPLE_FIELDS, Sample, Samples
+from walkover.recording.background import Background
 from walkover.recording.mcap import Recorder, read_recording
 
 
@@ -23,21 +24,38 @@ class Log:
         self.calls.append(("event", t, text, level))
 
 
+class Blocks(Log):
+    def samples(self, block):
+        self.calls.append(("samples", block.columns["t"].tolist()))
+
+
+def _block(times):
+    return Samples.of([Sample(float(t), 0, 1, *([0.0] * (len(SAMPLE_FIELDS) - 3))) for t in times])
+
+
 def test_every_call_reaches_every_observer_in_order():
-    a, b = Log(), Log()
-    bg = Background([a, b])
-    expected = []
-    for k in range(3 * BATCH + 7):  # full batches, a partial one, and events between them
-        bg.sample(k)
-        expected.append(("sample", k))
-        if k % 100 == 0:
+    """A block goes whole to an observer's samples(), row by row to one with only sample(), in call order."""
+    rows, blocks = Log(), Blocks()
+    bg = Background([rows, blocks])
+    expected_rows, expected_blocks = [], []
+    k = 0
+    for size in [100] * 8 + [7, 300, 1]:  # blocks below BATCH, past it, and events between them
+        times = list(range(k, k + size))
+        k += size
+        bg.samples(_block(times))
+        expected_rows += [("sample", float(t)) for t in times]
+        expected_blocks.append(("samples", [float(t) for t in times]))
+        if size % 3 == 1:
             bg.impact(-k)
-            expected.append(("impact", -k))
+            expected_rows.append(("impact", -k))
+            expected_blocks.append(("impact", -k))
     bg.disturbance("push", True, 1.0)  # an observer without the method is skipped, not an error
     bg.event(2.0, "done")
-    expected.append(("event", 2.0, "done", "info"))
+    expected_rows.append(("event", 2.0, "done", "info"))
+    expected_blocks.append(("event", 2.0, "done", "info"))
     bg.close()
-    assert a.calls == expected and b.calls == expected
+    assert [(c[0], c[1].t) if c[0] == "sample" else c for c in rows.calls] == expected_rows
+    assert blocks.calls == expected_blocks
 
 
 def test_an_observers_error_is_raised_in_the_runners_thread():
@@ -47,11 +65,11 @@ def test_an_observers_error_is_raised_in_the_runners_thread():
 
     log = Broken()
     bg = Background([log])
-    bg.sample(1)
+    bg.samples(_block([1.0]))
     bg.impact(1)
     with pytest.raises(OSError, match="disk full"):
         bg.close()
-    assert log.calls == [("sample", 1)]
+    assert [c[1].t for c in log.calls] == [1.0]
 
 
 def test_a_recording_made_in_the_background_has_the_messages_of_one_made_in_line(gait_j2, tmp_path):

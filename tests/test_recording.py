@@ -1,5 +1,6 @@
 """Recordings: exact MCAP read-back, rerun files, crash safety and clear errors."""
 import json
+import math
 import os
 import signal
 import subprocess
@@ -14,6 +15,7 @@ from command_line import walkover
 from walkover.physics.runner import run
 from walkover.recording.mcap import CHUNK_BYTES, Recorder, RecordingError, read_recording, recording_info
 from walkover.recording.review import LiveReview, Review
+from walkover.recording.schemas import encode_rows, message_classes, to_message
 from walkover.validation.evaluate import paper_push
 
 
@@ -53,6 +55,55 @@ def test_recording_holds_the_runs_samples_exactly(recorded):
     g = r.gait()
     assert g.name == "beta45-J1" and len(g.q) >= 200
     assert "walking_acrobot" in r.robot_description
+
+
+def test_a_block_of_samples_is_written_as_protobuf_writes_each_sample(recorded):
+    """encode_rows packs the doubles with numpy and puts protobuf's own encoding of the integers in front: every
+    sample of the run parses to the message protobuf makes of it (the inf friction ratio of a foot without
+    load included)."""
+    _, _, res, _, _ = recorded
+    cls = message_classes()["Sample"]
+    rows = list(res.samples)
+    encoded = encode_rows("Sample", res.samples.columns)
+    assert len(encoded) == len(rows) and any(math.isinf(s.friction_ratio) for s in rows)
+    assert all(cls.FromString(data) == to_message("Sample", smp) for data, smp in zip(encoded, rows))
+    assert [s.t for s in rows] == res.t.tolist()
+
+
+def test_the_frames_on_tf_put_the_legs_where_mujoco_had_the_hip_and_the_feet(recorded):
+    """Composing /tf's world -> leg1 -> leg2 transforms, leg 1 runs from the stance foot to the hip and leg 2 from
+    the hip to the swing foot, as the run measured them (slope frame turned into the world), every 5th sample."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    path, _, res, counts, gait = recorded
+    frames = {}
+    with open(path, "rb") as fh:
+        for _, _, msg, tf in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages("/tf"):
+            frames[msg.log_time / 1e9] = {t.child_frame_id: t for t in tf.transforms}
+    assert len(frames) == counts["/tf"] == (len(res.t) + 4) // 5
+
+    def rotation(q):
+        w, x, y, z = q.w, q.x, q.y, q.z
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+    def pose(t):
+        return rotation(t.rotation), np.array([t.translation.x, t.translation.y, t.translation.z])
+
+    c, s, l = math.cos(gait.params.slope), math.sin(gait.params.slope), gait.params.l
+    world = lambda x, z: np.array([c * x - s * z, 0.0, s * x + c * z])  # noqa: E731
+    for k in range(0, len(res.t), 5):
+        f = frames[round(res.t[k] * 1e9) / 1e9]
+        r1, p1 = pose(f["leg1"])
+        r2, p2 = pose(f["leg2"])
+        hip = p1 + r1 @ [l, 0, 0]
+        end = p1 + r1 @ (p2 + r2 @ [l, 0, 0])
+        assert res.stance[k] == 1  # the legs are renamed at every touchdown, so leg 1 always stands
+        assert np.allclose(p1, world(res.samples.columns["stance_x"][k], res.samples.columns["stance_z"][k]))
+        assert np.allclose(hip, world(*res.hip[k]), atol=1e-9), k
+        assert np.allclose(end, world(*res.swing_foot[k]), atol=1e-9), k
 
 
 def test_info_reads_the_summary(recorded):

@@ -405,10 +405,10 @@ class NativeSteps:
     def __call__(self, entry: int) -> int:
         return self.so.walkover_steps(self._m, self._d, ctypes.byref(self.state), entry, self.BUDGET_STEPS)
 
-    def take_samples(self) -> list[list[float]]:
-        """The rows written since the last call, as Python floats."""
+    def take_samples(self) -> np.ndarray:
+        """The rows written since the last call (a copy: C writes the next ones into the same buffer)."""
         n, self.state.nrows = self.state.nrows, 0
-        return self.rows[:n].tolist()
+        return self.rows[:n].copy()
 
 
 class NativeLoop:

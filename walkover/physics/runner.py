@@ -12,7 +12,6 @@ import collections
 import contextlib
 import dataclasses
 import math
-import operator
 import threading
 import time
 from dataclasses import dataclass
@@ -27,18 +26,19 @@ from walkover.physics.controller import VHCController
 from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_slip
 from walkover.physics.scene import FOOT_RADIUS, FORCE, TORQUE, Walker
 from walkover.physics.servo import ServoHip, ServoSetpoint
-from walkover.physics.values import BODIES, READING_BATCH, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Sensing
+from walkover.physics.values import BODIES, READING_BATCH, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Samples, Sensing
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
 
 SWING_CONTACT_CLEARANCE = 1e-3  # m: the trailing foot's contact comes back once it is this high
 LIFT_FAILURE = 5e-3  # m: a stance foot this far up has lost the ground
 SLIP_FAILURE = 0.05  # m in one step
+REPORT_ROWS = 256  # the Python loop hands its samples on this many at a time (the C loop: a buffer at a time)
 # MuJoCo's warnings and the control callback are process-global: one run at a time per process
 _RUN_LOCK = threading.Lock()
 
 __all__ = ["BODIES", "DEFAULT_STEPPING", "MAX_STEPS", "check_run_arguments", "Impact", "Push", "RunResult", "Sample",
-           "Sensing", "run", "controller_in_loop"]
+           "Samples", "Sensing", "run", "controller_in_loop"]
 
 
 class SampledController:
@@ -185,7 +185,8 @@ class Episode:
                           else (lambda m_, d_: mujoco.mj_RungeKutta(m_, d_, 4)))
         self.prev_state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
         self.impacts: list[Impact] = []
-        self.samples: list[Sample] = []
+        self.blocks: list[Samples] = []  # the samples reported so far
+        self.rows: list[Sample] = []  # the Python loop's samples not yet reported
         self.fell, self.reason = False, ""
         self.penetrations, self.min_h, self.max_slip, self.max_lift = 0, math.inf, 0.0, 0.0
         self.k, self.prev_height, self.mm_err = 0, None, 0.0
@@ -210,6 +211,7 @@ class Episode:
         locate_touchdown(w, self.prev_state)
         imp = impact(w, self.ctrl, self.analytic, len(self.impacts) + 1, s, s.lost / max(self.k - s.k_step, 1), self.mu)
         self.impacts.append(imp)
+        self._report_samples()
         for obs in self.observers:
             obs.impact(imp)
         if self.progress:
@@ -228,6 +230,7 @@ class Episode:
             if not self.fell:
                 self.fell, self.reason = _foot_failure(st, slip, d.time)
         if self.fell:
+            self._report_samples()
             for obs in self.observers:
                 obs.event(d.time, f"fell: {self.reason}", "error")
         return self.fell
@@ -237,6 +240,7 @@ class Episode:
         for n, p in enumerate(self.pushes):
             if p.active(t) != self.push_state[n]:
                 self.push_state[n] = not self.push_state[n]
+                self._report_samples()
                 for obs in self.observers:
                     obs.disturbance(p, self.push_state[n], t)
 
@@ -260,9 +264,18 @@ class Episode:
         smp = Sample(self.walker.data.time, len(self.impacts), self.walker.stance, theta, out.theta_dot, x[0], x[1],
                      x[2], x[3], out.tau, out.h, out.hdot, grf[0], fn, abs(grf[0]) / fn if fn > 0 else math.inf,
                      hip[0], hip[1], sw[0], sw[1], st[0], st[1])
-        self.samples.append(smp)
-        for obs in self.observers:
-            obs.sample(smp)
+        self.rows.append(smp)
+        if len(self.rows) >= REPORT_ROWS:
+            self._report_samples()
+
+    def _report_samples(self, block: Samples | None = None) -> None:
+        """Hand the observers the Python loop's pending samples (or the C loop's `block`) before anything else."""
+        if block is None:
+            if not self.rows:
+                return
+            block, self.rows = Samples.of(self.rows), []
+        self.blocks.append(block)
+        block.deliver(self.observers)
 
     def _advance(self, sw) -> None:
         w, m, d = self.walker, self.walker.model, self.walker.data
@@ -279,8 +292,15 @@ class Episode:
         With a `stepper` (native.NativeSteps) the physics steps run in C and come back here only for what
         needs Python; both loops take the same steps and measure the same things (a test holds them equal).
         """
-        if stepper is not None:
-            return self._native_loop(last_output, stepper)
+        try:
+            if stepper is not None:
+                self._native_loop(last_output, stepper)
+            else:
+                self._python_loop(last_output)
+        finally:  # an interrupted run still hands on what it measured
+            self._report_samples()
+
+    def _python_loop(self, last_output) -> None:
         w = self.walker
         while len(self.impacts) < self.steps:
             sw, st, x, theta = self._state()
@@ -349,23 +369,26 @@ class Episode:
                 stepper.draw_errors()
                 entry = 1
 
-    def _native_samples(self, rows) -> None:
-        """Samples the C loop wrote (native.SAMPLE_COLUMNS), made and reported as `_sample` makes them."""
-        step, stance, observers = len(self.impacts), self.walker.stance, self.observers
-        for t, th, thd, q1, q2, v1, v2, tau, h, hd, ft, fn, hx, hz, swx, swz, stx, stz in rows:
-            smp = Sample(t, step, stance, th, thd, q1, q2, v1, v2, tau, h, hd, ft, fn,
-                         abs(ft) / fn if fn > 0 else math.inf, hx, hz, swx, swz, stx, stz)
-            self.samples.append(smp)
-            for obs in observers:
-                obs.sample(smp)
+    def _native_samples(self, rows: np.ndarray) -> None:
+        """Samples the C loop wrote (native.SAMPLE_COLUMNS), completed as `_sample` completes them and reported."""
+        if not len(rows):
+            return
+        from walkover.physics.native import SAMPLE_COLUMNS
+
+        col = dict(zip(SAMPLE_COLUMNS, np.ascontiguousarray(rows.T)))
+        col["step"] = np.full(len(rows), len(self.impacts), dtype=np.int64)
+        col["stance"] = np.full(len(rows), self.walker.stance, dtype=np.int64)
+        ft, fn = col["grf_tangential"], col["grf_normal"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            col["friction_ratio"] = np.where(fn > 0, np.abs(ft) / fn, math.inf)
+        self._report_samples(Samples({k: col[k] for k in SAMPLE_FIELDS}))
 
     def result(self, wall: float, timestep: float, integrator: str) -> RunResult:
-        smp = self.samples
-        table = np.array(list(map(operator.attrgetter(*SAMPLE_FIELDS), smp)), dtype=float).reshape(-1, len(SAMPLE_FIELDS))
-        col = {k: np.ascontiguousarray(c) for k, c in zip(SAMPLE_FIELDS, table.T)}
+        smp = Samples.concatenate(self.blocks)
+        col = smp.columns
 
         def pair(a, b):
-            return np.column_stack([col[a], col[b]]) if smp else np.zeros((0, 2))
+            return np.column_stack([col[a], col[b]])
 
         return RunResult(
             gait_name=self.gait.name, steps_requested=self.steps, steps_completed=len(self.impacts), fell=self.fell,
@@ -411,8 +434,9 @@ def run(
     position servo at the hip instead of the torque motor under tau*.
 
     `robot` is the simulated robot (default: the gait's); the controller always uses the gait's
-    model, so a different robot tests model mismatch. Observers (e.g. a `record.mcap.Recorder`) get
-    `sample(Sample)`, `impact(Impact)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
+    model, so a different robot tests model mismatch. Observers (e.g. a `recording.mcap.Recorder`) get
+    `samples(Samples)` (blocks of consecutive samples; an observer with only `sample(Sample)` gets them one by
+    one), `impact(Impact)`, `disturbance(push, active, t)` and `event(t, text, level)` as the run goes.
     timestep and integrator default by contact (DEFAULT_STEPPING).
     """
     robot, timestep, integrator = check_run_arguments(

@@ -29,8 +29,9 @@ class Push:
         self.start = real("start", self.start, low=0.0, strict=False)
         self.duration = real("duration", self.duration, low=0.0)
 
-    def active(self, t: float) -> bool:
-        return self.start <= t < self.start + self.duration
+    def active(self, t):
+        """Whether the push acts at time t (elementwise for an array of times)."""
+        return (self.start <= t) & (t < self.start + self.duration)
 
     @property
     def impulse(self) -> np.ndarray:
@@ -111,6 +112,48 @@ class Sample:
 
 
 SAMPLE_FIELDS = tuple(f.name for f in fields(Sample))
+INTEGER_FIELDS = tuple(f.name for f in fields(Sample) if f.type == "int")
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Consecutive samples as columns, one array per Sample field: how a run keeps its samples and hands
+    them to its observers (a block at a time, as the C loop writes them)."""
+
+    columns: dict  # Sample field -> 1-D array (integer fields as int64, the others as float64)
+
+    @classmethod
+    def of(cls, rows) -> Samples:
+        """The block of a sequence of Sample."""
+        table = [[getattr(s, k) for s in rows] for k in SAMPLE_FIELDS]
+        return cls({k: np.asarray(v, dtype=np.int64 if k in INTEGER_FIELDS else float)
+                    for k, v in zip(SAMPLE_FIELDS, table)})
+
+    @classmethod
+    def concatenate(cls, blocks) -> Samples:
+        blocks = list(blocks)
+        if not blocks:
+            return cls.of([])
+        return cls({k: np.concatenate([b.columns[k] for b in blocks]) for k in SAMPLE_FIELDS})
+
+    def __len__(self) -> int:
+        return len(self.columns["t"])
+
+    def __iter__(self):
+        """Each row as a Sample (Python ints and floats, as the runner measured them)."""
+        cols = [self.columns[k].tolist() for k in SAMPLE_FIELDS]
+        return (Sample(*row) for row in zip(*cols))
+
+    def deliver(self, observers) -> None:
+        """To each observer: the whole block to its `samples(Samples)`, or else each row to its `sample(Sample)`."""
+        rows = None
+        for obs in observers:
+            if hasattr(obs, "samples"):
+                obs.samples(self)
+            elif hasattr(obs, "sample"):
+                rows = rows if rows is not None else list(self)
+                for smp in rows:
+                    obs.sample(smp)
 
 
 @dataclass
@@ -174,7 +217,7 @@ class RunResult:
     mu: float = math.nan
     max_slip: float = 0.0  # frictional contact, whole run (m): stance-foot sliding within a step, rolling taken out
     max_stance_lift: float = 0.0  # frictional contact, whole run (m)
-    samples: list[Sample] = field(default_factory=list)  # the arrays above, as the run reported them
+    samples: Samples | None = None  # the arrays above, every Sample field, as the run reported them
     warnings: list[str] = field(default_factory=list)  # MuJoCo's own warnings during the run
 
     @property

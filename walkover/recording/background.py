@@ -9,7 +9,7 @@ import queue
 import sys
 import threading
 
-BATCH = 256  # observer calls handed over at a time: one queue operation per batch, not per sample
+BATCH = 256  # samples handed over at a time at least: one queue operation per batch, not per block
 # s: how long the worker may keep the GIL when the runner's thread, back from C, asks for it. With Python's
 # default 5 ms every return from the C loop, and every MuJoCo call from Python, could wait that long.
 # Process-wide, so it is set only while a Background is open.
@@ -17,7 +17,7 @@ SWITCH_INTERVAL = 1e-4
 
 
 class Background:
-    """Forwards the runner's observer calls (sample, impact, disturbance, event) to `observers` from one worker
+    """Forwards the runner's observer calls (samples, impact, disturbance, event) to `observers` from one worker
     thread, in the order they were made. `close()` returns once every call has been made, and raises the first
     error an observer raised (after that error no observer is called again)."""
 
@@ -25,6 +25,7 @@ class Background:
         self._observers = list(observers)
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._pending: list = []
+        self._rows = 0  # samples in _pending
         self._error: BaseException | None = None
         self._interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
@@ -32,9 +33,10 @@ class Background:
         self._thread.start()
 
     # --- the runner's observer interface ---
-    def sample(self, smp) -> None:
-        self._pending.append(("sample", (smp,)))
-        if len(self._pending) >= BATCH:
+    def samples(self, block) -> None:
+        self._pending.append(("samples", (block,)))
+        self._rows += len(block)
+        if self._rows >= BATCH:
             self._hand_over()
 
     def impact(self, imp) -> None:
@@ -55,7 +57,7 @@ class Background:
         if self._error is not None:
             raise self._error
         self._queue.put(self._pending)
-        self._pending = []
+        self._pending, self._rows = [], 0
 
     def _work(self) -> None:
         while (batch := self._queue.get()) is not None:
@@ -63,6 +65,9 @@ class Background:
                 continue  # drain without calling: the error is raised in the runner's thread
             try:
                 for name, args in batch:
+                    if name == "samples":
+                        args[0].deliver(self._observers)
+                        continue
                     for obs in self._observers:
                         method = getattr(obs, name, None)
                         if method is not None:
@@ -75,7 +80,7 @@ class Background:
         try:
             if self._thread.is_alive():
                 self._queue.put(self._pending)
-                self._pending = []
+                self._pending, self._rows = [], 0
                 self._queue.put(None)
                 while self._thread.is_alive():
                     self._thread.join(0.1)  # a join with a timeout, so Ctrl-C is still seen

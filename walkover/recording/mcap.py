@@ -29,7 +29,7 @@ from walkover._version import __version__
 from walkover.common.files import regular_file
 from walkover.common.values import InvalidArgument, json_safe
 from walkover.physics.values import SAMPLE_FIELDS
-from walkover.recording.schemas import message_classes, to_message
+from walkover.recording.schemas import encode_rows, message_classes, to_message
 from walkover.theory.model import other_leg
 
 CHUNK_BYTES = 8 * 1024  # ~0.07 s of simulation at the default sampling (measured 0.148 s at 16 KiB)
@@ -119,15 +119,15 @@ class Recorder:
         self._w.add_message(ch, log_time=0, data=_cdr_string(description), publish_time=0)
 
     # --- plumbing ---
-    def _channel(self, topic: str, msg) -> int:
+    def _channel(self, topic: str, cls) -> int:
         if topic not in self._channels:
-            sid = register_schema(self._w, type(msg))
+            sid = register_schema(self._w, cls)
             self._channels[topic] = self._w.register_channel(topic, "protobuf", sid)
         return self._channels[topic]
 
     def _write(self, topic: str, msg, t: float) -> None:
         ns = int(round(t * NS))
-        self._w.add_message(self._channel(topic, msg), log_time=ns, data=msg.SerializeToString(), publish_time=ns)
+        self._w.add_message(self._channel(topic, type(msg)), log_time=ns, data=msg.SerializeToString(), publish_time=ns)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     def log(self, t: float, text: str, level: int = Log.INFO) -> None:
@@ -136,26 +136,38 @@ class Recorder:
         self._write("/log", msg, t)
 
     # --- the runner's observer interface ---
-    def sample(self, smp) -> None:
-        self._write("/walker/state", to_message("Sample", smp), smp.t)
-        if self._n % TF_EVERY == 0:
-            self._tf(smp)
-        self._n += 1
+    def samples(self, block) -> None:
+        """A block of samples on /walker/state, and every TF_EVERY-th of them on /tf, each /tf after its sample."""
+        col = block.columns
+        state = self._channel("/walker/state", self._cls["Sample"])
+        times = np.round(col["t"] * NS).astype(np.int64).tolist()
+        first = -self._n % TF_EVERY
+        tf = iter(self._tf_rows(col, slice(first, None, TF_EVERY)))
+        for i, (ns, data) in enumerate(zip(times, encode_rows("Sample", col))):
+            self._w.add_message(state, log_time=ns, data=data, publish_time=ns)
+            if i % TF_EVERY == first:
+                self._tf(ns, *next(tf))
+        self.counts["/walker/state"] += len(times)
+        self._n += len(times)
 
-    def _tf(self, smp) -> None:
-        """world -> leg1 -> leg2 frames from the (stance, swing) configuration."""
+    def _tf_rows(self, col, rows: slice):
+        """(leg 1's absolute angle, the hip angle, leg 1's root) of those rows, from the (stance, swing)
+        configuration: where leg 2 stands, relabelled, with leg 1's root at the swing foot."""
+        q1, q2, stance = col["q1"][rows], col["q2"][rows], col["stance"][rows]
+        a1, rel, _, _ = other_leg(q1, q2, 0.0, 0.0)
+        two = stance != 1
+        a1, rel = np.where(two, a1, q1), np.where(two, rel, q2)
+        x = np.where(two, col["swing_x"][rows], col["stance_x"][rows])
+        z = np.where(two, col["swing_z"][rows], col["stance_z"][rows])
+        return zip(a1.tolist(), rel.tolist(), x.tolist(), z.tolist())
+
+    def _tf(self, ns: int, a1: float, rel: float, x: float, z: float) -> None:
+        """world -> leg1 -> leg2 frames: leg 1 at absolute angle a1 from its root (x, z), leg 2 at rel from it."""
         c, s = self._cs
         l = self.robot.l
-        foot = (smp.stance_x, smp.stance_z)
-        if smp.stance == 1:
-            a1, rel, root = smp.q1, smp.q2, foot
-        else:  # leg 1 swings: relabel, and leg 1's root is the swing foot
-            a1, rel, _, _ = other_leg(smp.q1, smp.q2, 0.0, 0.0)
-            root = (smp.swing_x, smp.swing_z)
-        wx, wz = c * root[0] - s * root[1], s * root[0] + c * root[1]
+        wx, wz = c * x - s * z, s * x + c * z
         slope = math.atan2(s, c)
         msg = FrameTransforms()
-        ns = int(round(smp.t * NS))
         for parent, child, xyz, ang in (("world", "leg1", (wx, 0.0, wz), a1 + slope), ("leg1", "leg2", (l, 0.0, 0.0), rel)):
             tr = FrameTransform(parent_frame_id=parent, child_frame_id=child)
             tr.timestamp.FromNanoseconds(ns)
@@ -163,7 +175,9 @@ class Recorder:
             w_, x_, y_, z_ = _quat_y(ang)
             tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z = w_, x_, y_, z_
             msg.transforms.append(tr)
-        self._write("/tf", msg, smp.t)
+        self._w.add_message(self._channel("/tf", FrameTransforms), log_time=ns, data=msg.SerializeToString(),
+                            publish_time=ns)
+        self.counts["/tf"] += 1
 
     def impact(self, imp) -> None:
         self._write("/walker/impact", to_message("Impact", imp), imp.time)

@@ -334,13 +334,17 @@ class LiveReview:
         self._step = 0
         self._buf = {k: [] for k in self.FIELDS}
 
-    def sample(self, smp):
+    def samples(self, block):
+        t = block.columns["t"]
         for k in SAMPLE_FIELDS:
-            self._buf[k].append(getattr(smp, k))
-        self._buf["push_fx"].append(sum(p.force[0] for p in self.pushes if p.active(smp.t)))
+            self._buf[k].append(block.columns[k])
+        push = np.zeros_like(t)
+        for p in self.pushes:
+            push += np.where(p.active(t), p.force[0], 0.0)
+        self._buf["push_fx"].append(push)
 
     def flush(self, t_end: float | None = None) -> None:
-        b = {k: np.asarray(v, float) for k, v in self._buf.items()}
+        b = {k: np.concatenate(v).astype(float) if v else np.zeros(0) for k, v in self._buf.items()}
         self.review.samples(b)
         self.review.step(self._step + 1, t_end if t_end is not None else (b["t"][-1] if len(b["t"]) else 0.0), b)
         self._buf = {k: [] for k in self.FIELDS}

@@ -56,6 +56,47 @@ def _plan(name: str):
     return message_classes()[name], names, operator.attrgetter(*names), {f for f, t in fields if t == "np.ndarray"}
 
 
+@functools.cache
+def _row_plan(name: str):
+    """How encode_rows writes a message: its scalar double fields' names, a numpy record of (tag, value) pairs
+    for them, and its integer fields' names. The tags are protobuf's own (a message with one field set,
+    less its 8 value bytes)."""
+    cls = message_classes()[name]
+    doubles, integers, layout, tags = [], [], [], {}
+    for field, tname in message_fields(name):
+        if tname not in ("float", "int"):
+            raise ValueError(f"{name}.{field} is not a scalar double or int32: encode it with to_message")
+        if tname == "int":
+            integers.append(field)
+            continue
+        tags[field] = cls(**{field: 1.0}).SerializeToString()[:-8]
+        doubles.append(field)
+        layout += [(f"tag_{field}", f"V{len(tags[field])}"), (field, "<f8")]
+    return cls, doubles, np.dtype(layout), tags, integers
+
+
+def encode_rows(name: str, columns: dict) -> list[bytes]:
+    """Row i of `columns` (field -> array) as the serialized message `name`, for a message of scalar double and
+    int32 fields: the doubles packed by numpy, the integers serialized by protobuf in front of them (a message's
+    encodings concatenate into one message). The bytes parse to the message to_message makes of the same row."""
+    cls, doubles, record, tags, integers = _row_plan(name)
+    n = len(columns[doubles[0]])
+    packed = np.empty(n, record)
+    for f in doubles:
+        packed[f"tag_{f}"] = tags[f]
+        packed[f] = columns[f]
+    raw, width = packed.tobytes(), record.itemsize
+    heads: dict = {}
+    keys = list(zip(*(np.asarray(columns[f]).tolist() for f in integers))) if integers else [()] * n
+    out = []
+    for i, key in enumerate(keys):
+        head = heads.get(key)
+        if head is None:
+            head = heads[key] = cls(**dict(zip(integers, key))).SerializeToString()
+        out.append(head + raw[i * width:(i + 1) * width])
+    return out
+
+
 def to_message(name: str, value):
     """A Sample or Impact dataclass as its protobuf message."""
     cls, names, read, arrays = _plan(name)
