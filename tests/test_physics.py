@@ -379,3 +379,36 @@ def test_a_batch_of_points_is_evaluated_as_casadis_map_evaluates_it(monkeypatch,
     assert got.shape == (2, 257) and np.array_equal(got, want)
     M, dV = b.outputs(q, q_plus, -1.0, p)  # split as f's outputs, each (k, n)
     assert np.array_equal(M, want[:1]) and np.array_equal(dV, want[1:])
+
+
+def test_an_interrupted_run_hands_on_every_sample_the_c_loop_wrote(gait_j2, monkeypatch):
+    """Ctrl-C reaches Python as the C loop returns, before its rows are taken: the run still hands its observers
+    every row C wrote, and they are the first samples of the same run uninterrupted."""
+    from walkover.physics import native
+
+    full = run(gait_j2, steps=3)
+    written, original = [], native.NativeSteps.__call__
+
+    def interrupted(self, entry):
+        code = original(self, entry)
+        written.append(self.state.nrows)
+        if len(written) == 3:
+            raise KeyboardInterrupt
+        return code
+
+    class Blocks:
+        def __init__(self):
+            self.t = []
+
+        def samples(self, block):
+            self.t.extend(block.columns["t"].tolist())
+
+        def impact(self, imp):
+            pass
+
+    got = Blocks()
+    monkeypatch.setattr(native.NativeSteps, "__call__", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(gait_j2, steps=3, observers=[got])
+    assert written[-1] > 0 and len(got.t) == sum(written)
+    assert got.t == full.t[:len(got.t)].tolist()

@@ -297,7 +297,9 @@ class Episode:
                 self._native_loop(last_output, stepper)
             else:
                 self._python_loop(last_output)
-        finally:  # an interrupted run still hands on what it measured
+        finally:  # an interrupted run still hands on what it measured, the rows C wrote before it included
+            if stepper is not None:
+                self._native_samples(stepper.take_samples())
             self._report_samples()
 
     def _python_loop(self, last_output) -> None:
