@@ -159,8 +159,9 @@ def test_disturb_bad_force(gait_file):
 
 def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path):
     """`walkover cache`: with the cache off, or for fewer intervals than synth accepts, exit 2 saying what to do;
-    `show` lists the built NLPs and which are compiled, `clear` removes them and nothing else, and with
-    `--unused-for DAYS` only the entries (with their libraries) no run has loaded for that long."""
+    `show` lists the built NLPs and which are compiled and counts the rest; `clear` removes what walkover keeps
+    (NLPs with their libraries, envelope bounds, native libraries) and nothing else, and with `--unused-for DAYS`
+    only what no run has loaded for that long."""
     import os
     import time
 
@@ -172,20 +173,24 @@ def test_cache_command_refuses_what_it_cannot_do_and_lists_what_is_kept(tmp_path
     assert r.returncode == 2 and "nodes" in r.stderr and not list(tmp_path.iterdir())
     r = walkover("cache", "build", "--robot", "rabbit", "--transcription", "spline", env=env, cwd=WORKDIR, timeout=60)
     assert r.returncode == 2 and "acrobot's" in r.stderr and not list(tmp_path.iterdir())
-    for name in ("nlp-a.casadi", "nlp-a.so", "nlp-b.casadi", "notes.txt"):
+    a_old, b_old = "envelope-" + "a" * 32 + ".json", "walkover_control-" + "a" * 16 + ".so"
+    a_new, b_new = "envelope-" + "b" * 32 + ".json", "walkover_control-" + "b" * 16 + ".so"
+    for name in ("nlp-a.casadi", "nlp-a.so", "nlp-b.casadi", "notes.txt", "other-lib.so", a_old, b_old, a_new, b_new):
         (tmp_path / name).write_bytes(b"x" * 1000)
     r = walkover("cache", "show", "--json", env=env, cwd=WORKDIR, timeout=60)
     shown = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 0 and [e["compiled"] for e in shown["entries"]] == [True, False]
+    assert shown["envelope_bounds"] == 2 and len(shown["native_libraries"]) == 2 and "2 native library" in r.stdout
     r = walkover("cache", "clear", "--unused-for", "-1", env=env, cwd=WORKDIR, timeout=60)
-    assert r.returncode == 2 and "--unused-for" in r.stderr and len(list(tmp_path.iterdir())) == 4
+    assert r.returncode == 2 and "--unused-for" in r.stderr and len(list(tmp_path.iterdir())) == 9
     old = time.time() - 40 * 86400.0
-    for name in ("nlp-a.casadi", "nlp-a.so"):  # a's entry last loaded 40 days ago, b's today
+    for name in ("nlp-a.casadi", "nlp-a.so", a_old, b_old, "other-lib.so"):  # last loaded 40 days ago; the rest today
         os.utime(tmp_path / name, (old, old))
     r = walkover("cache", "clear", "--unused-for", "30", env=env, cwd=WORKDIR, timeout=60)
-    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["nlp-b.casadi", "notes.txt"]
+    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [a_new, "nlp-b.casadi", "notes.txt", "other-lib.so", b_new])  # files not named as walkover's stay
     (tmp_path / "nlp-b.so").write_bytes(b"x" * 1000)
     r = walkover("cache", "clear", "--json", env=env, cwd=WORKDIR, timeout=60)
-    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    assert r.returncode == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "other-lib.so"]
     removed = json.loads(r.stdout.strip().splitlines()[-1])["removed"]
-    assert sorted(os.path.basename(f) for f in removed) == ["nlp-b.casadi", "nlp-b.so"]  # each file once
+    assert sorted(os.path.basename(f) for f in removed) == sorted([a_new, "nlp-b.casadi", "nlp-b.so", b_new])  # once each

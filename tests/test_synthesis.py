@@ -3,6 +3,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -152,6 +153,28 @@ def test_a_cached_nlp_solves_exactly_as_the_built_one(tmp_path, monkeypatch, sch
     entry.write_bytes(entry.read_bytes()[:1000])  # a truncated entry
     again = nlp_cache.build(ocp, method, ("test",))
     assert again.n_w == built.n_w and entry.stat().st_size > 1000
+
+
+def test_a_load_marks_envelope_bounds_and_native_libraries_used(tmp_path, monkeypatch):
+    """What `cache clear --unused-for` goes by: reading a kept envelope bound, or loading a native library built
+    before, renews the file's time, so only what no run loads ages."""
+    import casadi as ca
+
+    from walkover.common.compiled import build_library
+    from walkover.synthesis import nlp_cache
+
+    monkeypatch.setenv("WALKOVER_CACHE_DIR", str(tmp_path))
+    path = nlp_cache.entry_path(("test",), "envelope", ".json")
+    nlp_cache.save_json(path, [0.5, "why"])
+    x = ca.SX.sym("x")
+    assert build_library("twice", [ca.Function("twice", [x], [2 * x])]) is not None
+    [library] = tmp_path.glob("twice-*.so")
+    long_ago = time.time() - 40 * 86400.0
+    for f in (path, library):
+        os.utime(f, (long_ago, long_ago))
+    assert nlp_cache.load_json(path) == [0.5, "why"]
+    assert build_library("twice", [ca.Function("twice", [x], [2 * x])]) is not None
+    assert path.stat().st_mtime > long_ago + 39 * 86400.0 and library.stat().st_mtime > long_ago + 39 * 86400.0
 
 
 def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch):

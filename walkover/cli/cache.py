@@ -2,6 +2,7 @@
 runs load IPOPT's derivatives in milliseconds instead of deriving them for a second or more."""
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from walkover.common.values import integer, real
 from walkover.synthesis import DEFAULT_DEGREE, DEFAULT_NODES, MAX_NODES, MIN_NODES, SCHEME
 
 CACHEABLE = ("legendre", "radau", "spline")  # a Bezier design's NLP is small: it builds in a fraction of a second
+NATIVE = re.compile(r"[A-Za-z0-9_]+-[0-9a-f]{16}\.so")  # common.compiled.build_library's names (an NLP's has 32)
 
 
 def _folder() -> Path:
@@ -78,33 +80,51 @@ def _report(a, folder, report, kind) -> int:
     return EXIT_SOLVER if any(r["status"] == "failed" for r in report) else EXIT_OK
 
 
+def _kept(folder: Path) -> list[tuple[Path, ...]]:
+    """What walkover keeps in the folder, as the groups `clear` removes together: each NLP entry with its compiled
+    library (or a library whose entry is gone), each energy-envelope bound, each native library (the controllers,
+    the grids). Other files are not walkover's and are left alone."""
+    if not folder.is_dir():
+        return []
+    entries = sorted(folder.glob("nlp-*.casadi"))
+    groups = [(e, e.with_suffix(".so")) for e in entries]
+    paired = {e.with_suffix(".so") for e in entries}
+    groups += [(f,) for f in sorted(folder.glob("nlp-*.so")) if f not in paired]
+    groups += [(f,) for f in sorted(folder.glob("envelope-*.json"))]
+    groups += [(f,) for f in sorted(folder.glob("*-*.so")) if NATIVE.fullmatch(f.name)]
+    return groups
+
+
 def cmd_cache_show(a) -> int:
     folder = _folder()
     entries = sorted(folder.glob("nlp-*.casadi")) if folder.is_dir() else []
     rows = [{"entry": str(e), "bytes": e.stat().st_size, "compiled": e.with_suffix(".so").is_file()} for e in entries]
+    other = [g[0] for g in _kept(folder) if not g[0].name.startswith("nlp-")]
+    envelopes = [f for f in other if f.suffix == ".json"]
+    other_bytes = sum(f.stat().st_size for f in other)
     print(f"{folder}: {len(rows)} built NLP(s), {sum(r['compiled'] for r in rows)} compiled, "
-          f"{sum(r['bytes'] for r in rows) / 1e6:.1f} MB of expression graphs")
+          f"{sum(r['bytes'] for r in rows) / 1e6:.1f} MB of expression graphs; {len(envelopes)} energy-envelope "
+          f"bound(s) and {len(other) - len(envelopes)} native library(ies), {other_bytes / 1e6:.1f} MB")
     for r in rows:
         print(f"  {Path(r['entry']).name}  {r['bytes'] / 1e6:7.1f} MB  {'compiled' if r['compiled'] else ''}")
     if a.json:
-        emit_json({"folder": str(folder), "entries": rows})
+        emit_json({"folder": str(folder), "entries": rows, "envelope_bounds": len(envelopes),
+                   "native_libraries": [str(f) for f in other if f.suffix == ".so"]})
     return EXIT_OK
 
 
 def cmd_cache_clear(a) -> int:
     folder = _folder()
     days = None if a.unused_for is None else real("--unused-for", a.unused_for, low=0.0, strict=False)
-    entries = sorted(folder.glob("nlp-*.casadi")) if folder.is_dir() else []
-    if days is not None:  # each run that loads an entry marks it used (nlp_cache.mark_used)
+    groups = _kept(folder)
+    if days is not None:  # each run that loads a file marks it used (common.cache.mark_used); a group goes by its first
         cutoff = time.time() - days * 86400.0
-        entries = [e for e in entries if e.stat().st_mtime < cutoff]
-    else:
-        entries += sorted(folder.glob("nlp-*.so")) if folder.is_dir() else []  # libraries whose entry is gone too
-    gone = [f for f in dict.fromkeys(f for e in entries for f in (e, e.with_suffix(".so"))) if f.is_file()]
+        groups = [g for g in groups if g[0].stat().st_mtime < cutoff]
+    gone = [f for g in groups for f in g if f.is_file()]
     for f in gone:
         f.unlink(missing_ok=True)
     kept = "" if days is None else f", those unused for {days:g} days; the rest are kept"
-    print(f"removed {len(gone)} file(s) from {folder}{kept}; the NLPs are built afresh when next needed")
+    print(f"removed {len(gone)} file(s) from {folder}{kept}; what they held is built afresh when next needed")
     if a.json:
         emit_json({"folder": str(folder), "removed": [str(f) for f in gone]})
     return EXIT_OK
@@ -130,12 +150,13 @@ def add_parser(sub) -> None:
     b.add_argument("--jobs", type=int, default=None, help="compilers at a time (default: one per core)")
     b.add_argument("--json", action="store_true", help="print what was compiled as JSON on the last line")
     b.set_defaults(func=cmd_cache_build)
-    s = cs.add_parser("show", help="list the built NLPs and which are compiled")
+    s = cs.add_parser("show", help="list the built NLPs and which are compiled, and count the rest")
     s.add_argument("--json", action="store_true", help="print the list as JSON on the last line")
     s.set_defaults(func=cmd_cache_show)
-    k = cs.add_parser("clear", help="remove the built NLPs and their compiled libraries")
+    k = cs.add_parser("clear", help="remove what walkover keeps there: the built NLPs with their compiled libraries, "
+                                    "the energy-envelope bounds and the native libraries (all built again when needed)")
     k.add_argument("--unused-for", type=float, default=None, metavar="DAYS",
-                   help="only those no run has loaded for DAYS days (each code version builds its own, so they pile "
+                   help="only what no run has loaded for DAYS days (each code version builds its own, so they pile "
                         "up; default: all)")
     k.add_argument("--json", action="store_true", help="print what was removed as JSON on the last line")
     k.set_defaults(func=cmd_cache_clear)

@@ -3,6 +3,7 @@ controller's native libraries. WALKOVER_CACHE_DIR names it (default $XDG_CACHE_H
 ~/.cache/walkover); WALKOVER_CACHE_DIR=off keeps nothing between runs."""
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -16,3 +17,10 @@ def cache_dir() -> Path | None:
         return None if env.strip().lower() in OFF else Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "walkover"
+
+
+def mark_used(path) -> None:
+    """Set a kept file's modification time to now: `walkover cache clear --unused-for` keeps what was used lately,
+    and a file is written once but read by every run."""
+    with contextlib.suppress(OSError):
+        os.utime(path)

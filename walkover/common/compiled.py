@@ -17,7 +17,7 @@ import tempfile
 import casadi as ca
 import numpy as np
 
-from walkover.common.cache import cache_dir
+from walkover.common.cache import cache_dir, mark_used
 
 
 def _flat(f: ca.Function) -> ca.Function:
@@ -61,6 +61,8 @@ def build_library(name: str, functions: list[ca.Function], extra_source: str = "
                 os.replace(out, path)  # atomic: concurrent processes never load a half-written library
             except (subprocess.CalledProcessError, OSError):
                 return None
+        else:
+            mark_used(path)
         return ctypes.CDLL(path)
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from walkover.common import cache
 from walkover.common.cache import cache_dir
 from walkover.common.files import atomic_output, write_atomic
 
@@ -58,9 +59,11 @@ def load_json(path: Path | None):
     if path is None or not path.is_file():
         return None
     try:
-        return json.loads(path.read_text())
+        value = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+    cache.mark_used(path)
+    return value
 
 
 def save_json(path: Path | None, value) -> None:
@@ -99,11 +102,9 @@ def save(path: Path | None, objects: list) -> None:
 
 
 def mark_used(entry: Path) -> None:
-    """Set the entry's and its library's modification time to now: `walkover cache clear --unused-for` keeps what
-    was used lately, and an entry is written once but read by every run."""
+    """Mark the entry and its library used (common.cache.mark_used)."""
     for f in (entry, library_path(entry)):
-        with contextlib.suppress(OSError):
-            os.utime(f)
+        cache.mark_used(f)
 
 
 def library_path(entry: Path | None) -> Path | None:
