@@ -68,8 +68,10 @@ def _walking(ocp: Ocp, name: str, p: dict, q, dq, ddq, z, phase, end: dict, qm, 
     psi1, psi2 = curve["psi"](q, dq, ddq)
     tau, _ = curve["torques"](q, dq, ddq, z)
     if budget:
+        # at the cycle's ends too: the three-link gait's torque peaks at theta = 0 without a budget, and with one the
+        # ends were where it was exceeded (16.23 N m at theta_b for a 16 N m budget)
         ocp.subject_to("path", "motor torque budget |tau| <= max_torque (N m)",
-                       ca.vertcat(p["max_torque"] - tau, p["max_torque"] + tau), 0.0, np.inf, "N m")
+                       ca.vertcat(p["max_torque"] - tau, p["max_torque"] + tau), 0.0, np.inf, "N m", ends=True)
     grf = curve["grf"](q, dq, ddq, z)
     ocp.subject_to("path", "stance foot: normal force and friction cone",
                    ca.vertcat(grf[1] - p["f_min"], p["mu"] * grf[1] - grf[0], p["mu"] * grf[1] + grf[0]), 0.0, np.inf, "N")
