@@ -27,6 +27,7 @@ from walkover.physics.impact import foot_mark, impact, locate_touchdown, stance_
 from walkover.physics.scene import FOOT_RADIUS, FORCE, TORQUE, Walker
 from walkover.physics.servo import ServoHip, ServoSetpoint
 from walkover.physics.values import BODIES, READING_BATCH, SAMPLE_FIELDS, Impact, Push, RunResult, Sample, Samples, Sensing
+from walkover.theory.cycle import friction_ratio
 from walkover.theory.model import Acrobot, symbolic
 from walkover.theory.params import Params
 
@@ -251,7 +252,7 @@ class Episode:
         if self.k > s.k_step or not self.friction:  # a contact's force in its very first step is still building up
             s.lost += grf[1] <= 0.0
             s.fn_min = min(s.fn_min, grf[1])
-            s.ratio_max = max(s.ratio_max, abs(grf[0]) / grf[1] if grf[1] > 0 else math.inf)
+            s.ratio_max = max(s.ratio_max, float(friction_ratio(np.array([grf]))[0]))
         s.h_max = max(s.h_max, abs(out.h))
         if 0.0 < theta < 0.98 * self.gait.theta_b:
             self.min_h = min(self.min_h, sw[1])
@@ -260,9 +261,8 @@ class Episode:
             s.below = sw[1] < -1e-4
 
     def _sample(self, x, out, theta, grf, hip, sw, st) -> None:
-        fn = grf[1]
         smp = Sample(self.walker.data.time, len(self.impacts), self.walker.stance, theta, out.theta_dot, x[0], x[1],
-                     x[2], x[3], out.tau, out.h, out.hdot, grf[0], fn, abs(grf[0]) / fn if fn > 0 else math.inf,
+                     x[2], x[3], out.tau, out.h, out.hdot, grf[0], grf[1], float(friction_ratio(np.array([grf]))[0]),
                      hip[0], hip[1], sw[0], sw[1], st[0], st[1])
         self.rows.append(smp)
         if len(self.rows) >= REPORT_ROWS:
@@ -380,9 +380,7 @@ class Episode:
         col = dict(zip(SAMPLE_COLUMNS, np.ascontiguousarray(rows.T)))
         col["step"] = np.full(len(rows), len(self.impacts), dtype=np.int64)
         col["stance"] = np.full(len(rows), self.walker.stance, dtype=np.int64)
-        ft, fn = col["grf_tangential"], col["grf_normal"]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            col["friction_ratio"] = np.where(fn > 0, np.abs(ft) / fn, math.inf)
+        col["friction_ratio"] = friction_ratio(np.column_stack([col["grf_tangential"], col["grf_normal"]]))
         self._report_samples(Samples({k: col[k] for k in SAMPLE_FIELDS}))
 
     def result(self, wall: float, timestep: float, integrator: str) -> RunResult:
