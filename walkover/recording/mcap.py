@@ -126,8 +126,10 @@ class Recorder:
         return self._channels[topic]
 
     def _write(self, topic: str, msg, t: float) -> None:
-        ns = int(round(t * NS))
-        self._w.add_message(self._channel(topic, type(msg)), log_time=ns, data=msg.SerializeToString(), publish_time=ns)
+        self._add(self._channel(topic, type(msg)), topic, msg.SerializeToString(), int(round(t * NS)))
+
+    def _add(self, channel: int, topic: str, data: bytes, ns: int) -> None:
+        self._w.add_message(channel, log_time=ns, data=data, publish_time=ns)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     def log(self, t: float, text: str, level: int = Log.INFO) -> None:
@@ -144,10 +146,9 @@ class Recorder:
         first = -self._n % TF_EVERY
         tf = iter(self._tf_rows(col, slice(first, None, TF_EVERY)))
         for i, (ns, data) in enumerate(zip(times, encode_rows("Sample", col))):
-            self._w.add_message(state, log_time=ns, data=data, publish_time=ns)
+            self._add(state, "/walker/state", data, ns)
             if i % TF_EVERY == first:
                 self._tf(ns, *next(tf))
-        self.counts["/walker/state"] += len(times)
         self._n += len(times)
 
     def _tf_rows(self, col, rows: slice):
@@ -175,9 +176,7 @@ class Recorder:
             w_, x_, y_, z_ = _quat_y(ang)
             tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z = w_, x_, y_, z_
             msg.transforms.append(tr)
-        self._w.add_message(self._channel("/tf", FrameTransforms), log_time=ns, data=msg.SerializeToString(),
-                            publish_time=ns)
-        self.counts["/tf"] += 1
+        self._add(self._channel("/tf", FrameTransforms), "/tf", msg.SerializeToString(), ns)
 
     def impact(self, imp) -> None:
         self._write("/walker/impact", to_message("Impact", imp), imp.time)
