@@ -522,13 +522,13 @@ def test_ctrl_c_during_an_ipopt_solve_stops_synth_with_130_and_writes_nothing(tm
     proc = subprocess.Popen([sys.executable, "-m", "walkover", "synth", "--beta", "45", "-o", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    starts, lines = 0, []
-    for line in proc.stderr:  # the second solve is the budgeted one: 44 iterations, this is its 25th
+    budgeted, lines = False, []
+    for line in proc.stderr:  # the solve after "with budgets:" is the budgeted one, of about 50 iterations
         lines.append(line)
-        starts += "IPOPT iteration 25" in line
-        if starts == 2:
+        budgeted = budgeted or "with budgets:" in line
+        if budgeted and "IPOPT iteration 25" in line:
             break
-    assert starts == 2, "".join(lines)
+    assert budgeted and "IPOPT iteration 25" in lines[-1], "".join(lines)
     proc.send_signal(signal.SIGINT)
     rest = proc.stderr.read()
     assert proc.wait(timeout=60) == 130, "".join(lines) + rest

@@ -356,8 +356,13 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
         # iteration, and the retries' other starts and margins are where the time is better spent. The
         # infeasibility heuristics end some of those failing solves sooner (65 deg, Table I: the first start's
         # epsilon 1 solve stops after 138 iterations; 7.9 s to 5.0 s for synth --no-budgets, 160 deg 16.1 s to
-        # 8.1 s), and every gait at 20-65 deg (Table I and lc = 0.4) and 145-160 deg came out the same (one-off)
-        ipopt = (("ipopt.max_iter", 200), ("ipopt.expect_infeasible_problem", "yes"))
+        # 8.1 s), and every gait at 20-65 deg (Table I and lc = 0.4) and 145-160 deg came out the same (one-off).
+        # The bound multipliers start at 0.1 instead of 1: the cubic start violates (34), and with multipliers
+        # of 1 on the 1121 slacks' bounds IPOPT's first steps are short. J1 at 45 deg took 16 iterations
+        # instead of 32, 35-60 deg 13-46 instead of 21-75, and every row of benchmarks/coverage.py --trace
+        # came out as before except Table I at 150 deg (nearest gait 93.1 N m instead of 290.0) and
+        # lc = 0.4 at 20 deg (budgets met, 19.8 N m instead of 19.9)
+        ipopt = (("ipopt.max_iter", 200), ("ipopt.expect_infeasible_problem", "yes"), ("ipopt.bound_mult_init_val", 0.1))
     if scheme == "spline" and not grf:
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
