@@ -135,9 +135,18 @@ def build(ocp, method, key: tuple):
     return nlp
 
 
-# -O0: the derivative code is one long straight line that the optimizer gains little on (IPOPT's solve at
-# beta = 45 deg took 0.50 s with -O1 against 0.55 s) and takes three times longer to compile (100 s against 32 s)
-COMPILE_FLAGS = ("-O0", "-shared", "-fPIC")
+# The derivative code is one long straight line: -O1 makes IPOPT's solves about 10 % faster (J1 at 45 deg 0.050 s
+# against 0.056 s, the budgeted synth at 45 deg 0.48 s against 0.55 s) but takes three times longer to compile
+# (29 s against 11 s for the plain collocation's 5 MB of C, 95 s against 28 s for the budgeted one's 13 MB).
+# Small libraries get -O1, large ones -O0: `cache build` compiles them side by side, so the wall time stays
+# that of the largest at -O0
+COMPILE_FLAGS = ("-shared", "-fPIC")
+OPTIMIZED_BELOW = 8_000_000  # bytes of C
+
+
+def optimization(c_bytes: int) -> str:
+    """The optimization flag a library of this much C is compiled with."""
+    return "-O1" if c_bytes < OPTIMIZED_BELOW else "-O0"
 
 
 def compiler() -> str | None:
@@ -171,9 +180,10 @@ def compile_libraries(nlps: list, progress=None, jobs: int | None = None) -> lis
         while pending or running:
             while pending and len(running) < (jobs or os.cpu_count() or 1):
                 row, src, out = pending.pop(0)
+                flags = (optimization(row["c_bytes"]), *COMPILE_FLAGS)
                 if progress:
-                    progress(f"  compiling {Path(row['library']).name} ({row['c_bytes'] / 1e6:.1f} MB of C) ...")
-                proc = subprocess.Popen([compiler(), *COMPILE_FLAGS, src, "-o", out, "-lm"],
+                    progress(f"  compiling {Path(row['library']).name} ({row['c_bytes'] / 1e6:.1f} MB of C, {flags[0]}) ...")
+                proc = subprocess.Popen([compiler(), *flags, src, "-o", out, "-lm"],
                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
                 running.append((row, out, proc, time.perf_counter()))
             row, out, proc, t0 = running.pop(0)
