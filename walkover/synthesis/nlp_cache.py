@@ -135,8 +135,9 @@ def build(ocp, method, key: tuple):
     return nlp
 
 
-# The derivative code is one long straight line: -O1 makes IPOPT's solves about 10 % faster (J1 at 45 deg 0.050 s
-# against 0.056 s, the budgeted synth at 45 deg 0.48 s against 0.55 s) but takes three times longer to compile
+# The derivative code is one long straight line: -O1 makes IPOPT's solves about 10 % faster (J1 at 45 deg 0.049-0.051 s
+# against 0.055-0.056 s on a quiet hour, the budgeted synth at 45 deg 0.49-0.54 s against 0.56-0.61 s, one process,
+# one-off scripts) but takes three times longer to compile
 # (29 s against 11 s for the plain collocation's 5 MB of C, 95 s against 28 s for the budgeted one's 13 MB).
 # Small libraries get -O1, large ones -O0: `cache build` compiles them side by side, so the wall time stays
 # that of the largest at -O0
