@@ -177,6 +177,23 @@ def test_a_load_marks_envelope_bounds_and_native_libraries_used(tmp_path, monkey
     assert path.stat().st_mtime > long_ago + 39 * 86400.0 and library.stat().st_mtime > long_ago + 39 * 86400.0
 
 
+def test_a_solve_with_ipopt_options_of_its_own_reaches_the_same_optimum_and_leaves_the_nlp_as_it_was():
+    """The eased retries start IPOPT's bound multipliers at 1 instead of the paper's problem's 0.1
+    (`problem.EASED_IPOPT`): another path to the same J1 optimum at 45 deg, and the NLP's own solver is untouched."""
+    import walkover.synthesis.synthesize as S
+    from walkover.synthesis.problem import EASED_IPOPT, transcription
+
+    nlp = transcription("physical", True, 10)
+    own = nlp.solver
+    runs = [S._synthesize(Params(), 45.0, "J1", "auto", 10, "physical", S.Margins(), S.NO_BUDGETS, "legendre",
+                          limits=limits)[1] for limits in (None, {"ipopt": EASED_IPOPT["legendre"]}, None)]
+    assert all(r.success for r in runs) and nlp.solver is own
+    assert runs[0].iterations == runs[2].iterations != runs[1].iterations  # the options were this solve's alone
+    assert runs[1].cost == pytest.approx(runs[0].cost, rel=1e-9)
+    for k in ("theta_b", "V_b", "phi_free"):
+        assert runs[1].z[k] == pytest.approx(runs[0].z[k], rel=1e-7, abs=1e-9)
+
+
 def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch):
     """The NLP and IPOPT's derivatives compiled to C (`walkover cache build`) are CasADi's own expressions run as
     machine code instead of by CasADi's virtual machine: the same solution to the last bit. A library that does

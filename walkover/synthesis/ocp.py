@@ -26,6 +26,7 @@ from walkover.common.values import choice, integer
 # scipy (0.7 s to import) is imported where it is used: the command line builds NLPs meanwhile (problem.prefetch)
 
 SCHEMES = ("legendre", "radau")
+WITHOUT_RESTORATION = (("ipopt.max_resto_iter", 0),)  # IPOPT stops where it would enter its restoration phase
 REPORT_PER_SPAN = 8  # a spline solution's states are reported this many times per span (and at the Gauss points)
 
 
@@ -444,17 +445,23 @@ class TranscribedNlp:
             # without derivatives of `nlp` CasADi cannot form the Lagrangian's gradient it would recompute f, g and
             # the bound multipliers with; IPOPT's own final f, g and multipliers are returned instead
             opts.update(no_nlp_grad=True, calc_f=False, calc_g=False, calc_lam_x=False, calc_lam_p=False)
-        self._nlpsol, self._without_restoration = (nlp, opts), None
+        self._nlpsol, self._variants = (nlp, opts), {}
         self.solver = ca.nlpsol("gait", "ipopt", nlp, opts)
 
-    def _solver_without_restoration(self):
-        """This IPOPT, but ending where it would enter its restoration phase (`ipopt.max_resto_iter` 0), made on
-        first use from the derivative functions `solver` already has, so nothing is derived again."""
-        if self._without_restoration is None:
+    def _solver_with(self, options: tuple):
+        """This IPOPT with some of its options changed, as (key, value) pairs, made on first use from the derivative
+        functions `solver` already has, so nothing is derived again."""
+        if not options:
+            return self.solver
+        if options not in self._variants:
             nlp, opts = self._nlpsol
             derived = {option: self.solver.get_function(name) for name, option in self._derivatives().items()}
-            self._without_restoration = ca.nlpsol("gait", "ipopt", nlp, {**opts, **derived, "ipopt.max_resto_iter": 0})
-        return self._without_restoration
+            self._variants[options] = ca.nlpsol("gait", "ipopt", nlp, {**opts, **derived, **dict(options)})
+        return self._variants[options]
+
+    def _solver_without_restoration(self):
+        """This IPOPT, but ending where it would enter its restoration phase (`ipopt.max_resto_iter` 0)."""
+        return self._solver_with(WITHOUT_RESTORATION)
 
     def _derivatives(self) -> dict:
         """IPOPT's derivative functions as CasADi names them, and the nlpsol option that supplies each."""
@@ -502,7 +509,7 @@ class TranscribedNlp:
 
     def solve(self, parameters: dict, variables: dict, x_guess, v_guess, bounds: dict | None = None,
               progress=None, max_iterations: int | None = None, feasible: float | None = None,
-              restoration: bool = True) -> Solution:
+              restoration: bool = True, ipopt: tuple = ()) -> Solution:
         """Solve for parameter values and starting variables by name; guesses x_guess(tau) -> rows, v_guess(tau_mid).
 
         `progress(text)`, if given, hears from IPOPT every 25 iterations. `max_iterations`: this solve's iteration
@@ -510,7 +517,8 @@ class TranscribedNlp:
         `feasible`: a solve that does not converge returns, instead of its last iterate, the iterate of least
         objective among those with every constraint met to this (in each row's unit), if there is one and the last
         is not better (`Solution.best_iteration` says which). `restoration=False`: the solve ends where IPOPT would
-        enter its restoration phase, with the status Stopped_At_Restoration_Phase.
+        enter its restoration phase, with the status Stopped_At_Restoration_Phase. `ipopt`: IPOPT options of this
+        solve alone, as (key, value) pairs (say, another start for the multipliers).
         """
         ocp = self.ocp
         par = ocp.pack("parameter", parameters)
@@ -519,7 +527,7 @@ class TranscribedNlp:
         self._initial(w0, w0[self._zi], par, x_guess, v_guess)
         lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
-        solver = self.solver if restoration else self._solver_without_restoration()
+        solver = self._solver_with(tuple(ipopt) + (() if restoration else WITHOUT_RESTORATION))
         t0 = time.perf_counter()
         self._progress.start(progress, max_iterations, feasible)
         try:

@@ -35,6 +35,7 @@ from walkover.synthesis import (
 )
 from walkover.synthesis.problem import (
     BEZIER_PHASE,
+    EASED_IPOPT,
     ELASTIC_VARIABLES,
     GRF_COSTS,
     GRF_PARAMETERS,
@@ -699,7 +700,7 @@ def synthesize_robust(params: Params, beta_deg: float, cost: str = "J1", tangent
             if eased:
                 gait, sol, m = _first_success(params, beta_deg, cost, tangent, relabel, NO_BUDGETS,
                                               [(x, [nodes, finer]) for x in eased], progress, scheme=scheme,
-                                              degree=degree, phase=phase)
+                                              degree=degree, phase=phase, limits={"ipopt": EASED_IPOPT.get(scheme, ())})
         except SynthesisError as e:
             if e.code != 4:
                 raise
