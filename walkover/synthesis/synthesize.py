@@ -351,7 +351,7 @@ def _solve(nlp, params, beta, pr, margins, cost, budgets, relabel, starts, bound
            limits=None):
     """IPOPT from each starting tangent in turn until one converges (from `warm`, a neighbouring problem's
     solution, first if given); returns (solution, attempts). `phase`: a Bezier design's; `limits`: what ends each
-    solve early, as keywords of `TranscribedNlp.solve` (`max_iterations`, `restoration`)."""
+    solve early or how IPOPT starts, as keywords of `TranscribedNlp.solve` (`max_iterations`, `restoration`, `ipopt`)."""
     bezier = "phase_k" in nlp.ocp.names("parameter")
     attempts, sol = [], None
     for phi0 in ([None] if warm is not None else []) + ([] if warm_only else list(starts)):
@@ -866,7 +866,7 @@ def _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, pro
                    degree=None, phase=None, limits=None):
     """Solve at each (margins, interval counts) in turn until one succeeds; returns (gait, solution, margins)
     or raises the first failure. More intervals are tried only where a smoothed curve missed a check.
-    `warm`: start every solve from this neighbouring solution alone; `limits`: what ends each solve early (`_solve`)."""
+    `warm`: start every solve from this neighbouring solution alone; `limits`: keywords of each solve (`_solve`)."""
     first = None
     for m, counts in tries:
         for k in dict.fromkeys(counts):
