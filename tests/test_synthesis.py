@@ -200,7 +200,7 @@ def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch)
     not load is passed over, and the derivatives are derived again."""
     import walkover.synthesis.synthesize as S
     from walkover.synthesis import nlp_cache
-    from walkover.synthesis.ocp import Collocation
+    from walkover.synthesis.ocp import WITHOUT_RESTORATION, Collocation
     from walkover.synthesis.problem import gait_problem
 
     if nlp_cache.compiler() is None:
@@ -213,7 +213,7 @@ def test_a_compiled_nlp_solves_exactly_as_the_derived_one(tmp_path, monkeypatch)
     compiled = nlp_cache.build(ocp, method, ("test",))
     assert compiled.solver.get_function("nlp_jac_g").class_name() == "External"
     assert derived.solver.get_function("nlp_jac_g").class_name() == "SXFunction"
-    assert compiled._solver_without_restoration().get_function("nlp_jac_g").class_name() == "External"
+    assert compiled._solver_with(WITHOUT_RESTORATION).get_function("nlp_jac_g").class_name() == "External"
     sols = []
     for nlp in (derived, compiled):
         monkeypatch.setattr(S, "transcription", lambda *a, nlp=nlp: nlp)

@@ -459,10 +459,6 @@ class TranscribedNlp:
             self._variants[options] = ca.nlpsol("gait", "ipopt", nlp, {**opts, **derived, **dict(options)})
         return self._variants[options]
 
-    def _solver_without_restoration(self):
-        """This IPOPT, but ending where it would enter its restoration phase (`ipopt.max_resto_iter` 0)."""
-        return self._solver_with(WITHOUT_RESTORATION)
-
     def _derivatives(self) -> dict:
         """IPOPT's derivative functions as CasADi names them, and the nlpsol option that supplies each."""
         exact = dict(self.method.ipopt).get("ipopt.hessian_approximation", "exact") == "exact"
