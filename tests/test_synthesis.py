@@ -178,8 +178,9 @@ def test_a_load_marks_envelope_bounds_and_native_libraries_used(tmp_path, monkey
 
 
 def test_a_solve_with_ipopt_options_of_its_own_reaches_the_same_optimum_and_leaves_the_nlp_as_it_was():
-    """The eased retries start IPOPT's bound multipliers at 1 instead of the paper's problem's 0.1
-    (`problem.EASED_IPOPT`): another path to the same J1 optimum at 45 deg, and the NLP's own solver is untouched."""
+    """The eased retries start IPOPT's bound multipliers at 1 instead of the paper's problem's 0.1, and step the
+    constraints' multipliers by the primal step (`problem.EASED_IPOPT`): another path to the same J1 optimum at
+    45 deg, and the NLP's own solver is untouched."""
     import walkover.synthesis.synthesize as S
     from walkover.synthesis.problem import EASED_IPOPT, transcription
 

@@ -246,9 +246,11 @@ def bezier_problem(relabel: str, tangent_free: bool, grf: bool = False, beta_fre
 
 
 # The paper's problem's eased retries (a smaller epsilon, synthesize_robust) start the collocation's bound multipliers
-# where IPOPT does by default: those are the hard cases, and there the start at 0.1 failed where 1 solved (45 deg at
-# 18.5 deg uphill: epsilon 0.1 converged from 1, and from 0.1 no epsilon did; one-off)
-EASED_IPOPT = {scheme: (("ipopt.bound_mult_init_val", 1.0),) for scheme in ("legendre", "radau")}
+# and step its constraints' multipliers as IPOPT does by default: those are the hard cases, and there the start at
+# 0.1 failed where 1 solved (45 deg at 18.5 deg uphill: epsilon 0.1 converged from 1, and from 0.1 no epsilon did;
+# one-off)
+EASED_IPOPT = {scheme: (("ipopt.bound_mult_init_val", 1.0), ("ipopt.alpha_for_y", "primal"))
+               for scheme in ("legendre", "radau")}
 
 GRF_COSTS = ("margin", "effort")  # costs of the limit cycle's forces: their NLP carries the budgets' rows
 
@@ -364,8 +366,12 @@ def _transcribe(relabel: str, tangent_free: bool, nodes: int, degree: int, grf: 
         # 8.1 s), and every gait at 20-65 deg (Table I and lc = 0.4) and 145-160 deg came out the same (one-off).
         # The bound multipliers start at 0.1 instead of 1 (the eased retries excepted, EASED_IPOPT): the cubic
         # start violates (34), and with multipliers of 1 on the 1121 slacks' bounds IPOPT's first steps are short.
-        # J1 at 45 deg took 16 iterations instead of 32, 35-60 deg 13-46 instead of 21-75
-        ipopt = (("ipopt.max_iter", 200), ("ipopt.expect_infeasible_problem", "yes"), ("ipopt.bound_mult_init_val", 0.1))
+        # J1 at 45 deg took 16 iterations instead of 32, 35-60 deg 13-46 instead of 21-75. The constraints'
+        # multipliers step by the length that least leaves the dual infeasibility (safeguarded), not by the
+        # primal step's: J1 at 45 deg 13 iterations instead of 16, 20-60 deg 13-27 instead of 15-46 (Table I;
+        # lc = 0.4 at 20 deg 21 instead of 82), the same optima
+        ipopt = (("ipopt.max_iter", 200), ("ipopt.expect_infeasible_problem", "yes"), ("ipopt.bound_mult_init_val", 0.1),
+                 ("ipopt.alpha_for_y", "safer-min-dual-infeas"))
     if scheme == "spline" and not grf:
         # the paper's problem on B-splines: the probing barrier update and MUMPS without its matching permutation
         # took J1 at 45 deg from 26 iterations to 17, and the same gaits from 20 to 55 deg
