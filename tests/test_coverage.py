@@ -120,6 +120,29 @@ def test_the_steepest_slope_is_bracketed_to_a_tenth_of_a_degree_and_walks():
     assert verdict["passed"] and not res.fell, [c for c in verdict["checks"] if not c["passed"]]
 
 
+@pytest.mark.slow
+def test_the_steepest_slope_under_the_default_budgets_is_one_interval_of_tries_and_its_gait_walks_within_them():
+    """With the default budgets held hard, the search's record is one interval from level ground (every slope it
+    calls walkable below every one it does not), the bracket is a tenth of a degree, a slope 0.5 deg steeper has no
+    gait within the same budgets, and MuJoCo walks the steepest gait with its re-checked torque and normal force."""
+    from walkover.physics.runner import run
+    from walkover.synthesis.synthesize import DEFAULT_BUDGETS, synthesize_steepest
+    from walkover.validation.evaluate import evaluate
+
+    g = synthesize_steepest(Params(), 45.0, budgets=DEFAULT_BUDGETS)
+    lo, hi = g.solver["steepest_slope_bracket_deg"]
+    walkable = [t["slope_deg"] for t in g.solver["slope_search"] if t["walkable"]]
+    unwalkable = [t["slope_deg"] for t in g.solver["slope_search"] if not t["walkable"]]
+    assert max(walkable) == lo == g.params.slope_deg < hi == min(unwalkable) and hi - lo <= 0.1
+    assert g.solver["budgets_met"] and check_gait(g).passed
+    assert g.budgets["tau_peak"] <= DEFAULT_BUDGETS.max_torque and g.budgets["grf_min_normal"] >= DEFAULT_BUDGETS.min_normal
+    with pytest.raises(SynthesisError):
+        synthesize_within_budgets(Params(slope_deg=lo + 0.5), 45.0, budgets=DEFAULT_BUDGETS, hard=True)
+    res = run(g, steps=20, initial_theta_dot=1.15 * g.delta * g.theta_dot_b)
+    verdict = evaluate(g, res, perturbed=True)
+    assert verdict["passed"] and not res.fell, [c for c in verdict["checks"] if not c["passed"]]
+
+
 @pytest.mark.slow  # the default run's longest test; the 155 deg B-spline gait walks there
 def test_proposition_2s_sliver_has_gaits_on_the_b_splines_that_walk_in_mujoco():
     """beta = 140 deg lies in Proposition 2's sliver (tangents 278.75-286.25 deg for Table I). The collocation's

@@ -904,7 +904,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
                               nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                               budgets: Budgets = DEFAULT_BUDGETS, progress=None, hard: bool = True,
                               ease: bool = False, scheme: str = SCHEME, degree: int | None = None,
-                              phase: str | None = None, fallback: str | None = None) -> Gait:
+                              phase: str | None = None, fallback: str | None = None, limits: dict | None = None) -> Gait:
     """The gait problem under budgets, retrying where they bind: a smaller energy margin, then finer nodes.
 
     The unbudgeted problem is solved first: if it fails, so would every retry, and its error is
@@ -914,7 +914,8 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
     `hard`: budgets no retry meets raise SynthesisError(4) naming the binding constraint. Otherwise
     the nearest gait is returned (`_nearest`: the budgets made elastic), with `solver["budgets_met"]
     = False` and, per budget not met, what was asked and what was achieved. `fallback`: the transcription to
-    solve the unbudgeted problem on where `scheme` finds no gait; the budgets are then met on it too.
+    solve the unbudgeted problem on where `scheme` finds no gait; the budgets are then met on it too. `limits`:
+    keywords of each hard budgeted solve (`_solve`), say a longer iteration budget.
     """
     if progress:
         progress("  first without budgets, for comparison:")
@@ -936,7 +937,7 @@ def synthesize_within_budgets(params: Params, beta_deg: float, cost: str = "J1",
         # from the unbudgeted solution only: it converges wherever the Hermite starts did, in half the time
         gait, _, _ = _first_success(params, beta_deg, cost, tangent, relabel, budgets, tries, progress, warm=plain_sol,
                                     scheme=scheme, degree=degree, phase=phase,
-                                    limits=None if hard else HARD_BEFORE_ELASTIC.get(scheme))
+                                    limits=limits if hard else HARD_BEFORE_ELASTIC.get(scheme))
         gait.solver.update(unbudgeted=needed, budgets_met=True, **_fallback_note(plain))
         return gait
     except SynthesisError as e:
@@ -1069,16 +1070,16 @@ def _nearest(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, 
 def synthesize_as_asked(params: Params, beta_deg: float, cost: str, tangent, nodes: int | None, relabel: str,
                         margins: Margins, budgets: Budgets, defaults: bool, ease: bool, progress=None,
                         scheme: str = SCHEME, degree: int | None = None, phase: str | None = None,
-                        fallback: str | None = None) -> Gait:
+                        fallback: str | None = None, limits: dict | None = None) -> Gait:
     """What `walkover synth` and every point of `walkover sweep` solve: under budgets, the defaults
     yielding the nearest gait where they cannot be met and budgets given staying hard; without
     budgets, the paper's problem. `ease`: the default epsilon may be eased. `fallback`: where `scheme`
     finds no gait for the unbudgeted problem, solve on this transcription instead (the command line's
-    FALLBACK_SCHEME when no --transcription is given)."""
+    FALLBACK_SCHEME when no --transcription is given). `limits`: keywords of each hard budgeted solve (`_solve`)."""
     if budgets.active:
         return synthesize_within_budgets(params, beta_deg, cost, tangent, nodes, relabel, margins, budgets, progress,
                                          hard=not defaults, ease=ease, scheme=scheme, degree=degree, phase=phase,
-                                         fallback=fallback)
+                                         fallback=fallback, limits=limits)
     return synthesize_robust(params, beta_deg, cost, tangent, nodes, relabel, margins, ease, progress, scheme,
                              degree, phase, fallback)[0]
 
@@ -1106,6 +1107,11 @@ def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float]
 
 SLOPE_RESOLUTION = 0.1  # degrees: the steepest slope is bracketed this tightly
 SLOPE_LIMIT = 29.0  # degrees: Params refuses |slope| >= 30
+# each budgeted solve of the search may take this many iterations, not the NLP's 150: a solve that runs out calls
+# its slope unwalkable and moves the bracket below walkable slopes. At 45 deg with the default budgets, 6.0 deg
+# ran out at 150 (epsilon 0.3: violation 1e-8 by then) between walkable 5.94 and 6.31 deg; with 250 every slope up
+# to 6.25 deg had a gait and 6.44-7 deg had none (one-off script)
+SLOPE_SEARCH_LIMITS = {"ipopt": (("ipopt.max_iter", 250),)}
 
 
 def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tangent: float | str = "auto",
@@ -1126,7 +1132,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
         p = replace(params, slope_deg=round(slope, 6))
         try:
             g = synthesize_as_asked(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, defaults=False,
-                                    ease=False, scheme=scheme, degree=degree, phase=phase)
+                                    ease=False, scheme=scheme, degree=degree, phase=phase, limits=SLOPE_SEARCH_LIMITS)
         except SynthesisError as e:
             tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
             if progress:
