@@ -1108,9 +1108,9 @@ def synthesize_best_aperture(params: Params, beta_range_deg: tuple[float, float]
 SLOPE_RESOLUTION = 0.1  # degrees: the steepest slope is bracketed this tightly
 SLOPE_LIMIT = 29.0  # degrees: Params refuses |slope| >= 30
 # each budgeted solve of the search may take this many iterations, not the NLP's 150: a solve that runs out calls
-# its slope unwalkable and moves the bracket below walkable slopes. At 45 deg with the default budgets, 6.0 deg
-# ran out at 150 (epsilon 0.3: violation 1e-8 by then) between walkable 5.94 and 6.31 deg; with 250 every slope up
-# to 6.25 deg had a gait and 6.44-7 deg had none (one-off script)
+# its slope unwalkable and moves the bracket below walkable slopes. With the default budgets at 45 deg, 6.0 deg ran
+# out at 150 (epsilon 0.3: violation 1e-8 by then) and the search bracketed [5.94, 6.0] deg; with 250, [6.375,
+# 6.4375] deg, and 30 and 50 deg 0.44 and 0.75 deg steeper, 40 deg the same (benchmarks/slope_search.py)
 SLOPE_SEARCH_LIMITS = {"ipopt": (("ipopt.max_iter", 250),)}
 
 
