@@ -4,7 +4,8 @@ Run: .venv/bin/python benchmarks/ipopt_options.py [--beta 20:60:5] [--params lc=
     [--transcription legendre] "ipopt.alpha_for_y=primal" "ipopt.alpha_for_y=bound-mult,ipopt.mu_oracle=probing" ...
 Each argument is one variant, comma-separated IPOPT options laid over the NLP's own for that solve alone
 (`TranscribedNlp.solve(ipopt=...)`); the first row is the NLP's own options. A cell is IPOPT's iterations, the
-median solve time of `--repeats` solves (s) and theta_dot_b (rad/s), or the status of a solve that failed.
+median solve time of `--repeats` solves (s) and theta_dot_b (rad/s), or how the solve failed (IPOPT's status, or
+a converged solve whose smoothed gait missed a re-check, which `synth`'s retries would solve again on more nodes).
 One `synthesize` per solve, without its retries, after one unmeasured solve that builds or loads the NLP
 (`walkover cache build` first, to time the compiled NLP the command line uses).
 """
@@ -44,8 +45,10 @@ def cell(params: Params, beta: float, options: tuple, scheme: str, repeats: int)
         try:
             gait, sol = solve(params, beta, scheme, options)
         except S.SynthesisError as e:
+            if e.details.get("after_smoothing"):
+                return "converged; the smoothed gait failed its re-checks"
             attempts = e.details.get("attempts") or [{}]
-            return f"failed ({attempts[-1].get('status', e.code)})"
+            return f"failed ({attempts[-1].get('status', f'exit {e.code}')})"
         times.append(sol.solve_seconds)
     return f"{sol.iterations} / {statistics.median(times):.4f} / {gait.theta_dot_b:.6f}"
 
@@ -60,7 +63,10 @@ def main() -> None:
     a = ap.parse_args()
     params = Params().with_overrides(a.params) if a.params else Params()
     betas = frange(a.beta)
-    solve(params, betas[0], a.transcription)
+    try:
+        solve(params, betas[0], a.transcription)  # builds or loads the NLP
+    except S.SynthesisError:
+        pass
     print("| options | " + " | ".join(f"{b:g} deg" for b in betas) + " |")
     print("|---|" + "---|" * len(betas))
     for text in ["", *a.variants]:
