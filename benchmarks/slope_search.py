@@ -16,14 +16,11 @@ from walkover.theory.params import Params
 
 
 def search(params: Params, beta: float, budgets, limits) -> tuple:
-    S.SLOPE_SEARCH_LIMITS, saved = limits, S.SLOPE_SEARCH_LIMITS
     t0 = time.perf_counter()
     try:
-        g = S.synthesize_steepest(params, beta, budgets=budgets)
+        g = S.synthesize_steepest(params, beta, budgets=budgets, limits=limits)
     except S.SynthesisError as e:
         return None, str(e).split(";")[0], time.perf_counter() - t0
-    finally:
-        S.SLOPE_SEARCH_LIMITS = saved
     tried = " ".join(f"{t['slope_deg']:g}{'+' if t['walkable'] else '-'}" for t in g.solver["slope_search"])
     return g.solver["steepest_slope_bracket_deg"], tried, time.perf_counter() - t0
 

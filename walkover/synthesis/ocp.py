@@ -514,7 +514,7 @@ class TranscribedNlp:
         objective among those with every constraint met to this (in each row's unit), if there is one and the last
         is not better (`Solution.best_iteration` says which). `restoration=False`: the solve ends where IPOPT would
         enter its restoration phase, with the status Stopped_At_Restoration_Phase. `ipopt`: IPOPT options of this
-        solve alone, as (key, value) pairs (say, another start for the multipliers).
+        solve alone, as (key, value) pairs (say, another start for the multipliers, or an `ipopt.max_iter` above the NLP's).
         """
         ocp = self.ocp
         par = ocp.pack("parameter", parameters)
@@ -523,7 +523,9 @@ class TranscribedNlp:
         self._initial(w0, w0[self._zi], par, x_guess, v_guess)
         lbx, ubx = np.full(self.n_w, -np.inf), np.full(self.n_w, np.inf)
         lbx[self._zi], ubx[self._zi] = ocp.variable_bounds(bounds)
-        solver = self._solver_with(tuple(ipopt) + (() if restoration else WITHOUT_RESTORATION))
+        options = tuple(ipopt) + (() if restoration else WITHOUT_RESTORATION)
+        solver = self._solver_with(options)
+        max_iter = dict(options).get("ipopt.max_iter", self._nlpsol[1]["ipopt.max_iter"])  # this solve's own
         t0 = time.perf_counter()
         self._progress.start(progress, max_iterations, feasible)
         try:
@@ -536,8 +538,8 @@ class TranscribedNlp:
         st = solver.stats()
         success = bool(st["success"]) and not capped
         status = "Maximum_Iterations_Exceeded" if capped else str(st["return_status"])
-        if not restoration and status == "Maximum_Iterations_Exceeded" and st["iter_count"] < self._nlpsol[1][
-                "ipopt.max_iter"]:  # IPOPT reports its restoration limit as its iteration limit
+        if not restoration and status == "Maximum_Iterations_Exceeded" and st["iter_count"] < max_iter:
+            # IPOPT reports its restoration limit as its iteration limit
             status = "Stopped_At_Restoration_Phase"
         wv, gv, lam = (np.array(r[k]).reshape(-1) for k in ("x", "g", "lam_g"))
         viol = _violation(gv, self.lbg, self.ubg)

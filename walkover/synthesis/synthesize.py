@@ -1118,9 +1118,10 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
                         nodes: int | None = None, relabel: str = "physical", margins: Margins = Margins(),
                         budgets: Budgets = NO_BUDGETS, progress=None, resolution: float = SLOPE_RESOLUTION,
                         scheme: str = SCHEME, degree: int | None = None,
-                      phase: str | None = None) -> Gait:
+                      phase: str | None = None, limits: dict | None = SLOPE_SEARCH_LIMITS) -> Gait:
     """The steepest uphill slope with a stable gait at this aperture, under these margins and budgets
     (all hard), to `resolution` degrees: doubling from 1 degree until a slope fails, then bisection.
+    `limits`: keywords of each budgeted solve (`_solve`; None: the NLP's own iteration limit).
 
     A slope counts as walkable when the gait problem is solved there (Propositions 1-2, (19), the
     margins and the budgets); the search assumes walkable slopes form an interval from level ground,
@@ -1132,7 +1133,7 @@ def synthesize_steepest(params: Params, beta_deg: float, cost: str = "J1", tange
         p = replace(params, slope_deg=round(slope, 6))
         try:
             g = synthesize_as_asked(p, beta_deg, cost, tangent, nodes, relabel, margins, budgets, defaults=False,
-                                    ease=False, scheme=scheme, degree=degree, phase=phase, limits=SLOPE_SEARCH_LIMITS)
+                                    ease=False, scheme=scheme, degree=degree, phase=phase, limits=limits)
         except SynthesisError as e:
             tried.append({"slope_deg": p.slope_deg, "walkable": False, "why": str(e).split(";")[0]})
             if progress:
